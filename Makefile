@@ -1,0 +1,56 @@
+# kinodyn workspace. `make demo` and `make test` do all the set-up on a fresh machine:
+# a .venv/ with the pinned dependencies, then `colcon build` into install/.
+SHELL := /bin/bash
+.SHELLFLAGS := -e -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3
+VENV := .venv
+DEPS_STAMP := $(VENV)/.kinodyn-deps
+BUILD_STAMP := install/.kinodyn-build
+SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__/*') colcon.meta
+# Run a command inside the workspace environment (venv + built workspace).
+IN_ENV := . tools/env.sh &&
+# Hard bounds: a process stuck in rclpy's C++ can ignore SIGTERM.
+TEST_TIMEOUT ?= 900
+# Leftover node processes of this workspace (a killed run cannot clean up after itself).
+KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinodyn/' || true
+
+.PHONY: help venv build test demo run bench clean
+
+help:
+	@echo 'make demo   set up, build, and run the sample IK queries and dynamics trajectory'
+	@echo 'make test   set up, build, and run the whole test suite'
+	@echo 'make run    start the nodes on config/*.yaml in the foreground (Ctrl-C stops)'
+	@echo 'make bench  run the benchmarks in bench/ (see BENCHMARKS.md)'
+	@echo 'make clean  remove build/, install/, log/ (make distclean also removes .venv/)'
+
+venv: $(DEPS_STAMP)
+$(DEPS_STAMP): requirements.txt requirements-test.txt constraints.txt tools/repair_wheel_cmake.py
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check \
+	    -c constraints.txt -r requirements.txt -r requirements-test.txt
+	$(VENV)/bin/python tools/repair_wheel_cmake.py
+	touch $@
+
+build: $(BUILD_STAMP)
+$(BUILD_STAMP): $(DEPS_STAMP) $(SOURCES)
+	$(IN_ENV) colcon build --event-handlers console_direct- summary+
+	touch $@
+
+test: $(BUILD_STAMP)
+	rc=0; $(IN_ENV) timeout -s KILL $(TEST_TIMEOUT) python -m pytest || rc=$$?; \
+	$(KILL_LEFTOVERS); exit $$rc
+
+demo: $(BUILD_STAMP)
+	rc=0; $(IN_ENV) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml || rc=$$?; \
+	$(KILL_LEFTOVERS); exit $$rc
+
+run: $(BUILD_STAMP)
+	$(IN_ENV) tools/run_nodes.sh
+
+clean:
+	rm -rf build install log
+
+distclean: clean
+	rm -rf $(VENV)

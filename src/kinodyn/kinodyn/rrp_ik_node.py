@@ -1,0 +1,104 @@
+"""ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
+
+Services (relative names):
+  solve_ik    kinodyn_interfaces/srv/SolveIK    every joint-limit-valid branch for a pose
+  compute_fk  kinodyn_interfaces/srv/ComputeFK  the pose of a joint state
+
+The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
+"""
+import math
+
+from geometry_msgs.msg import Pose2D
+from kinodyn_interfaces.srv import ComputeFK, SolveIK
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from kinodyn import rrp
+from kinodyn.joint_states import JointStateError, select_joints
+from kinodyn.node_main import run_node
+from kinodyn.parameters import ParameterSpec, ValidatedParameters
+
+PARAMETERS = (
+    ParameterSpec('a1', 1.0, 'Length of link 1 [m].', '> 0, finite'),
+    ParameterSpec('joint_names', list(rrp.DEFAULT_JOINT_NAMES),
+                  'Names of the joints theta1, theta2 (revolute) and d3 (prismatic), in that '
+                  'order, used in answers and looked up in joint states.',
+                  '3 distinct non-empty names'),
+    ParameterSpec('theta1_limits', [-math.pi, math.pi],
+                  'Inclusive [lower, upper] limits of theta1 [rad]; an angle is within them when '
+                  'some 2*pi-equivalent of it is.', 'finite, lower <= upper'),
+    ParameterSpec('theta2_limits', [-math.pi, math.pi],
+                  'Inclusive [lower, upper] limits of theta2 [rad], as for theta1.',
+                  'finite, lower <= upper'),
+    ParameterSpec('d3_limits', [0.0, 2.0],
+                  'Inclusive [lower, upper] limits of the prismatic joint d3 [m].',
+                  'finite, lower <= upper'),
+    ParameterSpec('singularity_tolerance', 1e-9,
+                  'Relative tolerance: the two branches coincide (workspace boundary) when '
+                  '|a1^2 - h^2| <= tolerance * a1^2.', '>= 0, finite'),
+)
+
+
+def build_arm(values) -> rrp.RRPArm:
+    """The arm the parameter values describe; ValueError says why they do not."""
+    return rrp.RRPArm(a1=values['a1'],
+                      theta1_limits=tuple(values['theta1_limits']),
+                      theta2_limits=tuple(values['theta2_limits']),
+                      d3_limits=tuple(values['d3_limits']),
+                      singularity_tolerance=values['singularity_tolerance'],
+                      joint_names=tuple(values['joint_names']))
+
+
+class RRPIKNode(Node):
+    """Answers SolveIK and ComputeFK for the arm its parameters describe."""
+
+    def __init__(self, **kwargs):
+        super().__init__('rrp_ik', **kwargs)
+        self._parameters = ValidatedParameters(self, PARAMETERS, build_arm)
+        self.create_service(SolveIK, 'solve_ik', self._solve_ik)
+        self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        arm = self._parameters.model
+        self.get_logger().info(
+            f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
+            f'{arm.joint_names[1]} {list(arm.theta2_limits)} rad, '
+            f'{arm.joint_names[2]} {list(arm.d3_limits)} m')
+
+    def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
+        arm = self._parameters.model
+        pose = request.pose
+        result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
+        response.status = int(result.status)
+        response.success = result.status == rrp.IKStatus.SOLVED
+        response.message = result.message
+        response.discriminant = result.discriminant
+        response.singular = result.singular
+        names = list(arm.joint_names)
+        response.solutions = [JointState(name=names, position=list(branch))
+                              for branch in result.solutions]
+        return response
+
+    def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
+        arm = self._parameters.model
+        try:
+            joints = select_joints(request.joint_state, arm.joint_names, 'position')
+        except JointStateError as exc:
+            joints, reason = None, str(exc)
+        else:
+            reason = 'joint_state has no positions'
+        if joints is None:
+            response.success = False
+            response.message = f'cannot compute FK: {reason}'
+            return response
+        x, y, theta = rrp.forward_kinematics(arm, *joints)
+        response.success = True
+        response.message = 'ok'
+        response.pose = Pose2D(x=x, y=y, theta=theta)
+        return response
+
+
+def main(args=None):
+    return run_node(RRPIKNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'kinodyn'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        # config/ is the workspace's config/ (a symlink), installed so `ros2 run` users find it.
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='kinodyn developers',
+    maintainer_email='dev@kinodyn.example.com',
+    description='Closed-form RRP inverse kinematics and PPR Lagrangian dynamics as ROS 2 nodes.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'rrp_ik_node = kinodyn.rrp_ik_node:main',
+            'ppr_dynamics_node = kinodyn.ppr_dynamics_node:main',
+            'kinodyn_demo = kinodyn.demo:main',
+        ],
+    },
+)
