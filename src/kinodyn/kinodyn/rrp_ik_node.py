@@ -54,17 +54,17 @@ class RRPIKNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('rrp_ik', **kwargs)
-        self._parameters = ValidatedParameters(self, PARAMETERS, build_arm)
+        self._config = ValidatedParameters(self, PARAMETERS, build_arm)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
-        arm = self._parameters.model
+        arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
             f'{arm.joint_names[1]} {list(arm.theta2_limits)} rad, '
             f'{arm.joint_names[2]} {list(arm.d3_limits)} m')
 
     def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
-        arm = self._parameters.model
+        arm = self._config.model
         pose = request.pose
         result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
         response.status = int(result.status)
@@ -78,7 +78,7 @@ class RRPIKNode(Node):
         return response
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
-        arm = self._parameters.model
+        arm = self._config.model
         try:
             joints = select_joints(request.joint_state, arm.joint_names, 'position')
         except JointStateError as exc:
