@@ -11,32 +11,14 @@ import time
 import rclpy
 from geometry_msgs.msg import Pose2D
 from kinodyn_interfaces.srv import SolveIK
-from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
 
 from kinodyn.processes import NodeProcess, config_file
+from kinodyn.ros_client import NoAnswer, call_service, get_parameters
 
 STATUS_NAMES = {SolveIK.Response.SOLVED: 'SOLVED', SolveIK.Response.UNREACHABLE: 'UNREACHABLE',
                 SolveIK.Response.OUT_OF_LIMITS: 'OUT_OF_LIMITS',
                 SolveIK.Response.INVALID_INPUT: 'INVALID_INPUT'}
-
-
-def call(node: Node, client, request, timeout: float = 10.0):
-    """Call a service, spinning ``node`` until the answer comes (RuntimeError after timeout)."""
-    if not client.wait_for_service(timeout_sec=timeout):
-        raise RuntimeError(f'service {client.srv_name} did not appear within {timeout} s')
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done():
-        raise RuntimeError(f'no answer from {client.srv_name} within {timeout} s')
-    return future.result()
-
-
-def get_parameters(node: Node, node_name: str, names):
-    client = node.create_client(GetParameters, f'{node_name}/get_parameters')
-    values = call(node, client, GetParameters.Request(names=list(names))).values
-    node.destroy_client(client)
-    return [rclpy.parameter.parameter_value_to_python(v) for v in values]
 
 
 def ik_demo(node: Node) -> None:
@@ -54,7 +36,7 @@ def ik_demo(node: Node) -> None:
     client = node.create_client(SolveIK, 'solve_ik')
     for title, (x, y, theta) in samples:
         started = time.perf_counter()
-        answer = call(node, client, SolveIK.Request(pose=Pose2D(x=x, y=y, theta=theta)))
+        answer = call_service(node, client, SolveIK.Request(pose=Pose2D(x=x, y=y, theta=theta)))
         elapsed_ms = (time.perf_counter() - started) * 1e3
         print(f'  {title}')
         print(f'    pose x = {x:.4g} m, y = {y:.4g} m, phi = {theta:.4g} rad   '
@@ -86,7 +68,7 @@ def main(args=None) -> int:
             code = ik_node.stop()
             print(f'rrp_ik_node stopped with SIGINT, exit code {code}\n')
         return 0 if code == 0 else 1
-    except RuntimeError as exc:
+    except NoAnswer as exc:
         print(f'demo failed: {exc}', file=sys.stderr)
         return 1
     finally:

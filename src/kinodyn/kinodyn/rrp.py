@@ -96,6 +96,15 @@ class IKResult(NamedTuple):
     message: str
 
 
+# Hot-path shortcuts (this is called once per service request and 10^6 times in benchmarks):
+# a NamedTuple's generated __new__ and an Enum attribute lookup each cost more than the
+# arithmetic of a whole branch on CPython 3.11.
+_new = tuple.__new__        # IKResult built as _new(IKResult, (fields...)), skipping __new__
+_SOLVED, _UNREACHABLE = IKStatus.SOLVED, IKStatus.UNREACHABLE
+_OUT_OF_LIMITS, _INVALID_INPUT = IKStatus.OUT_OF_LIMITS, IKStatus.INVALID_INPUT
+PI = math.pi
+
+
 def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
     """The 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
 
@@ -139,8 +148,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
     """
     if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(phi)):
-        return IKResult(IKStatus.INVALID_INPUT, (), math.nan, False,
-                        f'pose must be finite, got x={px}, y={py}, theta={phi}')
+        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False,
+                       f'pose must be finite, got x={px}, y={py}, theta={phi}'))
     a1 = arm.a1
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
@@ -148,9 +157,9 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     D = a1 * a1 - h * h                        # = Delta / 4
     tolerance = arm.singularity_tolerance * a1 * a1
     if D < -tolerance:
-        return IKResult(IKStatus.UNREACHABLE, (), 4.0 * D, False,
-                        f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
-                        f'farther than a1 = {a1:.6g} m')
+        return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False,
+                       f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
+                       f'farther than a1 = {a1:.6g} m'))
     singular = D <= tolerance
     if singular:
         candidates = (p_dot_u,)                # double root: the branches meet
@@ -163,26 +172,32 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     d3_lower, d3_upper = arm.d3_limits
     solutions = []
     violations = []
-    for label, d3 in zip(('+', '-') if len(candidates) == 2 else ('boundary',), candidates):
+    for d3 in candidates:
         # theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1); a1 > 0 cancels in atan2.
         theta1 = math.atan2(py - d3 * sin_phi, px - d3 * cos_phi)
         theta2 = HALF_PI - (theta1 - phi)
-        theta1_in = angle_within(theta1, theta1_lower, theta1_upper)
-        theta2_in = angle_within(theta2, theta2_lower, theta2_upper)
+        # angle_within's first test inlined: a call costs more than the rest of the loop here.
+        theta1_in = (theta1 if theta1_lower <= theta1 <= theta1_upper and -PI <= theta1 <= PI
+                     else angle_within(theta1, theta1_lower, theta1_upper))
+        theta2_in = (theta2 if theta2_lower <= theta2 <= theta2_upper and -PI <= theta2 <= PI
+                     else angle_within(theta2, theta2_lower, theta2_upper))
         if theta1_in is not None and theta2_in is not None and d3_lower <= d3 <= d3_upper:
             solutions.append((theta1_in, theta2_in, d3))
         else:
+            label = 'boundary' if singular else '+' if d3 is candidates[0] else '-'
             violations.append(_describe_violation(arm, label, (theta1, theta2, d3),
                                                   (theta1_in, theta2_in)))
 
-    if solutions:
-        message = '2 branches' if len(solutions) == 2 else (
-            '1 branch (workspace boundary: the branches coincide)' if singular else '1 branch')
-        if violations:
-            message += '; dropped ' + '; '.join(violations)
-        return IKResult(IKStatus.SOLVED, tuple(solutions), 4.0 * D, singular, message)
-    return IKResult(IKStatus.OUT_OF_LIMITS, (), 4.0 * D, singular,
-                    'out of limits: ' + '; '.join(violations))
+    if not solutions:
+        return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, singular,
+                       'out of limits: ' + '; '.join(violations)))
+    if violations:
+        message = '1 branch; dropped ' + '; '.join(violations)
+    elif singular:
+        message = '1 branch (workspace boundary: the branches coincide)'
+    else:
+        message = '2 branches'
+    return _new(IKResult, (_SOLVED, tuple(solutions), 4.0 * D, singular, message))
 
 
 def _describe_violation(arm: RRPArm, label: str, branch, angles_within) -> str:
@@ -215,21 +230,47 @@ class IKBatch(NamedTuple):
     singular: np.ndarray
 
 
-def solve_ik_batch(arm: RRPArm, px, py, phi) -> IKBatch:
+_CHUNK = 8192   # poses per pass: the temporaries stay in cache instead of streaming through RAM
+
+
+def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> IKBatch:
     """Vectorised :func:`solve_ik` over arrays of N poses (same semantics, no messages).
 
-    Same quantities as solve_ik, with one arctan2 per pose instead of one per branch: in the
-    basis n = (sin phi, -cos phi), u = (cos phi, sin phi), the point at the end of link 1 is
-    P - d3 u = h n -+ sqrt(D) u, whose polar angle is phi - pi/2 -+ alpha with
-    alpha = atan2(sqrt(D), h). Hence theta1 = phi - pi/2 -+ alpha and theta2 = pi +- alpha.
+    ``out``: an IKBatch of arrays for N poses to write into (as returned by an earlier call),
+    so that a control loop does not allocate every cycle.
     """
     px, py, phi = (np.asarray(v, dtype=float).reshape(-1) for v in (px, py, phi))
+    n = px.size
+    if out is None:
+        out = IKBatch(np.empty(n, np.uint8), np.empty(n, np.intp), np.empty((n, 2, 3)),
+                      np.empty(n), np.empty(n, bool))
+    elif out.status.shape != (n,):
+        raise ValueError(f'out holds {out.status.shape[0]} poses, not {n}')
+    for start in range(0, n, _CHUNK):
+        chunk = slice(start, start + _CHUNK)
+        _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk)
+    return out
+
+
+def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
+    """solve_ik_batch for one chunk, written into ``out[chunk]``.
+
+    The same quantities as solve_ik, with two shortcuts that save transcendental calls:
+    - cos phi and sin phi from t = tan(phi/2): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2);
+    - one arctan2 per pose instead of one per branch: in the basis n = (sin phi, -cos phi),
+      u = (cos phi, sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar
+      angle is phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h). Hence
+      theta1 = phi - pi/2 -+ alpha and theta2 = pi/2 - (theta1 - phi) = pi +- alpha.
+    """
     finite = np.isfinite(px) & np.isfinite(py) & np.isfinite(phi)
-    with np.errstate(invalid='ignore'):
-        a1 = arm.a1
-        cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+    with np.errstate(invalid='ignore', over='ignore'):
+        t = np.tan(0.5 * phi)
+        t2 = t * t
+        cos_phi = (1.0 - t2) / (1.0 + t2)
+        sin_phi = 2.0 * t / (1.0 + t2)
         p_dot_u = px * cos_phi + py * sin_phi
         h = px * sin_phi - py * cos_phi
+        a1 = arm.a1
         D = a1 * a1 - h * h
         tolerance = arm.singularity_tolerance * a1 * a1
         reachable = finite & (D >= -tolerance)
@@ -237,7 +278,7 @@ def solve_ik_batch(arm: RRPArm, px, py, phi) -> IKBatch:
         root = np.sqrt(np.where(singular, 0.0, D))
         alpha = np.arctan2(root, h)
         sign = np.array([1.0, -1.0])                         # the + branch first
-        d3 = p_dot_u[:, None] + sign * root[:, None]         # (N, 2)
+        d3 = p_dot_u[:, None] + sign * root[:, None]         # (n, 2)
         theta1 = (phi - HALF_PI)[:, None] - sign * alpha[:, None]
         theta2 = math.pi + sign * alpha[:, None]
         theta1, ok1 = _angles_within(theta1, *arm.theta1_limits)
@@ -245,18 +286,21 @@ def solve_ik_batch(arm: RRPArm, px, py, phi) -> IKBatch:
         lower, upper = arm.d3_limits
         valid = ok1 & ok2 & (d3 >= lower) & (d3 <= upper) & reachable[:, None]
         valid[:, 1] &= ~singular                             # a double root is one branch
-    branches = np.stack((theta1, theta2, d3), axis=-1)       # (N, 2, 3)
+    branches = out.solutions[chunk]                          # (n, 2, 3), written in place
+    branches[..., 0], branches[..., 1], branches[..., 2] = theta1, theta2, d3
     # Move a lone valid second branch into the first slot, as solve_ik lists only valid ones.
     swap = ~valid[:, 0] & valid[:, 1]
-    branches[swap] = branches[swap][:, ::-1]
+    branches[swap, 0] = branches[swap, 1]
     count = valid.sum(axis=1)
-    solutions = np.where((np.arange(2) < count[:, None])[..., None], branches, np.nan)
-    status = np.full(px.shape, IKStatus.OUT_OF_LIMITS, dtype=np.uint8)
-    status[count > 0] = IKStatus.SOLVED
+    branches[count < 2, 1] = np.nan
+    branches[count < 1, 0] = np.nan
+    status = np.where(count > 0, IKStatus.SOLVED, IKStatus.OUT_OF_LIMITS).astype(np.uint8)
     status[finite & ~reachable] = IKStatus.UNREACHABLE
     status[~finite] = IKStatus.INVALID_INPUT
-    discriminant = np.where(finite, 4.0 * D, np.nan)
-    return IKBatch(status, count, solutions, discriminant, singular)
+    out.status[chunk] = status
+    out.count[chunk] = count
+    out.discriminant[chunk] = np.where(finite, 4.0 * D, np.nan)
+    out.singular[chunk] = singular
 
 
 def _angles_within(angle: np.ndarray, lower: float, upper: float):
@@ -264,5 +308,6 @@ def _angles_within(angle: np.ndarray, lower: float, upper: float):
     k_lower = np.ceil((lower - angle) / TWO_PI)
     k_upper = np.floor((upper - angle) / TWO_PI)
     ok = k_lower <= k_upper
-    k = np.clip(np.round(-angle / TWO_PI), k_lower, k_upper)
-    return np.clip(angle + k * TWO_PI, lower, upper), ok
+    # np.minimum/np.maximum: np.clip does the same but costs several times more per call.
+    k = np.minimum(np.maximum(np.rint(-angle / TWO_PI), k_lower), k_upper)
+    return np.minimum(np.maximum(angle + k * TWO_PI, lower), upper), ok
