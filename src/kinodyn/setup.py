@@ -24,6 +24,8 @@ setup(
         'console_scripts': [
             'rrp_ik_node = kinodyn.rrp_ik_node:main',
             'ppr_dynamics_node = kinodyn.ppr_dynamics_node:main',
+            'ppr_sim_node = kinodyn.ppr_sim_node:main',
+            'kinodyn = kinodyn.cli:main',
             'kinodyn_demo = kinodyn.demo:main',
         ],
     },

@@ -10,32 +10,31 @@ Pure Python: no ROS imports. Units: m, rad, s, N, N·m; joint order (d1, d2, θ3
 """
 import math
 from dataclasses import dataclass, field
-from typing import Callable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, List, NamedTuple, Sequence, Tuple
 
 from kinodyn import ppr
 
 Vec3 = Tuple[float, float, float]
-Limits = Tuple[Optional[Tuple[float, float]], ...]
+Limits = Tuple[Tuple[float, float], ...]
 
 
 def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
-    """Per-joint (lower, upper) position limits, or None where a joint has none.
+    """Per-joint (lower, upper) hard stops as floats; an infinite bound means no stop.
 
-    An entry may be empty (no limit) or [lower, upper] with finite lower <= upper.
-    Raises ValueError with the reason otherwise.
+    Raises ValueError with the reason unless there are 3 pairs with lower <= upper, no NaN.
     """
     if len(limits) != 3:
         raise ValueError(f'position limits are needed for 3 joints, got {len(limits)}')
     checked = []
     for joint, pair in enumerate(limits):
-        if pair is None or len(pair) == 0:
-            checked.append(None)
-            continue
-        if len(pair) != 2 or not all(math.isfinite(v) for v in pair) or pair[0] > pair[1]:
-            raise ValueError(f'limits of joint {joint + 1} must be [] or finite [lower, upper] '
-                             f'with lower <= upper, got {list(pair)}')
+        if len(pair) != 2 or any(math.isnan(v) for v in pair) or pair[0] > pair[1]:
+            raise ValueError(f'position limits of joint {joint + 1} must be [lower, upper] '
+                             f'with lower <= upper and no NaN, got {list(pair)}')
         checked.append((float(pair[0]), float(pair[1])))
     return tuple(checked)
+
+
+NO_LIMITS: Limits = ((-math.inf, math.inf),) * 3
 
 
 def check_time_step(time_step: float) -> float:
@@ -67,10 +66,7 @@ def rk4_step(params: ppr.PPRParams, q: Vec3, qd: Vec3, tau: Vec3, dt: float):
 def apply_hard_stops(q: Vec3, qd: Vec3, limits: Limits):
     """Clamp positions into their limits and zero any velocity pointing further out."""
     q, qd = list(q), list(qd)
-    for i, pair in enumerate(limits):
-        if pair is None:
-            continue
-        lower, upper = pair
+    for i, (lower, upper) in enumerate(limits):
         if q[i] <= lower:
             q[i] = lower
             qd[i] = max(qd[i], 0.0)
@@ -88,7 +84,7 @@ class PPRSimulator:
     q: Vec3
     qd: Vec3
     time_step: float
-    position_limits: Limits = (None, None, None)
+    position_limits: Limits = NO_LIMITS
     time: float = 0.0
     steps: int = field(default=0, init=False)
 
