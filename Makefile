@@ -8,13 +8,13 @@ PYTHON ?= python3
 VENV := .venv
 DEPS_STAMP := $(VENV)/.kinodyn-deps
 BUILD_STAMP := install/.kinodyn-build
-SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__/*') colcon.meta
+SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__/*') $(wildcard config/*.yaml) colcon.meta
 # Run a command inside the workspace environment (venv + built workspace).
 IN_ENV := . tools/env.sh &&
 # Hard bounds: a process stuck in rclpy's C++ can ignore SIGTERM.
 TEST_TIMEOUT ?= 900
 # Leftover node processes of this workspace (a killed run cannot clean up after itself).
-KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinodyn/' || true
+KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinody[n]/' || true
 
 .PHONY: help venv build test demo run bench clean
 

@@ -10,9 +10,14 @@ import time
 
 import rclpy
 from geometry_msgs.msg import Pose2D
-from kinodyn_interfaces.srv import SolveIK
+from kinodyn_interfaces.msg import DynamicsTerms
+from kinodyn_interfaces.srv import ComputeDynamics, SolveIK
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
+from kinodyn import ppr
+from kinodyn.ppr_parameters import QOS
 from kinodyn.processes import NodeProcess, config_file
 from kinodyn.ros_client import NoAnswer, call_service, get_parameters
 
@@ -52,6 +57,91 @@ def ik_demo(node: Node) -> None:
     node.destroy_client(client)
 
 
+def holding_effort(node: Node, q0) -> list:
+    """G(q0), the effort that holds the arm at rest at q0, asked of ppr_dynamics."""
+    client = node.create_client(ComputeDynamics, 'compute_dynamics')
+    answer = call_service(node, client, ComputeDynamics.Request(
+        position=list(q0), velocity=[0.0] * 3, acceleration=[0.0] * 3))
+    node.destroy_client(client)
+    if not answer.success:
+        raise NoAnswer(f'compute_dynamics failed: {answer.message}')
+    return [float(v) for v in answer.terms.gravity_effort]
+
+
+def dynamics_demo(node: Node, duration: float = 1.0) -> None:
+    """Drive the simulated arm with a PD + gravity-compensation controller, print a few rows.
+
+    ppr_sim integrates the motion; ppr_dynamics sees only its joint_states and recovers the
+    efforts from the motion (q̈ by backward differences). The effort a state's q̈ comes from
+    is the command held over the step before it: the 'applied' column.
+    """
+    names = ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity')
+    params = ppr.PPRParams(*get_parameters(node, 'ppr_sim', names))
+    print(f'PPR dynamics: ppr_sim publishes joint_states, ppr_dynamics turns them into efforts '
+          f'(mA = {params.mass_a:g}, mB = {params.mass_b:g}, mC = {params.mass_c:g} kg, '
+          f'a3 = {params.a3:g} m, g = {params.gravity:g} m/s^2)\n')
+    kp, kd = (200.0, 200.0, 20.0), (40.0, 40.0, 2.0)
+    commands = node.create_publisher(Float64MultiArray, 'effort_commands', QOS)
+    applied, recovered = {}, []
+
+    start = []
+
+    def control(msg: JointState) -> None:
+        # the sim lists the joints in its configured order: d1, d2, theta3
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        q, qd = tuple(msg.position), tuple(msg.velocity)
+        applied[t] = tuple(msg.effort)
+        start or start.append(t)
+        s = t - start[0]          # a smooth reference that starts at rest, at q = 0
+        reference = (0.1 * math.sin(2 * math.pi * s) * math.sin(math.pi * s),
+                     0.05 * (1 - math.cos(2 * math.pi * s)),
+                     0.8 * (1 - math.cos(math.pi * s)))
+        gravity = ppr.gravity_effort(params, q)
+        tau = [g + p * (r - x) - d * v
+               for g, p, r, x, d, v in zip(gravity, kp, reference, q, kd, qd)]
+        commands.publish(Float64MultiArray(data=tau))
+
+    states = node.create_subscription(JointState, 'joint_states', control, QOS)
+    terms = node.create_subscription(DynamicsTerms, 'dynamics_terms', recovered.append, QOS)
+    # wait until the loop is closed (discovery is not symmetric: seeing a publisher does not
+    # mean it sees us yet), then run it for `duration` of wall time
+    deadline = time.monotonic() + 15.0
+    while not recovered:
+        if time.monotonic() > deadline:
+            raise NoAnswer('no dynamics_terms from ppr_dynamics within 15 s '
+                           f'({len(applied)} joint_states seen from ppr_sim)')
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.monotonic() + duration
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(states)
+    node.destroy_subscription(terms)
+    node.destroy_publisher(commands)
+
+    stamps = sorted(applied)
+    previous = dict(zip(stamps[1:], stamps))
+    print('   t [s]   d1 [m]   d2 [m] th3 [rad] |  applied: F1 [N]  F2 [N] tau3 [Nm] |'
+          ' ppr_dynamics: F1 [N]  F2 [N] tau3 [Nm] |   L [J]')
+    shown, next_t = 0, None
+    for msg in recovered:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if not msg.acceleration_estimated or t not in previous:
+            continue
+        if next_t is None:
+            next_t = t
+        if t + 1e-9 < next_t:
+            continue
+        next_t = t + 0.1
+        shown += 1
+        tau = applied[previous[t]]
+        print(f'{t:8.3f} {msg.position[0]:+8.4f} {msg.position[1]:+8.4f} {msg.position[2]:+9.4f} |'
+              f'         {tau[0]:+7.3f} {tau[1]:+7.3f} {tau[2]:+9.4f} |'
+              f'              {msg.effort[0]:+7.3f} {msg.effort[1]:+7.3f} {msg.effort[2]:+9.4f} |'
+              f' {msg.lagrangian:+8.4f}')
+    print(f'\n{len(recovered)} dynamics_terms received for {len(applied)} joint_states '
+          f'({shown} rows shown, one every 0.1 s)\n')
+
+
 def main(args=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--ik-config', default=config_file('rrp_ik.yaml'),
@@ -62,18 +152,28 @@ def main(args=None) -> int:
 
     rclpy.init()
     node = rclpy.create_node('kinodyn_demo')
+    codes = {}
     try:
         with NodeProcess(['rrp_ik_node'], params_file=options.ik_config) as ik_node:
             ik_demo(node)
-            code = ik_node.stop()
-            print(f'rrp_ik_node stopped with SIGINT, exit code {code}\n')
-        return 0 if code == 0 else 1
+            codes['rrp_ik_node'] = ik_node.stop()
+        with NodeProcess(['ppr_dynamics_node'], params_file=options.dynamics_config) as dyn:
+            # the simulated arm starts at rest at q = 0, held there by G(0) until commanded
+            hold = holding_effort(node, (0.0, 0.0, 0.0))
+            with NodeProcess(['ppr_sim_node'], params_file=options.dynamics_config, ros_args=[
+                    '-p', 'initial_position:=[0.0, 0.0, 0.0]',
+                    '-p', f'initial_effort:=[{hold[0]!r}, {hold[1]!r}, {hold[2]!r}]']) as sim_node:
+                dynamics_demo(node)
+                codes['ppr_sim_node'] = sim_node.stop()
+            codes['ppr_dynamics_node'] = dyn.stop()
     except NoAnswer as exc:
         print(f'demo failed: {exc}', file=sys.stderr)
         return 1
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    print('nodes stopped with SIGINT: ' + ', '.join(f'{k} exit {v}' for k, v in codes.items()))
+    return 0 if all(code == 0 for code in codes.values()) else 1
 
 
 if __name__ == '__main__':
