@@ -102,7 +102,7 @@ def test_compute_fk_by_name_in_any_order(executor, ik):
     (['theta1', 'theta2'], [0.0, 0.0], "'d3' is missing"),
     (['theta1', 'theta2', 'd3'], [0.0, math.nan, 1.0], 'not finite'),
     (['theta1', 'theta2', 'd3'], [0.0, 1.0], 'position has 2 value'),
-    (['theta1', 'theta2', 'd3'], [], 'no positions'),
+    (['theta1', 'theta2', 'd3'], [], 'position is empty'),
     (['theta1', 'theta1', 'theta2', 'd3'], [0.0, 0.0, 0.0, 0.0], 'listed 2 times'),
 ])
 def test_compute_fk_refuses_bad_joint_states(executor, ik, names, positions, reason):

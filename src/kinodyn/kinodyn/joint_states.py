@@ -2,33 +2,46 @@
 import math
 from typing import Optional, Sequence, Tuple
 
+_ARRAYS = ('position', 'velocity', 'effort')
+
 
 class JointStateError(ValueError):
     """The JointState cannot be used; the message says why."""
 
 
-def select_joints(msg, names: Sequence[str], field: str) -> Optional[Tuple[float, ...]]:
-    """The values of ``field`` ('position', 'velocity' or 'effort') for ``names``, in that order.
+def select_joints(msg, names: Sequence[str], required: Sequence[str],
+                  optional: Sequence[str] = ()) -> Tuple[Optional[Tuple[float, ...]], ...]:
+    """The values of ``names`` (in that order) in each field of ``required`` then ``optional``.
 
-    Returns None when the field is empty (JointState allows that); raises JointStateError when
-    the field's length differs from ``msg.name``, a joint is missing or listed twice, or a
-    selected value is not finite. Other joints in the message are ignored.
+    Fields are 'position', 'velocity' or 'effort'. An empty optional field gives None
+    (JointState allows empty arrays). Raises JointStateError when any non-empty array's length
+    differs from ``msg.name``, a required field is empty, a joint is missing or listed twice,
+    or a selected value is not finite. Other joints in the message are ignored.
     """
-    values = getattr(msg, field)
-    if len(values) == 0:
-        return None
-    all_names = list(msg.name)
-    if len(values) != len(all_names):
-        raise JointStateError(
-            f'{field} has {len(values)} value(s) but name has {len(all_names)}')
-    selected = []
+    all_names = msg.name
+    n = len(all_names)
+    for field in _ARRAYS:
+        length = len(getattr(msg, field))
+        if length and length != n:
+            raise JointStateError(f'{field} has {length} value(s) but name has {n}')
+    indices = []
     for name in names:
         count = all_names.count(name)
         if count != 1:
             raise JointStateError(f'joint {name!r} is ' + (
-                'missing' if count == 0 else f'listed {count} times') + f' in {all_names}')
-        value = float(values[all_names.index(name)])
-        if not math.isfinite(value):
-            raise JointStateError(f'{field} of joint {name!r} is not finite ({value})')
-        selected.append(value)
+                'missing' if count == 0 else f'listed {count} times') + f' in {list(all_names)}')
+        indices.append(all_names.index(name))
+    selected = []
+    for field in (*required, *optional):
+        values = getattr(msg, field)
+        if len(values) == 0:
+            if field in required:
+                raise JointStateError(f'{field} is empty')
+            selected.append(None)
+            continue
+        picked = tuple([float(values[i]) for i in indices])
+        for name, value in zip(names, picked):
+            if not math.isfinite(value):
+                raise JointStateError(f'{field} of joint {name!r} is not finite ({value})')
+        selected.append(picked)
     return tuple(selected)

@@ -120,14 +120,7 @@ class PPRDynamicsNode(Node):
             self._use(config)
         names = self._names
         try:
-            position = select_joints(msg, names, 'position')
-            if position is None:
-                raise JointStateError('position is empty')
-            velocity = select_joints(msg, names, 'velocity')
-            n_effort = len(msg.effort)
-            if n_effort and n_effort != len(msg.name):
-                raise JointStateError(
-                    f'effort has {n_effort} value(s) but name has {len(msg.name)}')
+            position, velocity = select_joints(msg, names, ('position',), ('velocity',))
         except JointStateError as exc:
             self.get_logger().warning(f'joint state rejected: {exc}',
                                       throttle_duration_sec=1.0)

@@ -107,9 +107,7 @@ class PPRSimNode(Node):
 
     def _on_joint_efforts(self, msg: JointState) -> None:
         try:
-            effort = select_joints(msg, self._applied.arm.joint_names, 'effort')
-            if effort is None:
-                raise JointStateError('effort is empty')
+            (effort,) = select_joints(msg, self._applied.arm.joint_names, ('effort',))
         except JointStateError as exc:
             self.get_logger().warning(f'effort command rejected: {exc}',
                                       throttle_duration_sec=1.0)

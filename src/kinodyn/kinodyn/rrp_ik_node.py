@@ -80,14 +80,10 @@ class RRPIKNode(Node):
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
         try:
-            joints = select_joints(request.joint_state, arm.joint_names, 'position')
+            (joints,) = select_joints(request.joint_state, arm.joint_names, ('position',))
         except JointStateError as exc:
-            joints, reason = None, str(exc)
-        else:
-            reason = 'joint_state has no positions'
-        if joints is None:
             response.success = False
-            response.message = f'cannot compute FK: {reason}'
+            response.message = f'cannot compute FK: {exc}'
             return response
         x, y, theta = rrp.forward_kinematics(arm, *joints)
         response.success = True
