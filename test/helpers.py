@@ -1,5 +1,8 @@
 """Helpers for tests that talk to nodes through real ROS 2 services and topics."""
+import math
 import time
+
+import numpy as np
 
 import rclpy
 
@@ -34,3 +37,29 @@ def set_parameters(executor, node_name: str, client_node, parameters, timeout: f
         return call(executor, client, request, timeout).results
     finally:
         client_node.destroy_client(client)
+
+
+def stamp_ns(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class Sinusoid:
+    """The test trajectory q_j(t) = A_j sin(w_j t + phi_j) + c_j (d1, d2 [m], theta3 [rad]),
+    with every time derivative in closed form."""
+
+    A = np.array([0.2, 0.15, 1.0])
+    W = np.array([3.0, 4.0, 5.0])
+    PHI = np.array([0.3, -1.1, 2.0])
+    C = np.array([0.5, -0.2, 0.1])
+
+    @classmethod
+    def at(cls, t, order=0):
+        """The order-th time derivative of q at t [s]."""
+        return (cls.A * cls.W**order * np.sin(cls.W * t + cls.PHI + order * math.pi / 2)
+                + (cls.C if order == 0 else 0.0))
+
+    @classmethod
+    def bound(cls, order):
+        """max over t of |d^order q / dt^order|, per joint."""
+        return cls.A * cls.W**order

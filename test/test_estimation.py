@@ -12,26 +12,11 @@ import math
 import numpy as np
 import pytest
 
+from helpers import Sinusoid
 from kinodyn.estimation import Estimate, StreamEstimator, check_max_dt
 
 MS = 1_000_000                       # one millisecond in nanoseconds
 EPOCH = 1_700_000_000 * 10**9        # a wall-clock-like stamp: float seconds would lose ~0.24 µs
-
-# q_j(t) = A_j sin(w_j t + phi_j) + c_j: derivatives in closed form.
-A = np.array([0.2, 0.15, 1.0])
-W = np.array([3.0, 4.0, 5.0])
-PHI = np.array([0.3, -1.1, 2.0])
-C = np.array([0.5, -0.2, 0.1])
-
-
-def traj(t, order=0):
-    """The order-th time derivative of q(t) (t in seconds)."""
-    return A * W**order * np.sin(W * t + PHI + order * math.pi / 2) + (C if order == 0 else 0.0)
-
-
-def bounds(order):
-    """max |d^order q / dt^order| over all t, per joint."""
-    return A * W**order
 
 
 def run(estimator, dt_ns, n, with_velocity=True, t0_ns=EPOCH):
@@ -39,8 +24,8 @@ def run(estimator, dt_ns, n, with_velocity=True, t0_ns=EPOCH):
     times, out = [], []
     for k in range(n):
         t = k * dt_ns * 1e-9
-        q = tuple(traj(t))
-        qd = tuple(traj(t, 1)) if with_velocity else None
+        q = tuple(Sinusoid.at(t))
+        qd = tuple(Sinusoid.at(t, 1)) if with_velocity else None
         out.append(estimator.update(t0_ns + k * dt_ns, q, qd))
         times.append(t)
     return times, out
@@ -52,15 +37,16 @@ def run(estimator, dt_ns, n, with_velocity=True, t0_ns=EPOCH):
 def test_acceleration_from_velocities_is_the_backward_difference(dt_ns):
     h = dt_ns * 1e-9
     times, out = run(StreamEstimator(0.1), dt_ns, 400)
-    assert out[0] == Estimate(tuple(traj(0.0, 1)), (0.0, 0.0, 0.0), False)
-    bound = (h / 2) * bounds(3) + (h * h / 6) * bounds(4) + 1e-9
+    assert out[0] == Estimate(tuple(Sinusoid.at(0.0, 1)), (0.0, 0.0, 0.0), False)
+    bound = (h / 2) * Sinusoid.bound(3) + (h * h / 6) * Sinusoid.bound(4) + 1e-9
     for t, est in zip(times[1:], out[1:]):
         assert est.acceleration_estimated
-        assert est.velocity == pytest.approx(tuple(traj(t, 1)), abs=0)   # given, unchanged
-        error = np.array(est.acceleration) - traj(t, 2)
+        assert est.velocity == pytest.approx(tuple(Sinusoid.at(t, 1)), abs=0)   # given, unchanged
+        error = np.array(est.acceleration) - Sinusoid.at(t, 2)
         assert np.all(np.abs(error) <= bound), (t, error, bound)
         # the leading term is −(h/2) q⃛(t_k): what is left is O(h²)
-        assert np.all(np.abs(error + (h / 2) * traj(t, 3)) <= (h * h / 6) * bounds(4) + 1e-9)
+        assert np.all(np.abs(error + (h / 2) * Sinusoid.at(t, 3))
+                      <= (h * h / 6) * Sinusoid.bound(4) + 1e-9)
 
 
 @pytest.mark.parametrize('dt_ns', [MS, 5 * MS])
@@ -70,20 +56,22 @@ def test_velocity_and_acceleration_from_positions(dt_ns):
     # first sample: nothing known; second: velocity known, acceleration not yet
     assert out[0] == Estimate((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False)
     assert out[1].acceleration == (0.0, 0.0, 0.0) and not out[1].acceleration_estimated
-    v_bound = (h / 2) * bounds(2) + (h * h / 6) * bounds(3) + 1e-9
-    a_bound = h * bounds(3) + (7 / 12) * h * h * bounds(4) + 1e-6
+    v_bound = (h / 2) * Sinusoid.bound(2) + (h * h / 6) * Sinusoid.bound(3) + 1e-9
+    a_bound = h * Sinusoid.bound(3) + (7 / 12) * h * h * Sinusoid.bound(4) + 1e-6
     for k, (t, est) in enumerate(zip(times, out)):
         if k == 0:
             continue
-        v_error = np.array(est.velocity) - traj(t, 1)
+        v_error = np.array(est.velocity) - Sinusoid.at(t, 1)
         assert np.all(np.abs(v_error) <= v_bound), (t, v_error)
-        assert np.all(np.abs(v_error + (h / 2) * traj(t, 2)) <= (h * h / 6) * bounds(3) + 1e-9)
+        assert np.all(np.abs(v_error + (h / 2) * Sinusoid.at(t, 2))
+                      <= (h * h / 6) * Sinusoid.bound(3) + 1e-9)
         if k == 1:
             continue
         assert est.acceleration_estimated
-        a_error = np.array(est.acceleration) - traj(t, 2)
+        a_error = np.array(est.acceleration) - Sinusoid.at(t, 2)
         assert np.all(np.abs(a_error) <= a_bound), (t, a_error)
-        assert np.all(np.abs(a_error + h * traj(t, 3)) <= (7 / 12) * h * h * bounds(4) + 1e-6)
+        assert np.all(np.abs(a_error + h * Sinusoid.at(t, 3))
+                      <= (7 / 12) * h * h * Sinusoid.bound(4) + 1e-6)
 
 
 def test_quadratic_positions_give_the_exact_acceleration_at_epoch_stamps():

@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from helpers import call, set_parameters, spin_until
+from helpers import Sinusoid, call, set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import QOS, PPRDynamicsNode
@@ -38,24 +38,6 @@ MS = 1_000_000
 T0 = 1000 * 10**9                                  # the trajectory clock starts at 1000 s
 DEFAULT = ppr.PPRParams(2.0, 1.5, 0.5, 0.4, 9.81)  # the node's declared defaults
 ZERO3 = (0.0, 0.0, 0.0)
-
-# q_j(t) = A_j sin(w_j t + phi_j) + c_j (d1, d2 [m], theta3 [rad])
-A = np.array([0.2, 0.15, 1.0])
-W = np.array([3.0, 4.0, 5.0])
-PHI = np.array([0.3, -1.1, 2.0])
-C = np.array([0.5, -0.2, 0.1])
-
-
-def traj(t, order=0):
-    return A * W**order * np.sin(W * t + PHI + order * math.pi / 2) + (C if order == 0 else 0.0)
-
-
-def max_deriv(order):
-    return A * W**order
-
-
-def stamp_ns(stamp) -> int:
-    return stamp.sec * 10**9 + stamp.nanosec
 
 
 def joint_state(t_ns, q, qd=None, names=NAMES, frame_id='', effort=()):
@@ -171,7 +153,7 @@ def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
     states, msgs = [], []
     for k in range(n):
         t = k * h
-        q, qd, qdd = traj(t), traj(t, 1), traj(t, 2)
+        q, qd, qdd = Sinusoid.at(t), Sinusoid.at(t, 1), Sinusoid.at(t, 2)
         states.append((T0 + k * MS, tuple(q), tuple(qd), tuple(qdd)))
         order = NAMES + ['gripper', 'wrist']
         shuffle.shuffle(order)
@@ -185,7 +167,7 @@ def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
     assert [stamp_ns(m.header.stamp) for m in efforts] == [s[0] for s in states]
     assert [stamp_ns(m.header.stamp) for m in terms] == [s[0] for s in states]
 
-    a_bound = (h / 2) * max_deriv(3) + (h * h / 6) * max_deriv(4)
+    a_bound = (h / 2) * Sinusoid.bound(3) + (h * h / 6) * Sinusoid.bound(4)
     worst = 0.0
     for k, ((_, q, qd, qdd), eff, term) in enumerate(zip(states, efforts, terms)):
         assert list(eff.name) == NAMES and list(term.joint_names) == NAMES
@@ -212,15 +194,16 @@ def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
 def test_trajectory_without_velocities_differences_positions(rig):
     """Velocities omitted: q̇ from positions, q̈ from two previous samples (bound B)."""
     n, h = 300, 1e-3
-    states = [(T0 + k * MS, tuple(traj(k * h)), tuple(traj(k * h, 1)), tuple(traj(k * h, 2)))
+    states = [(T0 + k * MS, tuple(Sinusoid.at(k * h)), tuple(Sinusoid.at(k * h, 1)),
+               tuple(Sinusoid.at(k * h, 2)))
               for k in range(n)]
     efforts, terms = rig.send([joint_state(t, q) for t, q, _, _ in states])
     rig.settle()
     assert len(rig.efforts) == n and len(rig.terms) == n
     assert [stamp_ns(m.header.stamp) for m in efforts] == [s[0] for s in states]
 
-    v_bound = (h / 2) * max_deriv(2) + (h * h / 6) * max_deriv(3) + 1e-9
-    a_bound = h * max_deriv(3) + (7 / 12) * h * h * max_deriv(4) + 1e-6
+    v_bound = (h / 2) * Sinusoid.bound(2) + (h * h / 6) * Sinusoid.bound(3) + 1e-9
+    a_bound = h * Sinusoid.bound(3) + (7 / 12) * h * h * Sinusoid.bound(4) + 1e-6
     mc_a3 = DEFAULT.mass_c * DEFAULT.a3
     for k, ((_, q, qd, qdd), eff, term) in enumerate(zip(states, efforts, terms)):
         v = np.array(eff.velocity)

@@ -10,7 +10,7 @@ from kinodyn_interfaces.srv import ComputeDynamics
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from helpers import call, spin_until
+from helpers import call, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.ppr_dynamics_node import PARAMETERS, QOS
 from kinodyn.ppr_sim_node import PARAMETERS as SIM_PARAMETERS
@@ -25,10 +25,6 @@ def yaml_parameters(node='ppr_dynamics', path=CONFIG):
     document = yaml.safe_load(Path(path).read_text())
     return {**document['/**']['ros__parameters'],
             **document[f'/**/{node}']['ros__parameters']}
-
-
-def stamp_ns(stamp) -> int:
-    return stamp.sec * 10**9 + stamp.nanosec
 
 
 def joint_state(t_ns, q, qd):

@@ -8,7 +8,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from helpers import set_parameters, spin_until
+from helpers import set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
@@ -36,10 +36,6 @@ def rig(executor, ros_context):
 
 def stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def y_com_bc(q):
@@ -117,16 +113,16 @@ def test_closed_loop_recovers_the_applied_effort(executor, ros_context, rig):
     applied = (3.0, 25.0, 0.8)
     commands.publish(Float64MultiArray(data=list(applied)))
     assert spin_until(executor, lambda: len(efforts) >= 300, timeout=30.0)
-    by_stamp = {stamp_ns(m): m for m in states}
+    by_stamp = {stamp_ns(m.header.stamp): m for m in states}
     dt, dt_ns = 1 / 500.0, 2_000_000
     checked = 0
     for msg in efforts[5:]:
-        state = by_stamp[stamp_ns(msg)]
+        state = by_stamp[stamp_ns(msg.header.stamp)]
         if list(state.effort) != pytest.approx(applied):
             continue
         assert list(msg.position) == list(state.position)
         # bound from the data: third derivative by differences of accelerations
-        t = stamp_ns(msg)
+        t = stamp_ns(msg.header.stamp)
         around = [by_stamp.get(t + k * dt_ns) for k in (-3, -2, -1, 0)]
         if any(m is None for m in around):
             continue

@@ -19,7 +19,8 @@ def same_angle(a, b, tol=1e-9):
 def spec_fk(a1, theta1, theta2, d3):
     """Forward kinematics written straight from the spec, independent of the module."""
     phi = theta1 + theta2 - PI / 2
-    return a1 * math.cos(theta1) + d3 * math.cos(phi), a1 * math.sin(theta1) + d3 * math.sin(phi), phi
+    return (a1 * math.cos(theta1) + d3 * math.cos(phi),
+            a1 * math.sin(theta1) + d3 * math.sin(phi), phi)
 
 
 def spec_discriminant(a1, px, py, phi):

@@ -8,7 +8,8 @@ Topics (relative names):
                                                           command controller)
   joint_effort_commands  sensor_msgs/JointState          in: effort by joint name
 
-The latest valid command holds until the next (``initial_effort``, zero by default, at start). A command of the wrong length
+The latest valid command holds until the next (at start, ``initial_effort``: zero by
+default). A command of the wrong length
 or with a non-finite value is rejected with a throttled warning; the simulation keeps running.
 The integration (RK4 with a fixed ``time_step``) lives in :mod:`kinodyn.simulation`.
 """

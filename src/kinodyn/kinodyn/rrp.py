@@ -149,7 +149,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     """
     if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(phi)):
         return _new(IKResult, (_INVALID_INPUT, (), math.nan, False,
-                       f'pose must be finite, got x={px}, y={py}, theta={phi}'))
+                               f'pose must be finite, got x={px}, y={py}, theta={phi}'))
     a1 = arm.a1
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
@@ -158,8 +158,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     tolerance = arm.singularity_tolerance * a1 * a1
     if D < -tolerance:
         return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False,
-                       f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
-                       f'farther than a1 = {a1:.6g} m'))
+                               f'unreachable: the tool axis passes {abs(h):.6g} m from the '
+                               f'base, farther than a1 = {a1:.6g} m'))
     singular = D <= tolerance
     if singular:
         candidates = (p_dot_u,)                # double root: the branches meet
@@ -190,7 +190,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
 
     if not solutions:
         return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, singular,
-                       'out of limits: ' + '; '.join(violations)))
+                               'out of limits: ' + '; '.join(violations)))
     if violations:
         message = '1 branch; dropped ' + '; '.join(violations)
     elif singular:
@@ -205,12 +205,14 @@ def _describe_violation(arm: RRPArm, label: str, branch, angles_within) -> str:
     broken = []
     for joint in (0, 1):
         if angles_within[joint] is None:
-            name, (lower, upper) = arm.joint_names[joint], (arm.theta1_limits, arm.theta2_limits)[joint]
+            name = arm.joint_names[joint]
+            lower, upper = (arm.theta1_limits, arm.theta2_limits)[joint]
             broken.append(f'{name} = {wrap_to_pi(branch[joint]):.6g} rad has no 2*pi-equivalent '
                           f'within [{lower:.6g}, {upper:.6g}] rad')
     d3, (lower, upper) = branch[2], arm.d3_limits
     if not lower <= d3 <= upper:
-        side = f'below the lower limit {lower:.6g}' if d3 < lower else f'above the upper limit {upper:.6g}'
+        side = (f'below the lower limit {lower:.6g}' if d3 < lower
+                else f'above the upper limit {upper:.6g}')
         broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is {side} m')
     return f'{label} branch: ' + ', '.join(broken)
 

@@ -92,7 +92,8 @@ class PPRSimulator:
         self.q = tuple(float(v) for v in self.q)
         self.qd = tuple(float(v) for v in self.qd)
         if len(self.q) != 3 or len(self.qd) != 3 or not all(map(math.isfinite, self.q + self.qd)):
-            raise ValueError(f'initial q and qd must be 3 finite values each, got {self.q}, {self.qd}')
+            raise ValueError(
+                f'initial q and qd must be 3 finite values each, got {self.q}, {self.qd}')
         self.time_step = check_time_step(self.time_step)
         self.position_limits = check_position_limits(self.position_limits)
         self.q, self.qd = apply_hard_stops(self.q, self.qd, self.position_limits)
