@@ -87,22 +87,31 @@ class IKResult(NamedTuple):
         d3 = P.u + sqrt(D) branch first.
     discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input.
     singular: the two branches coincide (workspace boundary).
+    detail: the facts behind ``message`` (which is formatted only when read: formatting
+        numbers costs more than solving).
     """
 
     status: IKStatus
     solutions: Tuple[Tuple[float, float, float], ...]
     discriminant: float
     singular: bool
-    message: str
+    detail: tuple
+
+    @property
+    def message(self) -> str:
+        """Human-readable outcome: the branch count, or why there is no (or one fewer) branch."""
+        return _describe(self)
 
 
 # Hot-path shortcuts (this is called once per service request and 10^6 times in benchmarks):
-# a NamedTuple's generated __new__ and an Enum attribute lookup each cost more than the
-# arithmetic of a whole branch on CPython 3.11.
+# a NamedTuple's generated __new__, an Enum attribute and a module attribute lookup each cost
+# a sizeable part of a branch's arithmetic on CPython 3.11.
 _new = tuple.__new__        # IKResult built as _new(IKResult, (fields...)), skipping __new__
 _SOLVED, _UNREACHABLE = IKStatus.SOLVED, IKStatus.UNREACHABLE
 _OUT_OF_LIMITS, _INVALID_INPUT = IKStatus.OUT_OF_LIMITS, IKStatus.INVALID_INPUT
+_NO_DETAIL = ()
 PI = math.pi
+_atan2, _sqrt, _cos, _sin, _isfinite = math.atan2, math.sqrt, math.cos, math.sin, math.isfinite
 
 
 def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
@@ -147,24 +156,21 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
 
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
     """
-    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(phi)):
-        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False,
-                               f'pose must be finite, got x={px}, y={py}, theta={phi}'))
+    if not (_isfinite(px) and _isfinite(py) and _isfinite(phi)):
+        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
     a1 = arm.a1
-    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
+    cos_phi, sin_phi = _cos(phi), _sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
     h = px * sin_phi - py * cos_phi            # signed distance from the base to the tool-axis line
     D = a1 * a1 - h * h                        # = Delta / 4
     tolerance = arm.singularity_tolerance * a1 * a1
     if D < -tolerance:
-        return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False,
-                               f'unreachable: the tool axis passes {abs(h):.6g} m from the '
-                               f'base, farther than a1 = {a1:.6g} m'))
+        return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False, (h, a1)))
     singular = D <= tolerance
     if singular:
         candidates = (p_dot_u,)                # double root: the branches meet
     else:
-        root = math.sqrt(D)
+        root = _sqrt(D)
         candidates = (p_dot_u + root, p_dot_u - root)
 
     theta1_lower, theta1_upper = arm.theta1_limits
@@ -174,7 +180,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     violations = []
     for d3 in candidates:
         # theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1); a1 > 0 cancels in atan2.
-        theta1 = math.atan2(py - d3 * sin_phi, px - d3 * cos_phi)
+        theta1 = _atan2(py - d3 * sin_phi, px - d3 * cos_phi)
         theta2 = HALF_PI - (theta1 - phi)
         # angle_within's first test inlined: a call costs more than the rest of the loop here.
         theta1_in = (theta1 if theta1_lower <= theta1 <= theta1_upper and -PI <= theta1 <= PI
@@ -184,27 +190,43 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
         if theta1_in is not None and theta2_in is not None and d3_lower <= d3 <= d3_upper:
             solutions.append((theta1_in, theta2_in, d3))
         else:
-            label = 'boundary' if singular else '+' if d3 is candidates[0] else '-'
-            violations.append(_describe_violation(arm, label, (theta1, theta2, d3),
-                                                  (theta1_in, theta2_in)))
+            violations.append((len(solutions) + len(violations), theta1, theta2, d3,
+                               theta1_in is not None, theta2_in is not None))
+    status = _SOLVED if solutions else _OUT_OF_LIMITS
+    detail = (arm, tuple(violations)) if violations else _NO_DETAIL
+    return _new(IKResult, (status, tuple(solutions), 4.0 * D, singular, detail))
 
-    if not solutions:
-        return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, singular,
-                               'out of limits: ' + '; '.join(violations)))
+
+def _describe(result: IKResult) -> str:
+    """IKResult.message: the facts in ``result.detail`` as a sentence."""
+    status, detail = result.status, result.detail
+    if status == IKStatus.INVALID_INPUT:
+        px, py, phi = detail
+        return f'pose must be finite, got x={px}, y={py}, theta={phi}'
+    if status == IKStatus.UNREACHABLE:
+        h, a1 = detail
+        return (f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
+                f'farther than a1 = {a1:.6g} m')
+    violations = ()
+    if detail:
+        arm, broken = detail
+        labels = ('boundary',) if result.singular else ('+', '-')
+        violations = [_describe_violation(arm, labels[index], (theta1, theta2, d3), (ok1, ok2))
+                      for index, theta1, theta2, d3, ok1, ok2 in broken]
+    if status == IKStatus.OUT_OF_LIMITS:
+        return 'out of limits: ' + '; '.join(violations)
     if violations:
-        message = '1 branch; dropped ' + '; '.join(violations)
-    elif singular:
-        message = '1 branch (workspace boundary: the branches coincide)'
-    else:
-        message = '2 branches'
-    return _new(IKResult, (_SOLVED, tuple(solutions), 4.0 * D, singular, message))
+        return '1 branch; dropped ' + '; '.join(violations)
+    if result.singular:
+        return '1 branch (workspace boundary: the branches coincide)'
+    return f'{len(result.solutions)} branches'
 
 
 def _describe_violation(arm: RRPArm, label: str, branch, angles_within) -> str:
     """Which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
     broken = []
     for joint in (0, 1):
-        if angles_within[joint] is None:
+        if not angles_within[joint]:
             name = arm.joint_names[joint]
             lower, upper = (arm.theta1_limits, arm.theta2_limits)[joint]
             broken.append(f'{name} = {wrap_to_pi(branch[joint]):.6g} rad has no 2*pi-equivalent '
