@@ -16,12 +16,13 @@ TEST_TIMEOUT ?= 900
 # Leftover node processes of this workspace (a killed run cannot clean up after itself).
 KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinody[n]/' || true
 
-.PHONY: help venv build test demo run bench clean
+.PHONY: help venv build test demo run run-sim bench clean distclean
 
 help:
 	@echo 'make demo   set up, build, and run the sample IK queries and dynamics trajectory'
 	@echo 'make test   set up, build, and run the whole test suite'
-	@echo 'make run    start the nodes on config/*.yaml in the foreground (Ctrl-C stops)'
+	@echo 'make run    start rrp_ik and ppr_dynamics on config/*.yaml in the foreground (Ctrl-C stops)'
+	@echo 'make run-sim  the same plus the PPR simulator ppr_sim feeding ppr_dynamics'
 	@echo 'make bench  run the benchmarks in bench/ (see BENCHMARKS.md)'
 	@echo 'make clean  remove build/, install/, log/ (make distclean also removes .venv/)'
 
@@ -48,6 +49,9 @@ demo: $(BUILD_STAMP)
 
 run: $(BUILD_STAMP)
 	$(IN_ENV) tools/run_nodes.sh
+
+run-sim: $(BUILD_STAMP)
+	$(IN_ENV) tools/run_nodes.sh --sim
 
 clean:
 	rm -rf build install log

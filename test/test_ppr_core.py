@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kinodyn import ppr
+from kinodyn import ppr, rrp, simulation
 
 N_STATES = 3000
 
@@ -54,16 +54,20 @@ def spec_det_m(p, th3):
 # Module hygiene
 # ------------------------------------------------------------------------------------------
 
-def test_core_imports_no_ros():
-    """ppr.py may import only math, dataclasses, typing and numpy."""
-    tree = ast.parse(Path(ppr.__file__).read_text())
+@pytest.mark.parametrize('core', [ppr, rrp, simulation])
+def test_cores_import_no_ros(core):
+    """The math cores import only the standard library's math helpers, numpy and each other."""
+    tree = ast.parse(Path(core.__file__).read_text())
     modules = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             modules.update(alias.name.split('.')[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             modules.add(node.module.split('.')[0])
-    assert modules <= {'math', 'dataclasses', 'typing', 'numpy'}, modules
+    allowed = {'math', 'dataclasses', 'enum', 'functools', 'typing', 'numpy', 'kinodyn'}
+    assert modules <= allowed, modules
+    if 'kinodyn' in modules:      # only other cores
+        assert 'from kinodyn import ppr' in Path(core.__file__).read_text()
 
 
 # ------------------------------------------------------------------------------------------
