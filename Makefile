@@ -40,11 +40,11 @@ $(BUILD_STAMP): $(DEPS_STAMP) $(SOURCES)
 	touch $@
 
 test: $(BUILD_STAMP)
-	rc=0; $(IN_ENV) timeout -s KILL $(TEST_TIMEOUT) python -m pytest || rc=$$?; \
+	@rc=0; $(IN_ENV) timeout -s KILL $(TEST_TIMEOUT) python -m pytest || rc=$$?; \
 	$(KILL_LEFTOVERS); exit $$rc
 
 demo: $(BUILD_STAMP)
-	rc=0; $(IN_ENV) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml || rc=$$?; \
+	@rc=0; $(IN_ENV) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml || rc=$$?; \
 	$(KILL_LEFTOVERS); exit $$rc
 
 run: $(BUILD_STAMP)

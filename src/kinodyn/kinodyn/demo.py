@@ -7,29 +7,29 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
 
 import rclpy
-from geometry_msgs.msg import Pose2D
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, SolveIK
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kinodyn import ppr
+from kinodyn import plot, ppr, simulation
+from kinodyn.cli import (DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE, fetch_ik_arm, format_ik_answer, solve_ik,
+                         status_name)
 from kinodyn.ppr_parameters import QOS
 from kinodyn.processes import NodeProcess, config_file
 from kinodyn.ros_client import NoAnswer, call_service, get_parameters
 
-STATUS_NAMES = {SolveIK.Response.SOLVED: 'SOLVED', SolveIK.Response.UNREACHABLE: 'UNREACHABLE',
-                SolveIK.Response.OUT_OF_LIMITS: 'OUT_OF_LIMITS',
-                SolveIK.Response.INVALID_INPUT: 'INVALID_INPUT'}
 
-
-def ik_demo(node: Node) -> None:
-    a1, d3_limits, names = get_parameters(node, 'rrp_ik', ['a1', 'd3_limits', 'joint_names'])
-    print(f'RRP inverse kinematics: service solve_ik of node rrp_ik '
-          f'(a1 = {a1:g} m, {names[2]} limits [{d3_limits[0]:g}, {d3_limits[1]:g}] m)\n')
+def ik_demo(node: Node, plot_dir: Path) -> None:
+    """The sample poses through solve_ik, printed; the two-branch pose drawn into plot_dir."""
+    arm = fetch_ik_arm(node, 'rrp_ik', timeout=5.0)
+    a1 = arm.a1
+    print(f'RRP inverse kinematics: service solve_ik of node rrp_ik (a1 = {a1:g} m, '
+          f'{arm.joint_names[2]} limits [{arm.d3_limits[0]:g}, {arm.d3_limits[1]:g}] m)\n')
     # Sample poses in units of a1: phi = 0 makes h = -Py, so Py sets the case.
     samples = [
         ('two branches', (1.1 * a1, 0.6 * a1, 0.0)),
@@ -39,22 +39,21 @@ def ik_demo(node: Node) -> None:
         ('invalid input', (math.nan, 0.0, 0.0)),
     ]
     client = node.create_client(SolveIK, 'solve_ik')
-    for title, (x, y, theta) in samples:
+    answers = []
+    for title, pose in samples:
         started = time.perf_counter()
-        answer = call_service(node, client, SolveIK.Request(pose=Pose2D(x=x, y=y, theta=theta)))
+        answer = solve_ik(node, pose, 5.0, client)
         elapsed_ms = (time.perf_counter() - started) * 1e3
-        print(f'  {title}')
-        print(f'    pose x = {x:.4g} m, y = {y:.4g} m, phi = {theta:.4g} rad   '
-              f'({elapsed_ms:.1f} ms round trip)')
-        print(f'    -> {STATUS_NAMES[answer.status]}: {answer.message}   '
-              f'(discriminant {answer.discriminant:.4g} m^2'
-              + (', singular' if answer.singular else '') + ')')
-        for i, solution in enumerate(answer.solutions, 1):
-            values = ', '.join(f'{n} = {p:+.6f} {"m" if j == 2 else "rad"}'
-                               for j, (n, p) in enumerate(zip(solution.name, solution.position)))
-            print(f'       branch {i}: {values}')
-        print()
+        print(f'== {title} ({elapsed_ms:.1f} ms round trip)')
+        print(format_ik_answer(pose, answer) + '\n')
+        answers.append((title, pose, answer))
     node.destroy_client(client)
+    _, pose, answer = answers[0]
+    data = plot.ik_plot_data(arm, pose, [tuple(s.position) for s in answer.solutions],
+                             f'{status_name(answer.status)}: {answer.message}')
+    path = plot_dir / 'ik.png'
+    plot.draw_ik(data, path, *IK_PLOT_SIZE)
+    print(f'wrote {path}: the arm in both branches for pose {pose}\n')
 
 
 def holding_effort(node: Node, q0) -> list:
@@ -68,7 +67,7 @@ def holding_effort(node: Node, q0) -> list:
     return [float(v) for v in answer.terms.gravity_effort]
 
 
-def dynamics_demo(node: Node, duration: float = 1.0) -> None:
+def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
     """Drive the simulated arm with a PD + gravity-compensation controller, print a few rows.
 
     ppr_sim integrates the motion; ppr_dynamics sees only its joint_states and recovers the
@@ -80,26 +79,17 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> None:
     print(f'PPR dynamics: ppr_sim publishes joint_states, ppr_dynamics turns them into efforts '
           f'(mA = {params.mass_a:g}, mB = {params.mass_b:g}, mC = {params.mass_c:g} kg, '
           f'a3 = {params.a3:g} m, g = {params.gravity:g} m/s^2)\n')
-    kp, kd = (200.0, 200.0, 20.0), (40.0, 40.0, 2.0)
+    law = simulation.tracking_effort(params)     # G(q) + PD tracking of a smooth reference
     commands = node.create_publisher(Float64MultiArray, 'effort_commands', QOS)
-    applied, recovered = {}, []
-
-    start = []
+    applied, recovered, start = {}, [], []
 
     def control(msg: JointState) -> None:
         # the sim lists the joints in its configured order: d1, d2, theta3
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        q, qd = tuple(msg.position), tuple(msg.velocity)
         applied[t] = tuple(msg.effort)
         start or start.append(t)
-        s = t - start[0]          # a smooth reference that starts at rest, at q = 0
-        reference = (0.1 * math.sin(2 * math.pi * s) * math.sin(math.pi * s),
-                     0.05 * (1 - math.cos(2 * math.pi * s)),
-                     0.8 * (1 - math.cos(math.pi * s)))
-        gravity = ppr.gravity_effort(params, q)
-        tau = [g + p * (r - x) - d * v
-               for g, p, r, x, d, v in zip(gravity, kp, reference, q, kd, qd)]
-        commands.publish(Float64MultiArray(data=tau))
+        tau = law(t - start[0], tuple(msg.position), tuple(msg.velocity))
+        commands.publish(Float64MultiArray(data=list(tau)))
 
     states = node.create_subscription(JointState, 'joint_states', control, QOS)
     terms = node.create_subscription(DynamicsTerms, 'dynamics_terms', recovered.append, QOS)
@@ -140,6 +130,7 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> None:
               f' {msg.lagrangian:+8.4f}')
     print(f'\n{len(recovered)} dynamics_terms received for {len(applied)} joint_states '
           f'({shown} rows shown, one every 0.1 s)\n')
+    return params
 
 
 def main(args=None) -> int:
@@ -147,15 +138,19 @@ def main(args=None) -> int:
     parser.add_argument('--ik-config', default=config_file('rrp_ik.yaml'),
                         help='parameter file of rrp_ik_node (default: the installed one)')
     parser.add_argument('--dynamics-config', default=config_file('ppr_dynamics.yaml'),
-                        help='parameter file of ppr_dynamics_node (default: the installed one)')
+                        help='parameter file of ppr_dynamics_node and ppr_sim_node '
+                             '(default: the installed one)')
+    parser.add_argument('--plot-dir', default='demo', type=Path,
+                        help='where the two plots are written (default: demo/)')
     options = parser.parse_args(args)
 
+    options.plot_dir.mkdir(parents=True, exist_ok=True)
     rclpy.init()
     node = rclpy.create_node('kinodyn_demo')
     codes = {}
     try:
         with NodeProcess(['rrp_ik_node'], params_file=options.ik_config) as ik_node:
-            ik_demo(node)
+            ik_demo(node, options.plot_dir)
             codes['rrp_ik_node'] = ik_node.stop()
         with NodeProcess(['ppr_dynamics_node'], params_file=options.dynamics_config) as dyn:
             # the simulated arm starts at rest at q = 0, held there by G(0) until commanded
@@ -163,7 +158,7 @@ def main(args=None) -> int:
             with NodeProcess(['ppr_sim_node'], params_file=options.dynamics_config, ros_args=[
                     '-p', 'initial_position:=[0.0, 0.0, 0.0]',
                     '-p', f'initial_effort:=[{hold[0]!r}, {hold[1]!r}, {hold[2]!r}]']) as sim_node:
-                dynamics_demo(node)
+                params = dynamics_demo(node)
                 codes['ppr_sim_node'] = sim_node.stop()
             codes['ppr_dynamics_node'] = dyn.stop()
     except NoAnswer as exc:
@@ -173,6 +168,9 @@ def main(args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     print('nodes stopped with SIGINT: ' + ', '.join(f'{k} exit {v}' for k, v in codes.items()))
+    path = options.plot_dir / 'dynamics.png'
+    plot.draw_dynamics(plot.dynamics_plot_data(params), path, *DYNAMICS_PLOT_SIZE)
+    print(f'wrote {path}: q, tau and K, P, L of 2.5 s of the same motion law, simulated')
     return 0 if all(code == 0 for code in codes.values()) else 1
 
 

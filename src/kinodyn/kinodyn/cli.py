@@ -1,0 +1,636 @@
+"""``kinodyn``: call the running kinodyn nodes from a terminal, and draw what the numbers mean.
+
+Subcommands (service and topic names are relative, so ``--ros-args -r __ns:=/arm1`` talks to
+the nodes in namespace /arm1):
+
+  kinodyn ik X Y PHI [--json]          SolveIK on solve_ik: every branch (theta1, theta2, d3)
+  kinodyn fk T1 T2 D3 [--names A B C]  ComputeFK on compute_fk: the tool pose of a joint state
+  kinodyn dynamics D1 D2 TH3 [--velocity V V V] [--acceleration A A A] [--json]
+                                       ComputeDynamics on compute_dynamics: effort, M, C qd^2,
+                                       G, K, P, L
+  kinodyn efforts [--count N] [--json] the joint_efforts topic, printed live until Ctrl-C
+  kinodyn plot ik X Y PHI -o FILE.png  the RRP arm in each branch solve_ik returns
+  kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
+
+Common options: ``--timeout S`` (default 5 s): how long to wait for a service to appear, and
+then for its answer (for ``efforts``: for a publisher of joint_efforts to appear). Anything
+after ``--ros-args`` goes to ROS (remapping, namespace, ...).
+
+Exit codes:
+  0    the call succeeded: ik status SOLVED, fk / dynamics success true, efforts got
+       --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED)
+  1    the node answered, but the call did not succeed: ik UNREACHABLE, OUT_OF_LIMITS or
+       INVALID_INPUT; fk / dynamics success false (missing joint name, non-finite value)
+  2    usage error: bad arguments or options (argparse), or invalid parameters for
+       plot dynamics
+  3    no node answered within --timeout
+  4    the plot could not be written (matplotlib missing, file not writable)
+  130  interrupted by Ctrl-C while waiting for an answer (efforts: Ctrl-C is the normal end, 0)
+"""
+import argparse
+import json
+import math
+import os
+import re
+import sys
+import textwrap
+from pathlib import Path
+from typing import List, Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
+
+from kinodyn.ros_client import NoAnswer, call_service, get_parameters
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_NO_ANSWER = 3
+EXIT_NOT_WRITTEN = 4
+EXIT_INTERRUPTED = 130
+
+DEFAULT_TIMEOUT = 5.0
+IK_NODE = 'rrp_ik'
+DYNAMICS_NODE = 'ppr_dynamics'
+IK_UNITS = ('rad', 'rad', 'm')           # theta1, theta2, d3
+EFFORT_UNITS = ('N', 'N', 'N.m')         # F1, F2, tau3
+IK_PLOT_SIZE = (1000, 900)
+DYNAMICS_PLOT_SIZE = (1200, 900)
+PPR_PARAMETER_NAMES = ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity')
+
+# Status values of kinodyn_interfaces/srv/SolveIK (the same numbers as kinodyn.rrp.IKStatus).
+STATUS_NAMES = {0: 'SOLVED', 1: 'UNREACHABLE', 2: 'OUT_OF_LIMITS', 3: 'INVALID_INPUT'}
+
+
+class UsageError(Exception):
+    """Bad input found after argument parsing (exit code 2)."""
+
+
+class CallFailed(Exception):
+    """A node answered, but with something that cannot be used (exit code 1)."""
+
+
+class NotWritten(Exception):
+    """The plot could not be written (exit code 4)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Formatting (shared with the demo: ``format_ik_answer`` prints a SolveIK answer)
+# --------------------------------------------------------------------------------------------
+
+def status_name(status: int) -> str:
+    return STATUS_NAMES.get(int(status), f'status {int(status)}')
+
+
+def _json_number(value: float):
+    """A float for JSON; None (null) when not finite (NaN is not valid JSON)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _numbers(values) -> List:
+    return [_json_number(v) for v in values]
+
+
+def format_ik_answer(pose: Sequence[float], answer) -> str:
+    """A SolveIK answer as text: status, message, discriminant, singular, a table of branches."""
+    x, y, phi = pose
+    lines = [f'solve_ik  x = {x:.9g} m, y = {y:.9g} m, phi = {phi:.9g} rad',
+             f'status         {status_name(answer.status)} (success: '
+             f'{str(bool(answer.success)).lower()})',
+             f'message        {answer.message}',
+             f'discriminant   {answer.discriminant:.9g} m^2',
+             f'singular       {str(bool(answer.singular)).lower()}']
+    if not answer.solutions:
+        lines.append('branches       none')
+        return '\n'.join(lines)
+    names = list(answer.solutions[0].name) or ['theta1', 'theta2', 'd3']
+    headers = ['branch'] + [f'{n} [{u}]' for n, u in zip(names, IK_UNITS)]
+    widths = [max(len(h), 14) for h in headers]
+    widths[0] = len(headers[0])
+    lines.append('  '.join(h.rjust(w) for h, w in zip(headers, widths)))
+    for i, branch in enumerate(answer.solutions, 1):
+        cells = [str(i)] + [f'{v:+.9f}' for v in branch.position]
+        lines.append('  '.join(c.rjust(w) for c, w in zip(cells, widths)))
+    return '\n'.join(lines)
+
+
+def ik_answer_dict(pose: Sequence[float], answer) -> dict:
+    return {
+        'pose': dict(zip(('x', 'y', 'theta'), _numbers(pose))),
+        'status': int(answer.status),
+        'status_name': status_name(answer.status),
+        'success': bool(answer.success),
+        'message': answer.message,
+        'discriminant': _json_number(answer.discriminant),
+        'singular': bool(answer.singular),
+        'solutions': [{'name': list(s.name), 'position': _numbers(s.position)}
+                      for s in answer.solutions],
+    }
+
+
+def _vector(values, units=EFFORT_UNITS, names=None) -> str:
+    names = names or [''] * len(values)
+    return ', '.join(f'{(n + " = ") if n else ""}{v:+.9g} {u}'
+                     for n, v, u in zip(names, values, units))
+
+
+def dynamics_answer_dict(request, answer) -> dict:
+    """A ComputeDynamics answer for JSON; the computed terms are null when it failed."""
+    t = answer.terms
+    m = list(t.mass_matrix)
+    state = {'position': _numbers(request.position), 'velocity': _numbers(request.velocity),
+             'acceleration': _numbers(request.acceleration)}
+    if not answer.success:
+        return {'success': False, 'message': answer.message, 'joint_names': list(t.joint_names),
+                **state, **{key: None for key in (
+                    'effort', 'mass_matrix', 'velocity_effort', 'gravity_effort',
+                    'kinetic_energy', 'potential_energy', 'lagrangian')}}
+    return {
+        'success': True,
+        'message': answer.message,
+        'joint_names': list(t.joint_names),
+        **state,
+        'effort': _numbers(t.effort),
+        'mass_matrix': [_numbers(m[0:3]), _numbers(m[3:6]), _numbers(m[6:9])],
+        'velocity_effort': _numbers(t.velocity_effort),
+        'gravity_effort': _numbers(t.gravity_effort),
+        'kinetic_energy': _json_number(t.kinetic_energy),
+        'potential_energy': _json_number(t.potential_energy),
+        'lagrangian': _json_number(t.lagrangian),
+    }
+
+
+def format_dynamics_answer(request, answer) -> str:
+    t = answer.terms
+    names = list(t.joint_names) or ['d1', 'd2', 'theta3']
+    lines = [f'compute_dynamics  joints {", ".join(names)}',
+             f'  q      {_vector(request.position, ("m", "m", "rad"))}',
+             f'  qd     {_vector(request.velocity, ("m/s", "m/s", "rad/s"))}',
+             f'  qdd    {_vector(request.acceleration, ("m/s^2", "m/s^2", "rad/s^2"))}',
+             f'success  {str(bool(answer.success)).lower()}: {answer.message}']
+    if not answer.success:
+        return '\n'.join(lines)
+    m = list(t.mass_matrix)
+    lines += [f'effort   {_vector(t.effort, names=("F1", "F2", "tau3"))}',
+              'M(q)     ' + '\n         '.join(
+                  '[' + ' '.join(f'{v:+.9g}'.rjust(16) for v in m[r:r + 3]) + ' ]'
+                  for r in (0, 3, 6)),
+              f'C qd^2   {_vector(t.velocity_effort)}',
+              f'G(q)     {_vector(t.gravity_effort)}',
+              f'K = {t.kinetic_energy:+.9g} J, P = {t.potential_energy:+.9g} J, '
+              f'L = K - P = {t.lagrangian:+.9g} J']
+    return '\n'.join(lines)
+
+
+def format_efforts(msg) -> str:
+    stamp = msg.header.stamp
+    units = EFFORT_UNITS + ('',) * max(0, len(msg.effort) - 3)
+    values = '  '.join(f'{n} = {v:+.9g} {u}'.rstrip()
+                       for n, v, u in zip(msg.name, msg.effort, units))
+    return f'{stamp.sec}.{stamp.nanosec:09d}  {values}'
+
+
+def efforts_dict(msg) -> dict:
+    stamp = msg.header.stamp
+    return {'stamp': {'sec': stamp.sec, 'nanosec': stamp.nanosec},
+            'time': stamp.sec + 1e-9 * stamp.nanosec,
+            'name': list(msg.name), 'position': _numbers(msg.position),
+            'velocity': _numbers(msg.velocity), 'effort': _numbers(msg.effort)}
+
+
+def _print_json(obj) -> None:
+    print(json.dumps(obj, allow_nan=False), flush=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Talking to the nodes
+# --------------------------------------------------------------------------------------------
+
+def _wait_for(client, timeout: float) -> None:
+    if not client.wait_for_service(timeout_sec=timeout):
+        raise NoAnswer(f'no node offers service {client.srv_name} '
+                       f'(waited {timeout:g} s; is the node running, in this ROS_DOMAIN_ID?)')
+
+
+def fetch_ik_arm(node, ik_node: str, timeout: float):
+    """The RRPArm the running IK node uses, from its parameters."""
+    from kinodyn.rrp_ik_node import PARAMETERS, build_arm
+    names = [spec.name for spec in PARAMETERS]
+    values = get_parameters(node, ik_node, names, timeout)
+    try:
+        return build_arm(dict(zip(names, values)))
+    except (TypeError, ValueError) as exc:
+        raise CallFailed(f'{ik_node} answered with parameters that describe no arm: '
+                         f'{exc}') from exc
+
+
+def solve_ik(node, pose: Sequence[float], timeout: float, client=None):
+    from geometry_msgs.msg import Pose2D
+    from kinodyn_interfaces.srv import SolveIK
+    client = client or node.create_client(SolveIK, 'solve_ik')
+    x, y, phi = pose
+    request = SolveIK.Request(pose=Pose2D(x=float(x), y=float(y), theta=float(phi)))
+    return call_service(node, client, request, timeout)
+
+
+def run_ik(node, options) -> int:
+    pose = (options.x, options.y, options.phi)
+    answer = solve_ik(node, pose, options.timeout)
+    if options.json:
+        _print_json(ik_answer_dict(pose, answer))
+    else:
+        print(format_ik_answer(pose, answer), flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_fk(node, options) -> int:
+    from kinodyn_interfaces.srv import ComputeFK
+    from sensor_msgs.msg import JointState
+    client = node.create_client(ComputeFK, 'compute_fk')
+    _wait_for(client, options.timeout)
+    if options.names:
+        names = list(options.names)
+    else:
+        (names,) = get_parameters(node, options.ik_node, ['joint_names'], options.timeout)
+        names = list(names)
+    positions = [options.t1, options.t2, options.d3]
+    request = ComputeFK.Request(joint_state=JointState(name=names, position=positions))
+    answer = call_service(node, client, request, options.timeout)
+    if options.json:
+        _print_json({'joint_state': {'name': names, 'position': _numbers(positions)},
+                     'success': bool(answer.success), 'message': answer.message,
+                     'pose': {'x': _json_number(answer.pose.x), 'y': _json_number(answer.pose.y),
+                              'theta': _json_number(answer.pose.theta)}})
+    else:
+        joints = _vector(positions, IK_UNITS, names)
+        print(f'compute_fk  {joints}', flush=True)
+        if answer.success:
+            p = answer.pose
+            print(f'success     x = {p.x:+.9g} m, y = {p.y:+.9g} m, phi = {p.theta:+.9g} rad',
+                  flush=True)
+        else:
+            print(f'failed      {answer.message}', flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_dynamics(node, options) -> int:
+    from kinodyn_interfaces.srv import ComputeDynamics
+    client = node.create_client(ComputeDynamics, 'compute_dynamics')
+    request = ComputeDynamics.Request(position=[options.d1, options.d2, options.th3],
+                                      velocity=list(options.velocity),
+                                      acceleration=list(options.acceleration))
+    answer = call_service(node, client, request, options.timeout)
+    if options.json:
+        _print_json(dynamics_answer_dict(request, answer))
+    else:
+        print(format_dynamics_answer(request, answer), flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_efforts(node, options) -> int:
+    import time
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    received = []
+
+    def on_message(msg):
+        received.append(None)
+        if options.json:
+            _print_json(efforts_dict(msg))
+        else:
+            print(format_efforts(msg), flush=True)
+
+    # The QoS the dynamics node publishes with: reliable, keep last 10.
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    subscription = node.create_subscription(JointState, 'joint_efforts', on_message, qos)
+    topic = subscription.topic_name
+    deadline = time.monotonic() + options.timeout
+    while node.count_publishers(topic) == 0:
+        if time.monotonic() > deadline:
+            raise NoAnswer(f'no node publishes {topic} (waited {options.timeout:g} s; is '
+                           f'{DYNAMICS_NODE} running, in this ROS_DOMAIN_ID?)')
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(f'listening on {topic}' + (f' for {options.count} message(s)' if options.count
+                                     else ' (Ctrl-C to stop)'), file=sys.stderr, flush=True)
+    while not options.count or len(received) < options.count:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return EXIT_OK
+
+
+def run_plot_ik(node, options) -> int:
+    from kinodyn import plot
+    from kinodyn_interfaces.srv import SolveIK
+    pose = (options.x, options.y, options.phi)
+    client = node.create_client(SolveIK, 'solve_ik')
+    _wait_for(client, options.timeout)      # a missing node is reported by its service name
+    arm = fetch_ik_arm(node, options.ik_node, options.timeout)
+    answer = solve_ik(node, pose, options.timeout, client)
+    title = f'{status_name(answer.status)}: {answer.message}'
+    data = plot.ik_plot_data(arm, pose, [tuple(s.position) for s in answer.solutions], title)
+    width, height = options.size or IK_PLOT_SIZE
+    _draw(plot.draw_ik, data, options.output, width, height)
+    if options.json:
+        _print_json(data.as_dict())
+    print(f'wrote {options.output} ({width}x{height} px): {title}',
+          file=sys.stderr if options.json else sys.stdout, flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def read_ppr_params(path: str, node_name: str = DYNAMICS_NODE) -> dict:
+    """The PPR parameters (mass_a, ..., gravity) found for ``node_name`` in a ROS parameter file.
+
+    Sections that apply to the node are merged, wildcard ones (``/**``) first: a section keyed
+    ``/**``, or whose last name component is ``node_name`` (e.g. ``/**/ppr_dynamics``).
+    """
+    import yaml
+    document = yaml.safe_load(Path(path).read_text()) or {}
+    if not isinstance(document, dict):
+        raise UsageError(f'{path} is not a ROS parameter file')
+    applying = [key for key in document
+                if key == '/**' or str(key).rstrip('/').rsplit('/', 1)[-1] == node_name]
+    values = {}
+    for key in sorted(applying, key=lambda k: k != '/**'):
+        section = (document[key] or {}).get('ros__parameters', {}) or {}
+        values.update({k: v for k, v in section.items() if k in PPR_PARAMETER_NAMES})
+    return values
+
+
+def ppr_params_from_options(options):
+    """PPRParams from --params-file (default: the installed config) and --mass-a etc."""
+    from kinodyn import ppr
+    given = {name: getattr(options, name) for name in PPR_PARAMETER_NAMES
+             if getattr(options, name) is not None}
+    values = {}
+    path = options.params_file
+    if path is None and len(given) < len(PPR_PARAMETER_NAMES):
+        from kinodyn.processes import config_file
+        try:
+            path = config_file('ppr_dynamics.yaml')
+        except Exception:    # package not installed / no share directory
+            path = None
+    if path is not None:
+        if Path(path).is_file():
+            values = read_ppr_params(path)
+        elif options.params_file is not None:
+            raise UsageError(f'parameter file {path} does not exist')
+    values.update(given)
+    missing = [n for n in PPR_PARAMETER_NAMES if n not in values and n != 'gravity']
+    if missing:
+        raise UsageError(f'no value for {", ".join(missing)}: give --params-file FILE or '
+                         + ' '.join(f'--{n.replace("_", "-")}' for n in missing))
+    try:
+        return ppr.PPRParams(**values)
+    except ValueError as exc:
+        raise UsageError(f'invalid PPR parameters: {exc}') from exc
+
+
+def run_plot_dynamics(node, options) -> int:
+    from kinodyn import plot
+    params = ppr_params_from_options(options)
+    try:
+        data = plot.dynamics_plot_data(params, options.duration, options.time_step)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    width, height = options.size or DYNAMICS_PLOT_SIZE
+    _draw(plot.draw_dynamics, data, options.output, width, height)
+    print(f'wrote {options.output} ({width}x{height} px): {options.duration:g} s simulated '
+          f'with mass_a={params.mass_a:g} kg, mass_b={params.mass_b:g} kg, '
+          f'mass_c={params.mass_c:g} kg, a3={params.a3:g} m, gravity={params.gravity:g} m/s^2',
+          flush=True)
+    return EXIT_OK
+
+
+def _draw(draw, data, path, width, height) -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError as exc:
+        raise NotWritten(f'plots need matplotlib, which is not installed ({exc}); '
+                         'pip install matplotlib') from exc
+    try:
+        draw(data, path, width, height)
+    except OSError as exc:
+        raise NotWritten(f'cannot write {path}: {exc}') from exc
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+
+# Negative numbers, including exponents, inf and nan, are positional values, not options.
+_NEGATIVE_NUMBER = re.compile(r'^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$',
+                              re.IGNORECASE)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reads ``-1e-3`` and ``-inf`` as numbers (plain argparse: as options)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault('formatter_class', argparse.RawDescriptionHelpFormatter)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f'must be a finite number of seconds > 0, got {text}')
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not an integer: {text!r}') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be >= 1, got {value}')
+    return value
+
+
+def _size(text: str):
+    from kinodyn.plot import parse_size
+    try:
+        return parse_size(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _epilog() -> str:
+    return __doc__[__doc__.index('Exit codes:'):]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog='kinodyn',
+        description=textwrap.fill(
+            'Call the running kinodyn nodes (rrp_ik, ppr_dynamics) and draw plots. Names are '
+            'relative: --ros-args -r __ns:=/arm1 talks to the nodes in /arm1. ROS arguments '
+            'go after --ros-args.', 79),
+        epilog=_epilog())
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--timeout', type=_positive_seconds, default=DEFAULT_TIMEOUT,
+                        metavar='S', help='seconds to wait for the node to appear, and then for '
+                                          f'its answer (default {DEFAULT_TIMEOUT:g})')
+    as_json = argparse.ArgumentParser(add_help=False)
+    as_json.add_argument('--json', action='store_true', help='print one JSON object '
+                         '(non-finite numbers as null)')
+    ik_node = argparse.ArgumentParser(add_help=False)
+    ik_node.add_argument('--ik-node', default=IK_NODE, metavar='NAME',
+                         help=f'name of the IK node whose parameters are read (default {IK_NODE})')
+    commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    def add(subparsers, name, help_text, parents, run, needs_ros=True, interrupted=None):
+        sub = subparsers.add_parser(name, parents=parents, help=help_text,
+                                    description=textwrap.fill(help_text, 79), epilog=_epilog())
+        sub.set_defaults(run=run, needs_ros=needs_ros,
+                         interrupted=EXIT_INTERRUPTED if interrupted is None else interrupted)
+        return sub
+
+    ik = add(commands, 'ik', 'Solve the RRP inverse kinematics (service solve_ik, '
+             'kinodyn_interfaces/srv/SolveIK) and print every branch as a table.',
+             [common, as_json], run_ik)
+    ik.add_argument('x', type=float, metavar='X', help='target Px [m]')
+    ik.add_argument('y', type=float, metavar='Y', help='target Py [m]')
+    ik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
+
+    fk = add(commands, 'fk', 'Compute the RRP forward kinematics (service compute_fk, '
+             'kinodyn_interfaces/srv/ComputeFK) of a joint state. The joint names are read '
+             'from the IK node\'s joint_names parameter unless --names is given.',
+             [common, as_json, ik_node], run_fk)
+    fk.add_argument('t1', type=float, metavar='T1', help='theta1 [rad]')
+    fk.add_argument('t2', type=float, metavar='T2', help='theta2 [rad]')
+    fk.add_argument('d3', type=float, metavar='D3', help='d3 [m]')
+    fk.add_argument('--names', nargs=3, metavar=('A', 'B', 'C'),
+                    help='joint names of theta1, theta2, d3 in the joint state')
+
+    dyn = add(commands, 'dynamics', 'Compute the PPR dynamics terms at one state (service '
+              'compute_dynamics, kinodyn_interfaces/srv/ComputeDynamics): effort, M, C qd^2, '
+              'G, K, P, L.', [common, as_json], run_dynamics)
+    dyn.add_argument('d1', type=float, metavar='D1', help='d1 [m]')
+    dyn.add_argument('d2', type=float, metavar='D2', help='d2 [m]')
+    dyn.add_argument('th3', type=float, metavar='TH3', help='theta3 [rad]')
+    dyn.add_argument('--velocity', type=float, nargs=3, default=[0.0, 0.0, 0.0],
+                     metavar='V', help='joint velocities [m/s, m/s, rad/s] (default 0)')
+    dyn.add_argument('--acceleration', type=float, nargs=3, default=[0.0, 0.0, 0.0],
+                     metavar='A', help='joint accelerations [m/s^2, m/s^2, rad/s^2] (default 0)')
+
+    eff = add(commands, 'efforts', 'Print the joint_efforts topic (sensor_msgs/JointState: '
+              'stamp, names, efforts F1 N, F2 N, tau3 N.m) live, until Ctrl-C or --count '
+              'messages. --timeout bounds the wait for a publisher to appear.',
+              [common, as_json], run_efforts, interrupted=EXIT_OK)
+    eff.add_argument('--count', type=_count, metavar='N',
+                     help='stop after N messages (default: until Ctrl-C)')
+
+    plot_parser = add(commands, 'plot', 'Draw a PNG plot (matplotlib, headless).', [], None)
+    plots = plot_parser.add_subparsers(dest='plot', required=True, metavar='PLOT')
+    output = argparse.ArgumentParser(add_help=False)
+    output.add_argument('-o', '--output', required=True, metavar='FILE.png',
+                        help='the PNG file to write')
+    output.add_argument('--size', type=_size, metavar='WxH',
+                        help='image size in pixels (default ik '
+                             f'{IK_PLOT_SIZE[0]}x{IK_PLOT_SIZE[1]}, dynamics '
+                             f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]})')
+    pik = add(plots, 'ik', 'Draw the RRP arm in each IK branch for a pose: links, joints, the '
+              'target, the reachable band for phi and the link-1 circle. The branches are what '
+              'the running node\'s solve_ik service returns, and a1 is read from its '
+              'parameters, so the plot shows the service\'s answer. Exit code as for '
+              '"kinodyn ik" (the plot is written for an unsolved pose too).',
+              [common, ik_node, output], run_plot_ik)
+    pik.add_argument('x', type=float, metavar='X', help='target Px [m]')
+    pik.add_argument('y', type=float, metavar='Y', help='target Py [m]')
+    pik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
+    pik.add_argument('--json', action='store_true',
+                     help='also print the drawn geometry as one JSON object')
+    pdyn = add(plots, 'dynamics', 'Simulate a short PPR motion offline (RK4; gravity '
+               'compensation plus PD tracking of a sinusoid in each joint) and draw q, tau and '
+               'K, P, L against time. Talks to no node: the parameters come from --params-file '
+               '(default: the installed config/ppr_dynamics.yaml, section ppr_dynamics), each '
+               'overridable by its option.', [output], run_plot_dynamics, needs_ros=False)
+    pdyn.add_argument('--params-file', metavar='FILE',
+                      help='ROS parameter YAML with a ppr_dynamics section (default: the '
+                           'installed config/ppr_dynamics.yaml)')
+    for name, unit in (('mass_a', 'kg'), ('mass_b', 'kg'), ('mass_c', 'kg'), ('a3', 'm'),
+                       ('gravity', 'm/s^2')):
+        pdyn.add_argument(f'--{name.replace("_", "-")}', dest=name, type=float, metavar='V',
+                          help=f'{name} [{unit}] (default: from the parameter file)')
+    pdyn.add_argument('--duration', type=_positive_seconds, default=2.5, metavar='S',
+                      help='simulated time [s] (default 2.5)')
+    pdyn.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
+                      help='integration step [s] (default 0.001)')
+    return parser
+
+
+def _report(message: str) -> None:
+    print(f'kinodyn: {message}', file=sys.stderr, flush=True)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the ``kinodyn`` command; the exit code (see the module docstring)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        try:
+            cli_args = remove_ros_args(['kinodyn', *argv])[1:]
+        except Exception as exc:           # malformed --ros-args
+            _report(f'invalid ROS arguments: {exc}')
+            return EXIT_USAGE
+        parser = build_parser()
+        try:
+            options = parser.parse_args(cli_args)
+        except SystemExit as exc:          # --help (0) or a usage error (2)
+            return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+        return _run(options, argv)
+    except KeyboardInterrupt:              # Ctrl-C outside the ROS part (e.g. while drawing)
+        return EXIT_INTERRUPTED
+
+
+def _run(options, argv: List[str]) -> int:
+    node = None
+    try:
+        if options.needs_ros:
+            try:
+                rclpy.init(args=['kinodyn', *argv])
+            except Exception as exc:
+                _report(f'cannot start ROS: {exc}')
+                return EXIT_USAGE
+            node = rclpy.create_node(f'kinodyn_cli_{os.getpid()}', enable_rosout=False,
+                                     start_parameter_services=False)
+        return options.run(node, options)
+    except NoAnswer as exc:
+        if node is not None and not rclpy.ok():     # SIGINT shut the context down
+            return options.interrupted
+        namespace = node.get_namespace() if node is not None else '/'
+        _report(f'{exc} [namespace {namespace}, ROS_DOMAIN_ID '
+                f'{os.environ.get("ROS_DOMAIN_ID", "0 (unset)")}]')
+        return EXIT_NO_ANSWER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return options.interrupted
+    except BrokenPipeError:                # e.g. kinodyn efforts | head -3: the reader is done
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())   # so that flushing at exit does not fail again
+        return EXIT_OK if options.command == 'efforts' else EXIT_FAILED
+    except UsageError as exc:
+        _report(str(exc))
+        return EXIT_USAGE
+    except CallFailed as exc:
+        _report(str(exc))
+        return EXIT_FAILED
+    except NotWritten as exc:
+        _report(str(exc))
+        return EXIT_NOT_WRITTEN
+    finally:
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:          # a second Ctrl-C while shutting down
+            pass
+
+
+if __name__ == '__main__':
+    sys.exit(main())
