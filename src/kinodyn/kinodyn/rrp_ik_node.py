@@ -55,6 +55,7 @@ class RRPIKNode(Node):
     def __init__(self, **kwargs):
         super().__init__('rrp_ik', **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_arm)
+        self._solutions, self._solutions_for = [], None
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
         arm = self._config.model
@@ -62,6 +63,18 @@ class RRPIKNode(Node):
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
             f'{arm.joint_names[1]} {list(arm.theta2_limits)} rad, '
             f'{arm.joint_names[2]} {list(arm.d3_limits)} m')
+
+    def _solution_messages(self, arm: rrp.RRPArm):
+        """Two JointStates named for ``arm``, made once and refilled for every answer.
+
+        Building a JointState costs ~20 us in rclpy, a fifth of a round trip's extra cost over
+        an empty service here. Reuse is safe: the node is spun by one thread, and the response
+        is serialised before the next request is taken.
+        """
+        if self._solutions_for != arm.joint_names:
+            self._solutions = [JointState(name=list(arm.joint_names)) for _ in range(2)]
+            self._solutions_for = arm.joint_names
+        return self._solutions
 
     def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
         arm = self._config.model
@@ -72,9 +85,10 @@ class RRPIKNode(Node):
         response.message = result.message
         response.discriminant = result.discriminant
         response.singular = result.singular
-        names = list(arm.joint_names)
-        response.solutions = [JointState(name=names, position=list(branch))
-                              for branch in result.solutions]
+        solutions = self._solution_messages(arm)
+        for message, branch in zip(solutions, result.solutions):
+            message.position = branch
+        response.solutions = solutions[:len(result.solutions)]
         return response
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
