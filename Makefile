@@ -53,6 +53,11 @@ run: $(BUILD_STAMP)
 run-sim: $(BUILD_STAMP)
 	$(IN_ENV) tools/run_nodes.sh --sim
 
+# Benchmarks measure the installed package; do not run them beside make test or make demo
+# (their clean-up kills this workspace's node processes).
+bench: $(BUILD_STAMP)
+	$(IN_ENV) timeout -s KILL 600 python bench/run.py $(BENCH_ARGS)
+
 clean:
 	rm -rf build install log
 

@@ -141,13 +141,16 @@ class PPRDynamicsNode(Node):
         to_terms = terms_pub.get_subscription_count()
         if not (to_efforts or to_terms):
             return
-        terms = ppr.dynamics_terms(self._params, position, velocity, acceleration)
+        # All the terms only when someone takes them; the efforts alone are a third of the work.
+        terms = (ppr.dynamics_terms(self._params, position, velocity, acceleration) if to_terms
+                 else None)
         if to_efforts:
             efforts = self._efforts
             efforts.header = header
             efforts.position = position
             efforts.velocity = velocity
-            efforts.effort = terms.effort
+            efforts.effort = (terms.effort if terms is not None else
+                              ppr.inverse_dynamics(self._params, position, velocity, acceleration))
             effort_pub.publish(efforts)
         if to_terms:
             out = self._terms

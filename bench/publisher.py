@@ -1,0 +1,107 @@
+"""JointState publisher of the topic benchmarks, as its own process, driven over stdin.
+
+``python bench/publisher.py`` reads commands, one a line, and answers each on stdout:
+
+  TOPIC RATE COUNT TAG   publish COUNT sensor_msgs/JointState on TOPIC at RATE Hz (0: as fast
+                         as possible), header.frame_id = TAG, header.stamp = the wall-clock time
+                         (CLOCK_REALTIME) just before each publish; answers
+                         ``sent COUNT SECONDS`` (SECONDS from the first to the last publish),
+                         or ``nosub TOPIC`` when no subscriber matched within 10 s.
+  quit                   exit.
+
+The messages are a smooth trajectory of the PPR joints (d1, d2, theta3) with velocities,
+serialised once per command; each publish patches the stamp into the CDR bytes and publishes
+them raw (``Publisher.publish(bytes)``), so that the publisher costs a few microseconds per
+message and the node under test, not the Python message conversion of the publisher, sets the
+maximum rate. Reliable, keep last 10: the QoS of the PPR dynamics node.
+"""
+import math
+import struct
+import sys
+import time
+
+import rclpy
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from kinodyn.ppr_dynamics_node import QOS
+
+RING = 64          # distinct messages per command (a period of the trajectory)
+NAMES = ['d1', 'd2', 'theta3']
+
+
+def ring(tag: str, rate: float):
+    """RING serialised states of q(t) = (0.1 sin t, 0.2 cos t, 0.5 sin 2t) with their velocities."""
+    dt = 1.0 / rate if rate > 0 else 1e-4
+    out = []
+    for k in range(RING):
+        t = k * dt
+        msg = JointState(name=NAMES,
+                         position=[0.1 * math.sin(t), 0.2 * math.cos(t), 0.5 * math.sin(2 * t)],
+                         velocity=[0.1 * math.cos(t), -0.2 * math.sin(t), math.cos(2 * t)])
+        msg.header.frame_id = tag
+        out.append(bytearray(serialize_message(msg)))
+    return out
+
+
+def publish(node, publishers, topic: str, rate: float, count: int, tag: str) -> str:
+    pub = publishers.get(topic)
+    if pub is None:
+        pub = publishers[topic] = node.create_publisher(JointState, topic, QOS)
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() < 1:
+        if time.monotonic() > deadline:
+            return f'nosub {topic}'
+        time.sleep(0.01)
+    buffers = ring(tag, rate)
+    pack_into, time_ns, sleep, perf = struct.pack_into, time.time_ns, time.sleep, time.perf_counter
+    raw = pub.publish
+    period = 1.0 / rate if rate > 0 else 0.0
+    start = perf()
+    for i in range(count):
+        if period:
+            ahead = start + i * period - perf()
+            if ahead > 0.0:
+                sleep(ahead)
+        buf = buffers[i % RING]
+        now = time_ns()
+        pack_into('<iI', buf, 4, now // 1_000_000_000, now % 1_000_000_000)
+        raw(bytes(buf))
+    return f'sent {count} {perf() - start:.6f}'
+
+
+def die_with_parent() -> None:
+    """Get SIGKILL when the benchmark runner dies (it may itself be SIGKILLed by a timeout)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def main() -> int:
+    die_with_parent()
+    rclpy.init()
+    node = rclpy.create_node('bench_publisher')
+    publishers = {}
+    print('ready', flush=True)
+    try:
+        for line in sys.stdin:
+            words = line.split()
+            if not words:
+                continue
+            if words[0] == 'quit':
+                break
+            topic, rate, count, tag = words[0], float(words[1]), int(words[2]), words[3]
+            print(publish(node, publishers, topic, rate, count, tag), flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

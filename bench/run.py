@@ -1,0 +1,319 @@
+"""kinodyn benchmarks: ``. tools/env.sh && timeout -s KILL 600 python bench/run.py``.
+
+Runs the five sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
+pass/fail) and writes it, with the machine and the raw figures, to bench/results/ (git-ignored):
+``latest.md`` (the table), ``latest.json`` (everything), ``*.log`` (the nodes' output).
+``--update-doc`` also replaces the results section of BENCHMARKS.md with the new table.
+
+Options: ``--quick`` (smaller counts, ~1.5 min, for trying changes; not comparable with the
+full run), ``--only cores,services,topics`` (a subset). Exit code 0 whether or not bars pass
+(this is a measurement, not a test); 1 when a section could not run.
+
+Isolation: a random ROS_DOMAIN_ID (or KINODYN_BENCH_DOMAIN) and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for the whole run; every node is its own process in its
+own session, stopped by SIGINT then SIGKILL to its group; a watchdog stops everything and exits
+after --deadline seconds (default 540), before the outer ``timeout -s KILL 600``.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import common  # noqa: E402  (sys.path first)
+
+DOMAIN = common.isolate_dds()      # before rclpy reads the environment
+
+import rclpy  # noqa: E402
+
+START_MARK = '<!-- bench:results:start -->'
+END_MARK = '<!-- bench:results:end -->'
+
+
+def fmt(v, digits=3):
+    if v is None:
+        return '—'
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float) and math.isnan(v):
+        return 'n/a'
+    if isinstance(v, int):
+        return f'{v:,}'
+    a = abs(v)
+    if a >= 1000:
+        return f'{v:,.0f}'
+    if a >= 100:
+        return f'{v:.0f}'
+    return f'{v:.{digits}g}'
+
+
+class Table:
+    def __init__(self):
+        self.rows = []
+
+    def add(self, section, figure, value, baseline='—', ratio=None, bar='—', ok=None):
+        verdict = '—' if ok is None else ('PASS' if ok else 'FAIL')
+        self.rows.append((section, figure, value, baseline, fmt(ratio) if ratio is not None
+                          else '—', bar, verdict))
+
+    def markdown(self) -> str:
+        head = ('| # | figure | value | baseline (same run) | ratio | bar | result |\n'
+                '|---|---|---|---|---|---|---|\n')
+        return head + '\n'.join('| ' + ' | '.join(str(c) for c in row) + ' |'
+                                for row in self.rows) + '\n'
+
+
+def cores_rows(t: Table, r: dict):
+    ik, dyn = r['ik'], r['dynamics']
+    n = ik['n']
+    t.add('1', f'IK scalar `solve_ik`, µs/pose ({n:,} poses: ½ reachable, ½ box)',
+          fmt(ik['scalar_us']), f'empty Python call {fmt(ik["noop_us"])} µs',
+          ik['scalar_us'] / ik['noop_us'], '≤ 2 µs', ik['scalar_us'] <= 2.0)
+    t.add('1', '… of which reachable half / box half, µs/pose',
+          f'{fmt(ik["scalar_reach_us"])} / {fmt(ik["scalar_box_us"])}')
+    t.add('1', f'IK batch `solve_ik_batch(out=)`, ns/pose ({n:,} poses)', fmt(ik['batch_ns']),
+          f'`np.cos` {fmt(ik["cos_ns"])} ns/element', ik['batch_ns'] / ik['cos_ns'],
+          '≤ 100 ns', ik['batch_ns'] <= 100.0)
+    c = ik['compare']
+    t.add('1', 'IK batch ≠ scalar, poses (status, count, singular, Δ; branches to 1e-9)',
+          f'{c["mismatches"]:,} of {c["poses"]:,}', f'max |diff| {c["max_abs_diff"]:.1e}',
+          None, '0', c['mismatches'] == 0)
+    t.add('2', '`inverse_dynamics` scalar, µs/call', fmt(dyn['scalar_us']),
+          f'`pin.rnea` {fmt(dyn["pin_us"])} µs', dyn['ratio'], 'ratio ≤ 2', dyn['ratio'] <= 2.0)
+    t.add('2', '`inverse_dynamics_batch`, µs/state '
+          f'({dyn["n_batch"]:,} states)', fmt(dyn['batch_us']),
+          f'Python loop over `pin.rnea` {fmt(dyn["pin_us"])} µs/state',
+          dyn['batch_speedup'], 'speed-up ≥ 20×', dyn['batch_speedup'] >= 20.0)
+    t.add('2', '(info) `dynamics_terms` (the node\'s call) / scalar with numpy-row inputs, µs',
+          f'{fmt(dyn["terms_us"])} / {fmt(dyn["ours_rows_us"])}',
+          f'`pin.rnea` {fmt(dyn["pin_us"])} µs',
+          dyn['terms_us'] / dyn['pin_us'])
+
+
+def services_rows(t: Table, r: dict):
+    for executor in ('single', 'multi', 'events'):
+        res = r['rtt'].get(executor)
+        if res is None:
+            continue
+        label = {'single': 'SingleThreadedExecutor (run_node, installed node)',
+                 'multi': 'MultiThreadedExecutor',
+                 'events': 'experimental EventsExecutor'}[executor]
+        if not res.get('reliable'):
+            t.add('3', f'IK round trip, {label}', 'unreliable', res.get('error', '?'), None,
+                  '—' if executor != 'single' else 'p50 ratio ≤ 1.15',
+                  None if executor != 'single' else False)
+            continue
+        ik, tr = res['ik'], res['trigger']
+        headline = executor == 'single'
+        t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls)', fmt(ik['p50_us']),
+              f'Trigger {fmt(tr["p50_us"])} µs', res['p50_ratio_median'],
+              'ratio ≤ 1.15' if headline else '(option)',
+              res['p50_ratio_median'] <= 1.15 if headline else None)
+        t.add('3', f'IK round trip p99, µs — {label}', fmt(ik['p99_us']),
+              f'Trigger {fmt(tr["p99_us"])} µs', res['p99_ratio'])
+
+
+def topics_rows(t: Table, r: dict, s: dict):
+    for rate in ('1000', '5000'):
+        d, e = s[f'dyn@{rate}'], s[f'echo@{rate}']
+        t.add('4', f'dynamics node lost at {int(rate) // 1000} kHz (all repeats)',
+              f'{d["lost_total"]:,} of {d["sent_total"]:,}',
+              f'echo lost {e["lost_total"]:,} of {e["sent_total"]:,}', None, '0',
+              d['lost_total'] == 0)
+    d, e = s['dyn@1000'], s['echo@1000']
+    t.add('4', 'latency p99 at 1 kHz, µs (stamp → receipt)', fmt(d['p99_us']),
+          f'echo {fmt(e["p99_us"])} µs', d['p99_us'] / e['p99_us'], '≤ 2,000 µs',
+          d['p99_us'] <= 2000.0)
+    t.add('4', 'latency p50 at 1 kHz, µs', fmt(d['p50_us']), f'echo {fmt(e["p50_us"])} µs',
+          d['p50_us'] / e['p50_us'])
+    d5, e5 = s['dyn@5000'], s['echo@5000']
+    t.add('4', 'latency p50 / p99 at 5 kHz, µs', f'{fmt(d5["p50_us"])} / {fmt(d5["p99_us"])}',
+          f'echo {fmt(e5["p50_us"])} / {fmt(e5["p99_us"])}')
+    dm, em = s['dyn@0'], s['echo@0']
+    # The node's capacity: its highest output rate over the three input rates (flooding makes
+    # DDS drop most samples, which costs the node CPU too, so the flood is not always highest).
+    dmax = max(s[f'dyn@{r}']['recv_rate'] for r in ('1000', '5000', '0'))
+    emax = max(s[f'echo@{r}']['recv_rate'] for r in ('1000', '5000', '0'))
+    t.add('4', 'max sustained rate: highest output rate over 1 kHz, 5 kHz, flood; outputs/s',
+          fmt(dmax), f'echo {fmt(emax)}/s', dmax / emax, 'ratio ≥ 0.85', dmax / emax >= 0.85)
+    t.add('4', '(info) output rate with input at 5 kHz, outputs/s', fmt(d5['recv_rate']),
+          f'echo {fmt(e5["recv_rate"])}/s', d5['recv_rate'] / e5['recv_rate'])
+    t.add('4', '(info) output rate under flood (publisher as fast as it can), outputs/s',
+          fmt(dm['recv_rate']), f'echo {fmt(em["recv_rate"])}/s (sent at '
+          f'{fmt(em["send_rate"])}/s)', dm['recv_rate'] / em['recv_rate'])
+    t.add('4', '(info) node CPU per message at 1 kHz, µs (all threads; 1/this bounds the rate)',
+          fmt(d['cpu_us_per_msg']), f'echo {fmt(e["cpu_us_per_msg"])} µs',
+          e['cpu_us_per_msg'] / d['cpu_us_per_msg'])
+    e3, e35 = s.get('echo3@1000'), s.get('echo3@5000')
+    if e3 and e35:
+        t.add('4', '(info) echo3 = echo + an idle publisher + an idle service (the dynamics '
+              'node\'s other entities): CPU/msg at 1 kHz µs; output rate at 5 kHz /s',
+              f'{fmt(e3["cpu_us_per_msg"])}; {fmt(e35["recv_rate"])}',
+              f'echo {fmt(e["cpu_us_per_msg"])}; {fmt(e5["recv_rate"])}',
+              e35['recv_rate'] / e5['recv_rate'])
+    dt1, dtm = s.get('dyn+terms@1000'), s.get('dyn+terms@0')
+    if dt1 and dtm:
+        t.add('4', '(info) + dynamics_terms subscribed: p99 at 1 kHz µs; lost at 1 kHz; max rate/s',
+              f'{fmt(dt1["p99_us"])}; {dt1["lost_total"]:,} of {dt1["sent_total"]:,}; '
+              f'{fmt(dtm["recv_rate"])}',
+              f'joint_efforts only: {fmt(d["p99_us"])}; {d["lost_total"]:,} of '
+              f'{d["sent_total"]:,}; {fmt(dm["recv_rate"])}', dtm['recv_rate'] / dm['recv_rate'])
+
+
+def memory_rows(t: Table, services: dict, topics: dict):
+    def growth(marks):
+        (a, ra), (b, rb) = sorted(((int(k), v) for k, v in marks.items()))[::len(marks) - 1]
+        return a, b, ra, rb, rb - ra
+
+    for label, subject, baseline, mem in (('IK node, requests', 'ik', 'Trigger server', services),
+                                          ('dynamics node, messages', 'dyn', 'echo node', topics)):
+        if len(mem.get(subject, {})) < 2:
+            t.add('5', f'RSS growth, {label}', 'not measured', mem.get('error', '?'), None,
+                  '≤ 5 MiB', False)
+            continue
+        a, b, ra, rb, g = growth(mem[subject])
+        base = '—'
+        key = 'trigger' if subject == 'ik' else 'echo'
+        if len(mem.get(key, {})) >= 2:
+            ba, bb, _, _, gb = growth(mem[key])
+            base = f'{baseline} {gb:+.2f} MiB ({ba:,} → {bb:,})'
+        t.add('5', f'RSS growth {a:,} → {b:,} {label}, MiB ({ra:.1f} → {rb:.1f})', f'{g:+.2f}',
+              base, None, '≤ 5 MiB', g <= 5.0 and b >= 10**5)
+
+
+def update_doc(table_md: str, header: str) -> None:
+    path = common.ROOT / 'BENCHMARKS.md'
+    text = path.read_text()
+    if START_MARK not in text or END_MARK not in text:
+        raise SystemExit(f'{path} has no {START_MARK} ... {END_MARK} section')
+    before, rest = text.split(START_MARK, 1)
+    _, after = rest.split(END_MARK, 1)
+    path.write_text(before + START_MARK + '\n' + header + '\n' + table_md + END_MARK + after)
+
+
+def watchdog(seconds: float):
+    def fire():
+        print(f'\nbench: deadline of {seconds:g} s reached, stopping everything', flush=True)
+        common.stop_all(1.0)
+        os._exit(3)
+    timer = threading.Timer(seconds, fire)
+    timer.daemon = True
+    timer.start()
+    return timer
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--quick', action='store_true')
+    parser.add_argument('--only', default='cores,services,topics')
+    parser.add_argument('--update-doc', action='store_true')
+    parser.add_argument('--deadline', type=float, default=540.0)
+    args = parser.parse_args()
+    sections = set(args.only.split(','))
+    watchdog(args.deadline)
+    started = time.time()
+    info = common.machine_info()
+    info['ros_domain_id'] = str(DOMAIN)
+    print('bench: ' + ', '.join(f'{k}={v}' for k, v in info.items()), flush=True)
+    results, failed = {'machine': info, 'quick': args.quick}, []
+    table = Table()
+
+    def section(name, fn):
+        t = time.time()
+        print(f'bench: {name} ...', flush=True)
+        try:
+            results[name] = fn()
+        except Exception:      # noqa: BLE001 - report and go on with the other sections
+            failed.append(name)
+            results[name] = {'error': traceback.format_exc()}
+            print(results[name]['error'], file=sys.stderr, flush=True)
+        print(f'bench: {name} done in {time.time() - t:.0f} s', flush=True)
+
+    if 'cores' in sections:
+        import cores
+        section('cores', lambda: cores.run(args.quick))
+    rclpy.init()
+    pending, caller = None, None
+    try:
+        if 'services' in sections:
+            import services
+
+            def run_services():
+                nonlocal pending, caller
+                out, pending, caller = services.run(args.quick)
+                return out
+            section('services', run_services)
+        if 'topics' in sections:
+            import topics
+            section('topics', lambda: topics.run(args.quick))
+        # Memory, last marks: the IK node's 10^5 requests and the dynamics node's 10^5
+        # messages overlapped (each is CPU-bound on one core; sequentially they take ~2 min).
+        t = time.time()
+        print(f'bench: memory (to {10**4 if args.quick else 10**5:,} requests and messages) ...',
+              flush=True)
+        worker = None
+        if pending is not None:
+            worker = threading.Thread(target=lambda: services.finish_memory(
+                pending, services.memory_count(args.quick)), daemon=True)
+            worker.start()
+        if 'topics' in results and '_live' in results['topics']:
+            try:
+                topics.finish_memory(results['topics'])
+            except Exception:      # noqa: BLE001
+                failed.append('topics')
+                print(traceback.format_exc(), file=sys.stderr, flush=True)
+        if worker is not None:
+            worker.join(240.0)
+        print(f'bench: memory done in {time.time() - t:.0f} s', flush=True)
+    finally:
+        if caller is not None:
+            caller.close()
+        common.stop_all()
+        rclpy.try_shutdown()
+
+    for name, rows in (('cores', lambda: cores_rows(table, results['cores'])),
+                       ('services', lambda: services_rows(table, results['services'])),
+                       ('topics', lambda: topics_rows(
+                           table, results['topics'], topics.summarise(results['topics'])))):
+        if name in results and name not in failed:
+            try:
+                rows()
+            except Exception:      # noqa: BLE001
+                failed.append(name)
+                print(traceback.format_exc(), file=sys.stderr)
+    if 'services' in results and 'topics' in results and not failed:
+        memory_rows(table, results['services'].get('memory', {}),
+                    results['topics'].get('memory', {}))
+    if 'topics' in results and 'topics' not in failed:
+        results['topics_summary'] = topics.summarise(results['topics'])
+
+    elapsed = time.time() - started
+    header = (f'Run of {time.strftime("%Y-%m-%d %H:%M %Z")}{" (--quick)" if args.quick else ""}, '
+              f'{elapsed:.0f} s: {info.get("cpu", "?")}, {info["cores"]} cores, '
+              f'Python {info["python"]}, rclpy {info.get("rclpy", "?")}, numpy {info["numpy"]}, '
+              f'Pinocchio {info.get("pinocchio", "?")}, {info["rmw"]}; load average at start '
+              f'{info["load"]}.\n')
+    table_md = table.markdown()
+    print('\n' + header + '\n' + table_md, flush=True)
+    common.RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    (common.RESULTS_DIR / 'latest.md').write_text(header + '\n' + table_md)
+    (common.RESULTS_DIR / 'latest.json').write_text(json.dumps(results, indent=1, default=str))
+    if args.update_doc and not failed:
+        update_doc(table_md, header)
+        print('bench: BENCHMARKS.md updated', flush=True)
+    print(f'bench: results in {common.RESULTS_DIR}/latest.md, latest.json ({elapsed:.0f} s)',
+          flush=True)
+    if failed:
+        print(f'bench: sections that could not run: {", ".join(failed)}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

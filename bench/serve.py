@@ -1,0 +1,148 @@
+"""One node of the benchmarks, as its own process.
+
+``python bench/serve.py KIND EXECUTOR [--ros-args ...]``
+
+KIND:
+  trigger       baseline: a std_srvs/Trigger server (service ``trigger``) that does nothing
+  trigger2      the same with a second, idle Trigger service (``idle``), as the IK node has
+                compute_fk beside solve_ik: the executor's cost of one more service
+  echo          baseline: subscribes ``joint_states`` (sensor_msgs/JointState) and publishes
+                each message back unchanged on ``joint_efforts``, with the QoS of the PPR
+                dynamics node (reliable, keep last 10)
+  echo3         the echo node plus an idle second publisher and an idle service, the
+                entities the dynamics node has besides its subscription and effort publisher
+  rrp_ik        kinodyn's RRPIKNode (for the executor options; the headline figures use the
+                installed ``rrp_ik_node`` executable)
+  ppr_dynamics  kinodyn's PPRDynamicsNode (idem, installed ``ppr_dynamics_node``)
+EXECUTOR:
+  single        exactly kinodyn.node_main.run_node: rclpy.spin() on the default
+                SingleThreadedExecutor, as every installed kinodyn node spins
+  multi         rclpy.executors.MultiThreadedExecutor() (default thread count)
+  events        rclpy.experimental.EventsExecutor()
+
+The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
+group (see common.ScriptProcess); the experimental events executor is known to hang.
+"""
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from kinodyn.node_main import run_node
+from kinodyn.parameters import InvalidParameters
+
+
+def make_trigger() -> Node:
+    from std_srvs.srv import Trigger
+
+    node = Node('bench_trigger')
+    node.create_service(Trigger, 'trigger', lambda request, response: response)
+    return node
+
+
+def make_trigger2() -> Node:
+    """The Trigger server plus a second, idle service (the IK node also offers compute_fk)."""
+    from std_srvs.srv import Trigger
+
+    node = make_trigger()
+    node.create_service(Trigger, 'idle', lambda request, response: response)
+    return node
+
+
+def make_echo() -> Node:
+    from sensor_msgs.msg import JointState
+
+    from kinodyn.ppr_dynamics_node import QOS
+
+    node = Node('bench_echo')
+    publisher = node.create_publisher(JointState, 'joint_efforts', QOS)
+    node.create_subscription(JointState, 'joint_states', publisher.publish, QOS)
+    return node
+
+
+def make_echo3() -> Node:
+    """The echo node plus the other entities of the dynamics node: a second publisher
+    (dynamics_terms, nobody subscribed, nothing published) and a second service: what the
+    executor costs for the dynamics node's interface, with no work in the callback."""
+    from kinodyn_interfaces.msg import DynamicsTerms
+    from std_srvs.srv import Trigger
+
+    from kinodyn.ppr_dynamics_node import QOS
+
+    node = make_echo()
+    node.create_publisher(DynamicsTerms, 'dynamics_terms', QOS)
+    node.create_service(Trigger, 'idle', lambda request, response: response)
+    return node
+
+
+def make_rrp_ik() -> Node:
+    from kinodyn.rrp_ik_node import RRPIKNode
+    return RRPIKNode()
+
+
+def make_ppr_dynamics() -> Node:
+    from kinodyn.ppr_dynamics_node import PPRDynamicsNode
+    return PPRDynamicsNode()
+
+
+KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
+         'echo3': make_echo3, 'rrp_ik': make_rrp_ik,
+         'ppr_dynamics': make_ppr_dynamics}
+
+
+def run_with_executor(make_node, make_executor) -> int:
+    """run_node's life cycle with an explicit executor instead of rclpy.spin()."""
+    rclpy.init()
+    node = None
+    executor = None
+    try:
+        node = make_node()
+        executor = make_executor()
+        executor.add_node(node)
+        executor.spin()
+    except InvalidParameters as exc:
+        print(f'invalid parameters: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        try:
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def die_with_parent() -> None:
+    """Get SIGKILL when the benchmark runner dies (it may itself be SIGKILLed by a timeout)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def main() -> int:
+    die_with_parent()
+    kind, executor = sys.argv[1], sys.argv[2]
+    make_node = KINDS[kind]
+    print(f'serve: {kind} on {executor}', flush=True)
+    if executor == 'single':
+        return run_node(make_node)
+    if executor == 'multi':
+        from rclpy.executors import MultiThreadedExecutor
+        return run_with_executor(make_node, MultiThreadedExecutor)
+    if executor == 'events':
+        from rclpy.experimental import EventsExecutor
+        return run_with_executor(make_node, EventsExecutor)
+    raise SystemExit(f'unknown executor {executor!r}')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,255 @@
+"""Section 3 (and the service half of 5): IK service round trip and the IK node's memory.
+
+Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml)
+and the baseline ``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base), both on
+kinodyn.node_main.run_node's spin (rclpy.spin, SingleThreadedExecutor). For the executor
+options, ``serve.py rrp_ik|trigger multi|events`` run the same node classes on the other
+executors. The client is this process: a SingleThreadedExecutor spun in a background thread
+and ``Client.call(request, timeout_sec)`` in the main thread (the recommended pattern;
+spin_until_future_complete costs milliseconds per call here).
+
+Requests: 64 reachable poses from random joint values within the default limits, cycled
+(mostly two-branch answers, as a control loop would ask).
+"""
+import math
+import threading
+import time
+from typing import Dict, List
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import Trigger
+
+from common import (ScriptProcess, cpu_seconds, log_path, median, percentiles, rss_mib,
+                    start_node, wait_until)
+from kinodyn import rrp
+from kinodyn.processes import config_file
+from kinodyn_interfaces.srv import SolveIK
+
+CALL_TIMEOUT = 2.0
+
+
+def ik_requests(n: int = 64, seed: int = 4) -> List[SolveIK.Request]:
+    rng = np.random.default_rng(seed)
+    arm = rrp.RRPArm(1.0)
+    out = []
+    for _ in range(n):
+        x, y, theta = rrp.forward_kinematics(arm, rng.uniform(-math.pi, math.pi),
+                                             rng.uniform(-math.pi, math.pi), rng.uniform(0, 2))
+        request = SolveIK.Request()
+        request.pose.x, request.pose.y, request.pose.theta = x, y, theta
+        out.append(request)
+    return out
+
+
+class Unreliable(RuntimeError):
+    """A server did not come up or did not answer within the bound."""
+
+
+class Client:
+    """A client node spun in a background thread; blocking calls from the caller's thread."""
+
+    def __init__(self, name: str):
+        self.node = rclpy.create_node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def client(self, srv_type, service: str, wait: float = 20.0):
+        client = self.node.create_client(srv_type, service)
+        if not client.wait_for_service(timeout_sec=wait):
+            raise Unreliable(f'{service} did not appear within {wait:g} s')
+        return client
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=2.0)
+        self.thread.join(2.0)
+        self.node.destroy_node()
+
+
+def timed_calls(client, requests, n: int) -> List[float]:
+    """Round-trip times [µs] of ``n`` sequential calls, cycling through ``requests``."""
+    out = []
+    perf = time.perf_counter
+    k = len(requests)
+    for i in range(n):
+        request = requests[i % k]
+        t = perf()
+        response = client.call(request, timeout_sec=CALL_TIMEOUT)
+        dt = perf() - t
+        if response is None:
+            raise Unreliable(f'{client.srv_name}: no answer within {CALL_TIMEOUT:g} s '
+                             f'(call {i + 1} of {n})')
+        out.append(dt * 1e6)
+    return out
+
+
+def pipelined_calls(client, requests, n: int, window: int = 8, timeout: float = 120.0) -> int:
+    """``n`` calls with up to ``window`` in flight (for the memory figures); answers counted."""
+    slots = threading.Semaphore(window)
+    done = [0]
+    lock = threading.Lock()
+
+    def finished(_future):
+        with lock:
+            done[0] += 1
+        slots.release()
+
+    deadline = time.monotonic() + timeout
+    k = len(requests)
+    for i in range(n):
+        if not slots.acquire(timeout=max(0.0, deadline - time.monotonic())):
+            raise Unreliable(f'{client.srv_name}: pipelined calls stalled at {done[0]} of {n}')
+        client.call_async(requests[i % k]).add_done_callback(finished)
+    if not wait_until(lambda: done[0] >= n, max(1.0, deadline - time.monotonic())):
+        raise Unreliable(f'{client.srv_name}: {n - done[0]} of {n} answers missing')
+    return done[0]
+
+
+def start_servers(executor: str):
+    """(baseline, subject) processes for one executor option, in namespaces of their own.
+
+    Own namespaces per option: a killed server stays in the DDS graph for a while, and a client
+    of the same name would see it, send requests nobody takes and wait for ever.
+    """
+    base, ns = f'/base_{executor}', f'/ik_{executor}'
+    trigger = ScriptProcess('serve.py', ['trigger', executor, '--ros-args', '-r', f'__ns:={base}'],
+                            log_path=log_path(f'trigger_{executor}'))
+    if executor == 'single':    # the installed executable itself
+        ik = start_node(['rrp_ik_node'], params_file=config_file('rrp_ik.yaml'),
+                        ros_args=['-r', f'__ns:={ns}'], log_path=log_path('rrp_ik_node'))
+    else:
+        ik = ScriptProcess('serve.py', ['rrp_ik', executor, '--ros-args', '--params-file',
+                                        config_file('rrp_ik.yaml'), '-r', f'__ns:={ns}'],
+                           log_path=log_path(f'rrp_ik_{executor}'))
+    return trigger, ik, f'{base}/trigger', f'{ns}/solve_ik'
+
+
+def first_answer(client, request, tries: int = 10) -> None:
+    """Call until the server answers (it may be discovered before it can answer)."""
+    for _ in range(tries):
+        if client.call(request, timeout_sec=1.0) is not None:
+            return
+    raise Unreliable(f'{client.srv_name}: no answer to {tries} calls of 1 s')
+
+
+def rss_marks(proc, client, requests, marks: dict, count: int, done: int) -> int:
+    """Pipelined calls up to ``count`` answered in all; RSS recorded at ``count``."""
+    if count > done:
+        done += pipelined_calls(client, requests, count - done)
+    time.sleep(0.2)
+    marks[count] = rss_mib(proc.pid)
+    return done
+
+
+def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
+            memory=None) -> dict:
+    """Interleaved blocks of Trigger and SolveIK calls; figures per server and the ratios.
+
+    ``memory`` = (first, last): RSS of each server after ``first`` and after ``last``
+    answered requests (the timed calls count; pipelined calls make up the rest).
+    """
+    result: Dict = {'executor': executor}
+    trigger, ik, trigger_name, ik_name = start_servers(executor)
+    procs = (trigger, ik)
+    try:
+        time.sleep(1.0)
+        idle = {}
+        c0 = {p.pid: cpu_seconds(p.pid) for p in procs if p.poll() is None}
+        time.sleep(1.0)
+        for name, p in (('trigger', trigger), ('ik', ik)):
+            if p.poll() is not None:
+                raise Unreliable(f'{name} server exited with {p.poll()}: see {p.log_path}')
+            idle[name] = cpu_seconds(p.pid) - c0[p.pid]     # CPU s in 1 s with no traffic
+        result['idle_cpu'] = idle
+        if max(idle.values()) > 0.5:
+            raise Unreliable(f'servers burn CPU while idle: {idle} (CPU seconds per second)')
+        tc = caller.client(Trigger, trigger_name)
+        ic = caller.client(SolveIK, ik_name)
+        trigger_requests, requests = [Trigger.Request()], ik_requests()
+        first_answer(tc, trigger_requests[0])
+        first_answer(ic, requests[0])
+        timed_calls(tc, trigger_requests, warm)
+        timed_calls(ic, requests, warm)
+        done = warm + 1
+        mem = {'trigger': {}, 'ik': {}}
+        if memory:
+            done = rss_marks(trigger, tc, trigger_requests, mem['trigger'], memory[0], done)
+            rss_marks(ik, ic, requests, mem['ik'], memory[0], done)
+            done = max(done, memory[0])
+        samples = {'trigger': [], 'ik': []}
+        ratios = []
+        for _ in range(reps):
+            t = timed_calls(tc, trigger_requests, block)
+            s = timed_calls(ic, requests, block)
+            samples['trigger'] += t
+            samples['ik'] += s
+            ratios.append(percentiles(s, (50,))[0] / percentiles(t, (50,))[0])
+        done += reps * block
+        for name, values in samples.items():
+            p50, p99 = percentiles(values)
+            result[name] = {'calls': len(values), 'p50_us': p50, 'p99_us': p99}
+        result['p50_ratio_median'] = median(ratios)
+        result['p50_ratios'] = ratios
+        result['p99_ratio'] = result['ik']['p99_us'] / result['trigger']['p99_us']
+        result['reliable'] = True
+        if memory:
+            # The last mark comes later (finish_memory), overlapped with the topic section's.
+            result['_live'] = {'procs': procs, 'ik': ik, 'trigger': trigger, 'client': ic,
+                               'requests': requests, 'mem': mem, 'done': done}
+            return result
+        caller.node.destroy_client(tc)
+        caller.node.destroy_client(ic)
+    except Unreliable as exc:
+        result['reliable'] = False
+        result['error'] = str(exc)
+    finally:
+        if '_live' not in result:
+            for p in procs:
+                p.stop(3.0)
+    return result
+
+
+def finish_memory(live: dict, count: int) -> dict:
+    """Pipelined calls until the IK node has answered ``count`` requests; both servers' RSS."""
+    t = time.monotonic()
+    mem = live['mem']
+    try:
+        rss_marks(live['ik'], live['client'], live['requests'], mem['ik'], count, live['done'])
+        mem['trigger'][live['done']] = rss_mib(live['trigger'].pid)
+    except Unreliable as exc:
+        mem['error'] = str(exc)
+    finally:
+        for p in live['procs']:
+            p.stop(3.0)
+    mem['seconds'] = time.monotonic() - t
+    return mem
+
+
+def run(quick: bool = False, executors=('multi', 'events', 'single')):
+    """Round trips on each executor option; (figures, pending memory work, client).
+
+    The 'single' servers (the headline: the installed node) stay up, with their first RSS
+    mark taken; ``finish_memory(pending, MEMORY[1])`` takes the last one.
+    """
+    caller = Client('bench_service_client')
+    out = {'rtt': {}, 'memory': {}}
+    pending = None
+    for executor in executors:
+        headline = executor == 'single'
+        reps, block = (3, 300) if quick or not headline else (10, 250)
+        memory = (10**3, memory_count(quick)) if headline else None
+        result = measure(caller, executor, reps, block, 200, memory)
+        pending = result.pop('_live', None) if headline else pending
+        out['rtt'][executor] = result
+    if pending is None:
+        out['memory'] = {'error': out['rtt'].get('single', {}).get('error', 'not measured')}
+    else:
+        out['memory'] = pending['mem']
+    return out, pending, caller
+
+
+def memory_count(quick: bool) -> int:
+    return 10**4 if quick else 10**5

@@ -1,0 +1,299 @@
+"""Section 4 (and the topic half of 5): the PPR dynamics node's throughput, latency and memory.
+
+Processes: the installed ``ppr_dynamics_node`` (namespace /dyn, config/ppr_dynamics.yaml), the
+baseline echo node (``serve.py echo single``, namespace /echo: subscribes joint_states and
+publishes every message back unchanged on joint_efforts, same QoS, same spin), ``echo3`` (the
+echo node plus an idle second publisher and an idle service, the other entities the dynamics
+node has: what the executor costs for that interface with no work), the publisher
+(``publisher.py``), and the receiver, which is this process: raw subscriptions (no Python
+message conversion, a struct read of the CDR header) stamp each arrival with the wall clock.
+
+Latency = arrival wall-clock time - input header stamp (set to the wall-clock send time), so
+it is publisher -> node -> receiver, two DDS hops and the node's work. Phases are told apart
+by header.frame_id, which both nodes copy from input to output.
+"""
+import struct
+import threading
+import time
+from typing import Dict, List
+
+import numpy as np
+import rclpy
+from sensor_msgs.msg import JointState
+
+from common import (ScriptProcess, cpu_seconds, log_path, median, percentiles, rss_mib,
+                    start_node, wait_until)
+from kinodyn.ppr_dynamics_node import QOS
+from kinodyn.processes import config_file
+from kinodyn_interfaces.msg import DynamicsTerms
+
+
+class Receiver:
+    """Arrival times and stamps of joint_efforts outputs, by phase tag (header.frame_id).
+
+    No executor: one thread waits on a wait set built once and drains every subscription with
+    raw takes (bytes; the stamp and tag are read from the CDR header with struct), so that the
+    receiver costs a few microseconds per message and never sets the rate it measures. (An
+    rclpy executor spends ~0.2-0.3 ms of Python per message on this machine rebuilding its
+    wait set, as much as the nodes under test.)
+    """
+
+    def __init__(self, node):
+        self.node = node
+        self.phases: Dict[bytes, List[int]] = {}
+        self.counts: Dict[bytes, int] = {}
+        self.totals: Dict[str, int] = {}     # messages taken per topic, all phases
+        self.subs = {}
+        self._counting = {}
+        self._changed = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name='receiver', daemon=True)
+        self._thread.start()
+
+    def _loop(self):
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        context = self.node.context
+        unpack, now = struct.unpack_from, time.time_ns
+        wait_set, entries = None, []
+        while not self._stop.is_set():
+            if self._changed.is_set() or wait_set is None:
+                self._changed.clear()
+                entries = [(topic, sub.handle, sub.msg_type, self._counting[topic])
+                           for topic, sub in list(self.subs.items())]
+                wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
+            if not entries:
+                time.sleep(0.01)
+                continue
+            wait_set.clear_entities()
+            for _, handle, _, _ in entries:
+                wait_set.add_subscription(handle)
+            wait_set.wait(50_000_000)    # ns; re-checks the stop flag and the topic list
+            totals = self.totals
+            for topic, handle, msg_type, counting in entries:
+                while True:
+                    try:
+                        taken = handle.take_message(msg_type, True)
+                    except Exception:    # noqa: BLE001 - destroyed while we were waiting
+                        break
+                    if taken is None:
+                        break
+                    t = now()
+                    totals[topic] = totals.get(topic, 0) + 1
+                    data = taken[0]
+                    sec, nsec, n = unpack('<iIi', data, 4)
+                    tag = data[16:15 + n]
+                    if counting:
+                        self.counts[tag] = self.counts.get(tag, 0) + 1
+                        continue
+                    stamps = self.phases.get(tag)
+                    if stamps is not None:
+                        stamps.append(sec * 1_000_000_000 + nsec)
+                        stamps.append(t)
+
+    def subscribe(self, topic: str, msg_type=JointState, counting: bool = False):
+        sub = self.node.create_subscription(msg_type, topic, lambda _: None, QOS, raw=True)
+        self._counting[topic] = counting
+        self.subs[topic] = sub
+        self._changed.set()
+        return sub
+
+    def unsubscribe(self, topic: str):
+        sub = self.subs.pop(topic)
+        self._changed.set()
+        time.sleep(0.2)                  # the loop drops it from its wait set first
+        self.node.destroy_subscription(sub)
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(2.0)
+
+    def start(self, tag: str) -> List[int]:
+        stamps: List[int] = []
+        self.phases[tag.encode()] = stamps
+        return stamps
+
+    def received(self, tag: str) -> int:
+        return len(self.phases.get(tag.encode(), ())) // 2
+
+
+class TopicBench:
+    def __init__(self, node, receiver: Receiver, publisher: ScriptProcess):
+        self.node = node
+        self.receiver = receiver
+        self.publisher = publisher
+        self._tag = 0
+
+    def phase(self, ns: str, rate: float, count: int, proc=None) -> dict:
+        """Publish ``count`` states to ``ns``/joint_states at ``rate`` (0: max); the figures.
+
+        ``proc``: the node's process, whose CPU time per output is then reported too (less
+        sensitive to the machine's noise than a rate measured at overload).
+        """
+        cpu0 = cpu_seconds(proc.pid) if proc is not None else None
+        self._tag += 1
+        tag = f'p{self._tag:05d}'
+        stamps = self.receiver.start(tag)
+        timeout = 30.0 + (count / rate if rate else count / 2000.0)
+        answer = self.publisher.command(f'{ns}/joint_states {rate:g} {count} {tag}', timeout)
+        if not answer or not answer.startswith('sent'):
+            raise RuntimeError(f'publisher did not answer ({answer!r}) for {ns} at {rate} Hz'
+                               + (f'; the node process exited with {proc.poll()} (killed by a '
+                                  'concurrent `make test`/`make demo` clean-up?)'
+                                  if proc is not None and proc.poll() is not None else ''))
+        sent, seconds = int(answer.split()[1]), float(answer.split()[2])
+        # Wait for the stragglers: until all arrived or nothing new for 0.3 s (bounded).
+        last, quiet_since = -1, time.monotonic()
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            got = len(stamps) // 2
+            if got >= sent:
+                break
+            if got != last:
+                last, quiet_since = got, time.monotonic()
+            elif time.monotonic() - quiet_since > 0.3:
+                break
+            time.sleep(0.02)
+        a = np.array(stamps[:len(stamps) // 2 * 2], dtype=np.int64).reshape(-1, 2)
+        received = a.shape[0]
+        lat = (a[:, 1] - a[:, 0]) / 1e3 if received else np.array([])     # µs
+        span = ((a[-1, 1] - a[0, 0]) / 1e9) if received > 1 else float('nan')
+        p50, p99 = percentiles(lat)
+        self.receiver.phases.pop(tag.encode(), None)
+        cpu_us = ((cpu_seconds(proc.pid) - cpu0) / received * 1e6 if cpu0 is not None and received
+                  else float('nan'))
+        return {'cpu_us_per_msg': cpu_us, 'sent': sent, 'received': received,
+                'lost': sent - received,
+                'send_s': seconds, 'send_rate': sent / seconds if seconds else float('nan'),
+                'recv_rate': received / span if span == span and span > 0 else float('nan'),
+                'p50_us': p50, 'p99_us': p99, 'max_us': float(lat.max()) if received else
+                float('nan')}
+
+    def warm_up(self, ns: str) -> dict:
+        """Publish until outputs come back (discovery done both ways); the last phase's figures."""
+        for _ in range(3):
+            result = self.phase(ns, 1000.0, 300)
+            if result['received'] >= 290:
+                break
+        if result['received'] == 0:
+            raise RuntimeError(f'{ns}: no output after 3 warm-up phases: {result}')
+        return result
+
+
+def run(quick: bool = False) -> dict:
+    """All the figures of section 4 and the dynamics node's memory; a dict for the runner."""
+    reps = 2 if quick else 3
+    plan = {1000.0: 1000 if quick else 2000, 5000.0: 4000 if quick else 10000,
+            0.0: 10000 if quick else 20000}
+    mem_counts = (10**3, 10**4 if quick else 10**5)
+    procs = []
+    out = {'rates': {}, 'terms': {}, 'memory': {}}
+    node = rclpy.create_node('bench_topic_receiver')
+    receiver = Receiver(node)
+    try:
+        dyn = start_node(['ppr_dynamics_node'], params_file=config_file('ppr_dynamics.yaml'),
+                         ros_args=['-r', '__ns:=/dyn'], log_path=log_path('ppr_dynamics_node'))
+        procs.append(dyn)
+        echo = ScriptProcess('serve.py', ['echo', 'single', '--ros-args', '-r', '__ns:=/echo'],
+                             log_path=log_path('echo_node'))
+        procs.append(echo)
+        echo3 = ScriptProcess('serve.py', ['echo3', 'single', '--ros-args', '-r', '__ns:=/echo3'],
+                              log_path=log_path('echo3_node'))
+        procs.append(echo3)
+        publisher = ScriptProcess('publisher.py', log_path=log_path('publisher'), pipes=True)
+        procs.append(publisher)
+        if publisher.read_line(30.0) != 'ready':
+            raise RuntimeError('publisher did not start')
+        bench = TopicBench(node, receiver, publisher)
+        targets = {'dyn': (dyn, '/dyn'), 'echo': (echo, '/echo'), 'echo3': (echo3, '/echo3')}
+        for name, (proc, ns) in targets.items():
+            receiver.subscribe(f'{ns}/joint_efforts')
+        for name, (proc, ns) in targets.items():
+            if not wait_until(lambda: receiver.subs[f'{ns}/joint_efforts'].get_publisher_count()
+                              >= 1 or proc.poll() is not None, 20.0) or proc.poll() is not None:
+                raise RuntimeError(f'{name} node did not come up: see {proc.log_path}')
+            bench.warm_up(ns)
+
+        # Memory, first mark: RSS after mem_counts[0] messages processed (outputs received).
+        for name, (proc, ns) in targets.items():
+            topic = f'{ns}/joint_efforts'
+            missing = mem_counts[0] - receiver.totals.get(topic, 0)
+            if missing > 0:
+                bench.phase(ns, 1000.0, missing)
+            time.sleep(0.2)
+            out['memory'][name] = {receiver.totals.get(topic, 0): rss_mib(proc.pid)}
+
+        # A: joint_efforts only, echo and dynamics interleaved, every rate, `reps` times.
+        # (echo3 only at 1 and 5 kHz: it explains the dynamics node's figures there.)
+        raw = {(name, rate): [] for name in targets for rate in plan
+               if not (name == 'echo3' and rate == 0.0)}
+        for _ in range(reps):
+            for rate, count in plan.items():
+                for name, (proc, ns) in targets.items():
+                    if (name, rate) in raw:
+                        raw[(name, rate)].append(bench.phase(ns, rate, count, proc))
+        out['rates'] = {f'{name}@{rate:g}': runs for (name, rate), runs in raw.items()}
+
+        # B: dynamics_terms subscribed too (the node then builds and publishes both outputs).
+        receiver.subscribe('/dyn/dynamics_terms', DynamicsTerms, counting=True)
+        wait_until(lambda: receiver.subs['/dyn/dynamics_terms'].get_publisher_count() >= 1, 10.0)
+        bench.warm_up('/dyn')
+        terms = {rate: [] for rate in plan}
+        for _ in range(1 if quick else 2):
+            for rate, count in plan.items():
+                before = sum(receiver.counts.values())
+                result = bench.phase('/dyn', rate, count, dyn)
+                result['terms_received'] = sum(receiver.counts.values()) - before
+                terms[rate].append(result)
+        receiver.unsubscribe('/dyn/dynamics_terms')
+        out['terms'] = {f'dyn+terms@{rate:g}': runs for rate, runs in terms.items()}
+
+        out['_live'] = {'procs': procs, 'targets': targets, 'bench': bench,
+                        'receiver': receiver, 'node': node, 'count': mem_counts[1]}
+        return out
+    except BaseException:
+        close(procs, receiver, node)
+        raise
+
+
+def close(procs, receiver, node) -> None:
+    for proc in reversed(procs):
+        if isinstance(proc, ScriptProcess) and proc.process.stdin:
+            try:
+                proc.command('quit', 2.0)
+            except (BrokenPipeError, OSError):
+                pass
+        proc.stop(3.0)
+    receiver.close()
+    node.destroy_node()
+
+
+def finish_memory(out: dict) -> None:
+    """Top the dynamics node up to the last memory mark (2 kHz, about what it sustains); RSS
+    of every node then (the baselines' after the traffic they had anyway)."""
+    live = out.pop('_live')
+    bench, receiver, targets = live['bench'], live['receiver'], live['targets']
+    try:
+        started = time.monotonic()
+        topic = '/dyn/joint_efforts'
+        while receiver.totals.get(topic, 0) < live['count'] and time.monotonic() - started < 120:
+            missing = live['count'] - receiver.totals.get(topic, 0)
+            bench.phase('/dyn', 2000.0, min(20000, int(missing * 1.05) + 50))
+        out['memory_dyn_seconds'] = time.monotonic() - started
+        time.sleep(0.2)
+        for name, (proc, ns) in targets.items():
+            out['memory'][name][receiver.totals.get(f'{ns}/joint_efforts', 0)] = rss_mib(proc.pid)
+            out.setdefault('alive', {})[name] = proc.poll() is None
+    finally:
+        close(live['procs'], receiver, live['node'])
+
+
+def summarise(out: dict) -> dict:
+    """Medians over the repeats of each phase's figures."""
+    summary = {}
+    for key, runs in list(out['rates'].items()) + list(out['terms'].items()):
+        summary[key] = {field: median([r[field] for r in runs])
+                        for field in runs[0] if isinstance(runs[0][field], (int, float))}
+        summary[key]['lost_total'] = sum(r['lost'] for r in runs)
+        summary[key]['sent_total'] = sum(r['sent'] for r in runs)
+    return summary
