@@ -170,3 +170,13 @@ def machine_info() -> Dict[str, str]:
     info['rmw'] = os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')
     info['load'] = ' '.join(f'{v:.2f}' for v in os.getloadavg())
     return info
+
+
+def die_with_parent() -> None:
+    """Get SIGKILL when the benchmark runner dies (it may itself be SIGKILLed by a timeout)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass

@@ -13,7 +13,9 @@
 """
 import gc
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -134,22 +136,10 @@ def bench_ik(n: int, reps: int) -> dict:
 # --------------------------------------------------------------------------------------------
 
 def build_model(p: ppr.PPRParams):
-    """The PPR arm in Pinocchio (copy of test/test_ppr_pinocchio.py's build_model)."""
-    import pinocchio as pin
-
-    model = pin.Model()
-    identity = pin.SE3.Identity()
-    zero_rot = np.zeros((3, 3))
-    j1 = model.addJoint(0, pin.JointModelPZ(), identity, 'd1')
-    model.appendBodyToJoint(j1, pin.Inertia(p.mass_a, np.zeros(3), zero_rot), identity)
-    j2 = model.addJoint(j1, pin.JointModelPY(), identity, 'd2')
-    model.appendBodyToJoint(j2, pin.Inertia(p.mass_b, np.zeros(3), zero_rot), identity)
-    j3 = model.addJoint(j2, pin.JointModelRX(), identity, 'theta3')
-    model.appendBodyToJoint(j3, pin.Inertia(p.mass_c, np.array([0.0, 0.0, -p.a3]), zero_rot),
-                            identity)
-    model.gravity = pin.Motion(np.array([0.0, -p.gravity, 0.0]), np.zeros(3))
-    assert (model.nq, model.nv) == (3, 3)
-    return model
+    """The PPR arm in Pinocchio: the test suite's oracle model (test/ppr_pinocchio_model.py)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+    from ppr_pinocchio_model import build_model as build
+    return build(p)
 
 
 def dyn_states(n: int, seed: int = 7):

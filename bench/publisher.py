@@ -26,6 +26,8 @@ from sensor_msgs.msg import JointState
 
 from kinodyn.ppr_dynamics_node import QOS
 
+from common import die_with_parent
+
 RING = 64          # distinct messages per command (a period of the trajectory)
 NAMES = ['d1', 'd2', 'theta3']
 
@@ -68,16 +70,6 @@ def publish(node, publishers, topic: str, rate: float, count: int, tag: str) -> 
         pack_into('<iI', buf, 4, now // 1_000_000_000, now % 1_000_000_000)
         raw(bytes(buf))
     return f'sent {count} {perf() - start:.6f}'
-
-
-def die_with_parent() -> None:
-    """Get SIGKILL when the benchmark runner dies (it may itself be SIGKILLed by a timeout)."""
-    try:
-        import ctypes
-        import signal
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
 
 
 def main() -> int:

@@ -25,12 +25,11 @@ group (see common.ScriptProcess); the experimental events executor is known to h
 """
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from kinodyn.node_main import run_node
-from kinodyn.parameters import InvalidParameters
+
+from common import die_with_parent
 
 
 def make_trigger() -> Node:
@@ -91,43 +90,6 @@ KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
          'ppr_dynamics': make_ppr_dynamics}
 
 
-def run_with_executor(make_node, make_executor) -> int:
-    """run_node's life cycle with an explicit executor instead of rclpy.spin()."""
-    rclpy.init()
-    node = None
-    executor = None
-    try:
-        node = make_node()
-        executor = make_executor()
-        executor.add_node(node)
-        executor.spin()
-    except InvalidParameters as exc:
-        print(f'invalid parameters: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        try:
-            if executor is not None:
-                executor.shutdown()
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        except KeyboardInterrupt:
-            pass
-    return 0
-
-
-def die_with_parent() -> None:
-    """Get SIGKILL when the benchmark runner dies (it may itself be SIGKILLed by a timeout)."""
-    try:
-        import ctypes
-        import signal
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
 def main() -> int:
     die_with_parent()
     kind, executor = sys.argv[1], sys.argv[2]
@@ -137,10 +99,10 @@ def main() -> int:
         return run_node(make_node)
     if executor == 'multi':
         from rclpy.executors import MultiThreadedExecutor
-        return run_with_executor(make_node, MultiThreadedExecutor)
+        return run_node(make_node, make_executor=MultiThreadedExecutor)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
-        return run_with_executor(make_node, EventsExecutor)
+        return run_node(make_node, make_executor=EventsExecutor)
     raise SystemExit(f'unknown executor {executor!r}')
 
 

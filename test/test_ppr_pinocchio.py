@@ -21,27 +21,11 @@ import pinocchio as pin
 import pytest
 
 from kinodyn import ppr
+from ppr_pinocchio_model import build_model
 
 TOL = dict(rtol=1e-9, atol=1e-9)
 N_PARAMS = 20
 N_STATES = 250      # per parameter set: 5000 states in all
-
-
-def build_model(p: ppr.PPRParams) -> pin.Model:
-    model = pin.Model()
-    identity = pin.SE3.Identity()
-    zero_rot = np.zeros((3, 3))
-
-    j1 = model.addJoint(0, pin.JointModelPZ(), identity, 'd1')
-    model.appendBodyToJoint(j1, pin.Inertia(p.mass_a, np.zeros(3), zero_rot), identity)
-    j2 = model.addJoint(j1, pin.JointModelPY(), identity, 'd2')
-    model.appendBodyToJoint(j2, pin.Inertia(p.mass_b, np.zeros(3), zero_rot), identity)
-    j3 = model.addJoint(j2, pin.JointModelRX(), identity, 'theta3')
-    model.appendBodyToJoint(j3, pin.Inertia(p.mass_c, np.array([0.0, 0.0, -p.a3]), zero_rot),
-                            identity)
-    model.gravity = pin.Motion(np.array([0.0, -p.gravity, 0.0]), np.zeros(3))
-    assert (model.nq, model.nv) == (3, 3)
-    return model
 
 
 def cases():

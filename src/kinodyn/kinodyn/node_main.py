@@ -3,23 +3,30 @@ import sys
 from typing import Callable, List, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
 from kinodyn.parameters import InvalidParameters
 
 
-def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
+def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
+             make_executor: Optional[Callable[[], Executor]] = None) -> int:
     """Spin the node ``make_node()`` builds; return the process exit code.
 
-    Exit code 0 after Ctrl-C (SIGINT) or an external shutdown, 2 when the node refuses its
-    parameters (the reason is printed).
+    The nodes run on rclpy.spin (the default single-threaded executor); ``make_executor``
+    lets the benchmarks try others. Exit code 0 after Ctrl-C (SIGINT) or an external shutdown,
+    2 when the node refuses its parameters (the reason is printed).
     """
     rclpy.init(args=args)
-    node = None
+    node = executor = None
     try:
         node = make_node()
-        rclpy.spin(node)
+        if make_executor is None:
+            rclpy.spin(node)
+        else:
+            executor = make_executor()
+            executor.add_node(node)
+            executor.spin()
     except InvalidParameters as exc:
         print(f'invalid parameters: {exc}', file=sys.stderr)
         return 2
@@ -27,6 +34,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) ->
         pass
     finally:
         try:
+            if executor is not None:
+                executor.shutdown()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
