@@ -335,8 +335,12 @@ def _in_chunks(batch):
 
 
 def _sin_cos(q: np.ndarray):
-    th3 = q[:, 2]
-    return np.sin(th3), np.cos(th3)
+    """sin θ3 and cos θ3 from one transcendental, t = tan(θ3/2):
+    sin = 2t/(1 + t²), cos = (1 − t²)/(1 + t²), a few ulps from np.sin/np.cos."""
+    t = np.tan(0.5 * q[:, 2])
+    t2 = t * t
+    inverse = 1.0 / (1.0 + t2)
+    return (t + t) * inverse, (1.0 - t2) * inverse
 
 
 @_in_chunks
