@@ -68,8 +68,9 @@ class RRPIKNode(Node):
         """Two JointStates named for ``arm``, made once and refilled for every answer.
 
         Building a JointState costs ~20 us in rclpy, a fifth of a round trip's extra cost over
-        an empty service here. Reuse is safe: the node is spun by one thread, and the response
-        is serialised before the next request is taken.
+        an empty service here. Reuse is safe: both services are in the node's default, mutually
+        exclusive callback group (even under a multi-threaded executor no two of its callbacks
+        run at once), and a response is serialised before the next callback starts.
         """
         if self._solutions_for != arm.joint_names:
             self._solutions = [JointState(name=list(arm.joint_names)) for _ in range(2)]
