@@ -164,29 +164,24 @@ def bench_dynamics(n_scalar: int, n_batch: int, reps: int) -> dict:
     inv = ppr.inverse_dynamics
     terms = ppr.dynamics_terms
 
-    def loop_ours():
+    def per_call_us(function, *first, states):
+        """Mean µs of function(*first, a, b, c) over the states, in one timed loop."""
         t = time.perf_counter()
-        for a, b, c in tuples:
-            inv(p, a, b, c)
-        return (time.perf_counter() - t) / n_scalar * 1e6
+        for a, b, c in states:
+            function(*first, a, b, c)
+        return (time.perf_counter() - t) / len(states) * 1e6
+
+    def loop_ours():
+        return per_call_us(inv, p, states=tuples)
 
     def loop_terms():
-        t = time.perf_counter()
-        for a, b, c in tuples:
-            terms(p, a, b, c)
-        return (time.perf_counter() - t) / n_scalar * 1e6
+        return per_call_us(terms, p, states=tuples)
 
     def loop_ours_rows():
-        t = time.perf_counter()
-        for a, b, c in rows:
-            inv(p, a, b, c)
-        return (time.perf_counter() - t) / n_scalar * 1e6
+        return per_call_us(inv, p, states=rows)
 
     def loop_pin():
-        t = time.perf_counter()
-        for a, b, c in rows:
-            rnea(model, data, a, b, c)
-        return (time.perf_counter() - t) / n_scalar * 1e6
+        return per_call_us(rnea, model, data, states=rows)
 
     qb, qdb, qddb = q[:n_batch], qd[:n_batch], qdd[:n_batch]
 

@@ -41,7 +41,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from kinodyn.ros_client import NoAnswer, call_service, get_parameters
+from kinodyn.ros_client import NoAnswer, call_service, get_parameters, wait_for_service
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -208,12 +208,6 @@ def _print_json(obj) -> None:
 # Talking to the nodes
 # --------------------------------------------------------------------------------------------
 
-def _wait_for(client, timeout: float) -> None:
-    if not client.wait_for_service(timeout_sec=timeout):
-        raise NoAnswer(f'no node offers service {client.srv_name} '
-                       f'(waited {timeout:g} s; is the node running, in this ROS_DOMAIN_ID?)')
-
-
 def fetch_ik_arm(node, ik_node: str, timeout: float):
     """The RRPArm the running IK node uses, from its parameters."""
     from kinodyn.rrp_ik_node import PARAMETERS, build_arm
@@ -249,7 +243,7 @@ def run_fk(node, options) -> int:
     from kinodyn_interfaces.srv import ComputeFK
     from sensor_msgs.msg import JointState
     client = node.create_client(ComputeFK, 'compute_fk')
-    _wait_for(client, options.timeout)
+    wait_for_service(client, options.timeout)
     if options.names:
         names = list(options.names)
     else:
@@ -325,7 +319,7 @@ def run_plot_ik(node, options) -> int:
     from kinodyn_interfaces.srv import SolveIK
     pose = (options.x, options.y, options.phi)
     client = node.create_client(SolveIK, 'solve_ik')
-    _wait_for(client, options.timeout)      # a missing node is reported by its service name
+    wait_for_service(client, options.timeout)      # a missing node is reported by its service name
     arm = fetch_ik_arm(node, options.ik_node, options.timeout)
     answer = solve_ik(node, pose, options.timeout, client)
     title = f'{status_name(answer.status)}: {answer.message}'

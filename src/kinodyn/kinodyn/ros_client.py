@@ -14,11 +14,16 @@ class NoAnswer(RuntimeError):
     """The service did not appear, or did not answer, within the timeout."""
 
 
-def call_service(node: Node, client, request, timeout: float = 5.0):
-    """Call a service, spinning ``node`` until the answer comes; NoAnswer after ``timeout`` s."""
+def wait_for_service(client, timeout: float = 5.0) -> None:
+    """Return once a node offers the client's service; NoAnswer after ``timeout`` s."""
     if not client.wait_for_service(timeout_sec=timeout):
         raise NoAnswer(f'no node offers service {client.srv_name} '
                        f'(waited {timeout:g} s; is the node running, in this ROS_DOMAIN_ID?)')
+
+
+def call_service(node: Node, client, request, timeout: float = 5.0):
+    """Call a service, spinning ``node`` until the answer comes; NoAnswer after ``timeout`` s."""
+    wait_for_service(client, timeout)
     future = client.call_async(request)
     rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
     if not future.done():
