@@ -110,6 +110,30 @@ def test_two_branches_plus_root_first():
     assert not result.singular
 
 
+@pytest.mark.parametrize('a1', [0.4, 1.0, 2.5])
+def test_branch_angles_are_the_spec_atan2_formulas(a1):
+    """theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1) and theta2 = pi/2 - (theta1
+    - phi), for each root d3 of the spec's quadratic (solve_ik gets both from one atan2)."""
+    arm = RRPArm(a1, d3_limits=(-20.0, 20.0))
+    checked = 0
+    for px, py, phi in rng.uniform([-4, -4, -PI], [4, 4, PI], (3000, 3)):
+        delta = spec_discriminant(a1, px, py, phi)
+        result = solve_ik(arm, px, py, phi)
+        if delta <= 1e-6:
+            continue
+        b = -2.0 * (px * math.cos(phi) + py * math.sin(phi))
+        for branch, d3 in zip(result.solutions, ((-b + math.sqrt(delta)) / 2,
+                                                 (-b - math.sqrt(delta)) / 2)):
+            theta1 = math.atan2((py - d3 * math.sin(phi)) / a1, (px - d3 * math.cos(phi)) / a1)
+            theta2 = PI / 2 - (theta1 - phi)
+            assert branch[2] == pytest.approx(d3, abs=1e-9)
+            assert same_angle(branch[0], theta1, 1e-9) and same_angle(branch[1], theta2, 1e-9)
+            assert -PI <= branch[0] <= PI and -PI <= branch[1] <= PI
+        assert len(result.solutions) == 2
+        checked += 1
+    assert checked > 200
+
+
 @pytest.mark.parametrize('a1', [0.5, 1.0, 2.0])
 @pytest.mark.parametrize('phi', [0.0, 0.4, -2.0, PI])
 def test_pose_exactly_on_the_boundary_has_one_branch(a1, phi):
@@ -212,7 +236,9 @@ def test_atan2_values_are_kept_with_pi_limits():
 # --- bad input and bad parameters -----------------------------------------------------------
 
 @pytest.mark.parametrize('pose', [(math.nan, 0, 0), (0, math.inf, 0), (0, 0, -math.inf),
-                                  (math.nan, math.nan, math.nan)])
+                                  (math.nan, math.nan, math.nan), (math.inf, 0, 0),
+                                  (math.inf, math.inf, 1.0), (-math.inf, 0.5, PI),
+                                  (0.5, 0.5, math.nan), (1e300, math.nan, 0.0)])
 def test_non_finite_pose_is_invalid_input(pose):
     result = solve_ik(RRPArm(1.0), *pose)
     assert result.status == IKStatus.INVALID_INPUT
@@ -291,20 +317,65 @@ def test_batch_equals_scalar_pose_by_pose(arm):
     poses[50:300, 0] = arm.a1 * np.sin(phi) + 0.5 * np.cos(phi)
     poses[50:300, 1] = -arm.a1 * np.cos(phi) + 0.5 * np.sin(phi)
     batch = solve_ik_batch(arm, poses[:, 0], poses[:, 1], poses[:, 2])
-    for i, pose in enumerate(poses):
+    assert_batch_matches_scalar(arm, poses, batch)
+    # the sample exercised solved, unreachable and invalid poses
+    assert {0, 1, 3} <= set(np.unique(batch.status).tolist())
+
+
+def assert_batch_matches_scalar(arm, poses, batch, tol=1e-10):
+    """Each pose's batch answer is solve_ik's: status, count, singular, Delta, branches."""
+    for i, pose in enumerate(poses.tolist()):
         scalar = solve_ik(arm, *pose)
         assert batch.status[i] == scalar.status, (i, pose, scalar)
         assert batch.count[i] == len(scalar.solutions)
         assert bool(batch.singular[i]) == scalar.singular
         if scalar.status == IKStatus.INVALID_INPUT:
             assert math.isnan(batch.discriminant[i])
+            assert np.isnan(batch.solutions[i]).all()
             continue
         assert batch.discriminant[i] == pytest.approx(scalar.discriminant, rel=1e-12, abs=1e-12)
         got = batch.solutions[i, :len(scalar.solutions)]
         expected = np.array(scalar.solutions).reshape(-1, 3)
         # angles equal up to 2 pi: at an exact +-pi tie both equivalents are closest to 0
         angle_gap = np.abs(np.remainder(got[:, :2] - expected[:, :2] + PI, 2 * PI) - PI)
-        assert (angle_gap < 1e-10).all() and np.allclose(got[:, 2], expected[:, 2], atol=1e-10)
+        assert (angle_gap < tol).all() and np.allclose(got[:, 2], expected[:, 2], atol=tol)
         assert np.isnan(batch.solutions[i, len(scalar.solutions):]).all()
-    # the sample exercised solved, unreachable and invalid poses
-    assert {0, 1, 3} <= set(np.unique(batch.status).tolist())
+
+
+@pytest.mark.parametrize('arm', [
+    RRPArm(1.0),
+    RRPArm(0.8, theta1_limits=(-2.0, 2.5), theta2_limits=(-1.0, 4.0), d3_limits=(0.0, 2.5)),
+])
+def test_batch_equals_scalar_beyond_pi_and_at_extremes(arm):
+    """phi outside [-pi, pi] (the angles need more than one wrap), inf and NaN in any input,
+    huge finite values (overflowing arithmetic): the batch still answers as solve_ik does."""
+    n = 4000
+    poses = rng.uniform([-3, -3, -20], [3, 3, 20], (n, 3))
+    special = [math.inf, -math.inf, math.nan, 1e300, -1.7e308, 5e-324]
+    for k, value in enumerate(special):
+        for column in range(3):
+            poses[10 * (3 * k + column):10 * (3 * k + column) + 10, column] = value
+    # the - branch of a reachable pose in the default limits, with phi moved by 2 pi k
+    base = rng.uniform([-PI, -PI, 0.0], [PI, PI, 2.0], (500, 3))
+    for i, (theta1, theta2, d3) in enumerate(base):
+        px, py, phi = forward_kinematics(arm, theta1, theta2, d3)
+        poses[1000 + i] = px, py, phi + 2 * PI * rng.integers(-3, 4)
+    batch = solve_ik_batch(arm, poses[:, 0], poses[:, 1], poses[:, 2])
+    assert_batch_matches_scalar(arm, poses, batch)
+    assert {0, 1, 2, 3} <= set(np.unique(batch.status).tolist())
+
+
+def test_batch_out_is_reused_and_may_have_any_layout():
+    arm = RRPArm(1.0)
+    poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (3000, 3))
+    first = solve_ik_batch(arm, *poses.T)
+    fresh = {name: value.copy() for name, value in first._asdict().items()}
+    again = solve_ik_batch(arm, *poses.T, out=first)
+    assert again is first
+    c_order = first._replace(solutions=np.full((3000, 2, 3), 7.0))   # a caller's own array
+    solve_ik_batch(arm, *poses.T, out=c_order)
+    for answer in (again, c_order):
+        for name, value in fresh.items():
+            np.testing.assert_array_equal(getattr(answer, name), value)
+    with pytest.raises(ValueError, match='3000 poses'):
+        solve_ik_batch(arm, *poses[:10].T, out=first)

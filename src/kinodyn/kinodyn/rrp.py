@@ -78,6 +78,13 @@ class RRPArm:
         object.__setattr__(self, 'joint_names', names)
         for field in ('theta1_limits', 'theta2_limits', 'd3_limits'):
             object.__setattr__(self, field, check_limits(field, getattr(self, field)))
+        # What solve_ik reads on every call, in one tuple (one attribute load). The angle
+        # limits are clipped to [-pi, pi], where solve_ik puts its angles: an angle within the
+        # clipped limits is its own equivalent closest to 0; any other takes angle_within.
+        (t1_lower, t1_upper), (t2_lower, t2_upper) = self.theta1_limits, self.theta2_limits
+        object.__setattr__(self, '_ik_constants', (
+            a1, a1 * a1, tol * a1 * a1, max(t1_lower, -math.pi), min(t1_upper, math.pi),
+            max(t2_lower, -math.pi), min(t2_upper, math.pi), *self.d3_limits))
 
 
 class IKResult(NamedTuple):
@@ -88,7 +95,9 @@ class IKResult(NamedTuple):
     discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input.
     singular: the two branches coincide (workspace boundary).
     detail: the facts behind ``message`` (which is formatted only when read: formatting
-        numbers costs more than solving).
+        numbers costs more than solving): the pose for invalid input, (h, a1) when
+        unreachable, (arm, ((index, (theta1, theta2, d3)), ...)) for each dropped branch
+        (index 0: the + branch or the boundary one, 1: the - branch), else ().
     """
 
     status: IKStatus
@@ -111,6 +120,7 @@ _SOLVED, _UNREACHABLE = IKStatus.SOLVED, IKStatus.UNREACHABLE
 _OUT_OF_LIMITS, _INVALID_INPUT = IKStatus.OUT_OF_LIMITS, IKStatus.INVALID_INPUT
 _NO_DETAIL = ()
 PI = math.pi
+PI_SQUARED = PI * PI
 _atan2, _sqrt, _cos, _sin, _isfinite = math.atan2, math.sqrt, math.cos, math.sin, math.isfinite
 
 
@@ -155,46 +165,88 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     """Every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
 
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
+
+    The spec's theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1) is computed once for
+    both roots d3 = P.u -+ sqrt(D): in the basis n = (sin phi, -cos phi), u = (cos phi, sin phi)
+    the end of link 1 is P - d3 u = h n -+ sqrt(D) u, at the polar angle phi - pi/2 -+ alpha
+    with alpha = atan2(sqrt(D), h) in [0, pi]; then theta2 = pi/2 - (theta1 - phi) = pi +- alpha.
     """
-    if not (_isfinite(px) and _isfinite(py) and _isfinite(phi)):
-        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
-    a1 = arm.a1
+    # Written out for both branches, without loops or lists: this runs once per service request
+    # and 10^6 times in the benchmarks, and on CPython 3.11 each call, list or loop costs as much
+    # as several lines of arithmetic.
+    (a1, a1_squared, tolerance, theta1_lower, theta1_upper, theta2_lower, theta2_upper,
+     d3_lower, d3_upper) = arm._ik_constants
+    if not phi * phi <= PI_SQUARED:
+        # phi is not finite, or beyond [-pi, pi]: taken modulo 2 pi (exactly, as solve_ik_batch
+        # does), so that every angle below is within [-pi, pi].
+        if not _isfinite(phi):
+            return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
+        phi = math.remainder(phi, TWO_PI)
     cos_phi, sin_phi = _cos(phi), _sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
     h = px * sin_phi - py * cos_phi            # signed distance from the base to the tool-axis line
-    D = a1 * a1 - h * h                        # = Delta / 4
-    tolerance = arm.singularity_tolerance * a1 * a1
-    if D < -tolerance:
-        return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False, (h, a1)))
-    singular = D <= tolerance
+    D = a1_squared - h * h                     # = Delta / 4
+    if not D >= -tolerance:
+        # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf, so
+        # the test costs nothing on the other paths).
+        if _isfinite(px) and _isfinite(py):
+            return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False, (h, a1)))
+        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
+    singular = D <= tolerance                  # a double root: the branches meet
+    root = 0.0 if singular else _sqrt(D)
+    alpha = _atan2(root, h)
+    base = phi - HALF_PI
+    # Each branch is valid when d3 is within its limits and each angle is within the clipped
+    # limits (the angles are in [-pi, pi], so there they are their own equivalents closest to
+    # 0); otherwise _angles_within_limits decides for the angles.
+    # + branch: d3 = P.u + sqrt(D), theta1 = phi - pi/2 - alpha, theta2 = pi + alpha.
+    theta1 = base - alpha
+    if theta1 < -PI:
+        theta1 += TWO_PI
+    theta2 = PI + alpha
+    if theta2 > PI:                            # (pi itself at the boundary, alpha = 0)
+        theta2 -= TWO_PI
+    d3 = p_dot_u + root
+    raw_plus = (theta1, theta2, d3)
+    plus = ((raw_plus if theta1_lower <= theta1 <= theta1_upper
+             and theta2_lower <= theta2 <= theta2_upper
+             else _angles_within_limits(arm, raw_plus))
+            if d3_lower <= d3 <= d3_upper else None)
     if singular:
-        candidates = (p_dot_u,)                # double root: the branches meet
-    else:
-        root = _sqrt(D)
-        candidates = (p_dot_u + root, p_dot_u - root)
+        if plus is not None:
+            return _new(IKResult, (_SOLVED, (plus,), 4.0 * D, True, _NO_DETAIL))
+        return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, True, (arm, ((0, raw_plus),))))
+    # - branch: d3 = P.u - sqrt(D), theta1 = phi - pi/2 + alpha, theta2 = pi - alpha.
+    theta1 = base + alpha
+    if theta1 > PI:
+        theta1 -= TWO_PI
+    elif theta1 < -PI:
+        theta1 += TWO_PI
+    theta2 = PI - alpha
+    d3 = p_dot_u - root
+    raw_minus = (theta1, theta2, d3)
+    minus = ((raw_minus if theta1_lower <= theta1 <= theta1_upper
+              and theta2_lower <= theta2 <= theta2_upper
+              else _angles_within_limits(arm, raw_minus))
+             if d3_lower <= d3 <= d3_upper else None)
+    if plus is not None:
+        if minus is not None:
+            return _new(IKResult, (_SOLVED, (plus, minus), 4.0 * D, False, _NO_DETAIL))
+        return _new(IKResult, (_SOLVED, (plus,), 4.0 * D, False, (arm, ((1, raw_minus),))))
+    if minus is not None:
+        return _new(IKResult, (_SOLVED, (minus,), 4.0 * D, False, (arm, ((0, raw_plus),))))
+    return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, False,
+                           (arm, ((0, raw_plus), (1, raw_minus)))))
 
-    theta1_lower, theta1_upper = arm.theta1_limits
-    theta2_lower, theta2_upper = arm.theta2_limits
-    d3_lower, d3_upper = arm.d3_limits
-    solutions = []
-    violations = []
-    for d3 in candidates:
-        # theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1); a1 > 0 cancels in atan2.
-        theta1 = _atan2(py - d3 * sin_phi, px - d3 * cos_phi)
-        theta2 = HALF_PI - (theta1 - phi)
-        # angle_within's first test inlined: a call costs more than the rest of the loop here.
-        theta1_in = (theta1 if theta1_lower <= theta1 <= theta1_upper and -PI <= theta1 <= PI
-                     else angle_within(theta1, theta1_lower, theta1_upper))
-        theta2_in = (theta2 if theta2_lower <= theta2 <= theta2_upper and -PI <= theta2 <= PI
-                     else angle_within(theta2, theta2_lower, theta2_upper))
-        if theta1_in is not None and theta2_in is not None and d3_lower <= d3 <= d3_upper:
-            solutions.append((theta1_in, theta2_in, d3))
-        else:
-            violations.append((len(solutions) + len(violations), theta1, theta2, d3,
-                               theta1_in is not None, theta2_in is not None))
-    status = _SOLVED if solutions else _OUT_OF_LIMITS
-    detail = (arm, tuple(violations)) if violations else _NO_DETAIL
-    return _new(IKResult, (status, tuple(solutions), 4.0 * D, singular, detail))
+
+def _angles_within_limits(arm: RRPArm, branch):
+    """``branch`` (theta1, theta2, d3) with each angle replaced by its equivalent within the
+    arm's limits closest to 0, or None when an angle has none."""
+    theta1 = angle_within(branch[0], *arm.theta1_limits)
+    theta2 = angle_within(branch[1], *arm.theta2_limits)
+    if theta1 is None or theta2 is None:
+        return None
+    return theta1, theta2, branch[2]
 
 
 def _describe(result: IKResult) -> str:
@@ -209,10 +261,10 @@ def _describe(result: IKResult) -> str:
                 f'farther than a1 = {a1:.6g} m')
     violations = ()
     if detail:
-        arm, broken = detail
+        arm, dropped = detail
         labels = ('boundary',) if result.singular else ('+', '-')
-        violations = [_describe_violation(arm, labels[index], (theta1, theta2, d3), (ok1, ok2))
-                      for index, theta1, theta2, d3, ok1, ok2 in broken]
+        violations = [_describe_violation(arm, labels[index], branch)
+                      for index, branch in dropped]
     if status == IKStatus.OUT_OF_LIMITS:
         return 'out of limits: ' + '; '.join(violations)
     if violations:
@@ -222,15 +274,13 @@ def _describe(result: IKResult) -> str:
     return f'{len(result.solutions)} branches'
 
 
-def _describe_violation(arm: RRPArm, label: str, branch, angles_within) -> str:
+def _describe_violation(arm: RRPArm, label: str, branch) -> str:
     """Which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
     broken = []
-    for joint in (0, 1):
-        if not angles_within[joint]:
-            name = arm.joint_names[joint]
-            lower, upper = (arm.theta1_limits, arm.theta2_limits)[joint]
-            broken.append(f'{name} = {wrap_to_pi(branch[joint]):.6g} rad has no 2*pi-equivalent '
-                          f'within [{lower:.6g}, {upper:.6g}] rad')
+    for joint, limits in ((0, arm.theta1_limits), (1, arm.theta2_limits)):
+        if angle_within(branch[joint], *limits) is None:
+            broken.append(f'{arm.joint_names[joint]} = {wrap_to_pi(branch[joint]):.6g} rad has '
+                          f'no 2*pi-equivalent within [{limits[0]:.6g}, {limits[1]:.6g}] rad')
     d3, (lower, upper) = branch[2], arm.d3_limits
     if not lower <= d3 <= upper:
         side = (f'below the lower limit {lower:.6g}' if d3 < lower
@@ -254,7 +304,7 @@ class IKBatch(NamedTuple):
     singular: np.ndarray
 
 
-_CHUNK = 8192   # poses per pass: the temporaries stay in cache instead of streaming through RAM
+_CHUNK = 16384   # poses per pass: the temporaries stay in cache instead of streaming through RAM
 
 
 def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> IKBatch:
@@ -266,65 +316,165 @@ def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> I
     px, py, phi = (np.asarray(v, dtype=float).reshape(-1) for v in (px, py, phi))
     n = px.size
     if out is None:
-        out = IKBatch(np.empty(n, np.uint8), np.empty(n, np.intp), np.empty((n, 2, 3)),
-                      np.empty(n), np.empty(n, bool))
+        # solutions is (N, 2, 3) but laid out as (2, 3, N): each joint of each slot is one
+        # contiguous row, which the computation writes at full speed.
+        out = IKBatch(np.empty(n, np.uint8), np.empty(n, np.intp),
+                      np.empty((2, 3, n)).transpose(2, 0, 1), np.empty(n), np.empty(n, bool))
     elif out.status.shape != (n,):
         raise ValueError(f'out holds {out.status.shape[0]} poses, not {n}')
-    for start in range(0, n, _CHUNK):
-        chunk = slice(start, start + _CHUNK)
-        _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk)
+    # NaN, inf and 0/0 are expected in the temporaries (unreachable poses, invalid input) and
+    # are all accounted for in the answer.
+    with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
+        for start in range(0, n, _CHUNK):
+            chunk = slice(start, start + _CHUNK)
+            _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk)
     return out
+
+
+_PLUS_MINUS = np.array([[1.0], [-1.0]])
 
 
 def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     """solve_ik_batch for one chunk, written into ``out[chunk]``.
 
-    The same quantities as solve_ik, with two shortcuts that save transcendental calls:
-    - cos phi and sin phi from t = tan(phi/2): cos = (1 - t^2)/(1 + t^2), sin = 2t/(1 + t^2);
-    - one arctan2 per pose instead of one per branch: in the basis n = (sin phi, -cos phi),
-      u = (cos phi, sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar
-      angle is phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h). Hence
+    The quantities of solve_ik, computed with two transcendental calls per pose instead of four:
+    - cos phi and sin phi from t = tan(phi/4) (for |phi| <= pi, tan needs no range reduction):
+      with c = cos(phi/2) = (1 - t^2)/(1 + t^2) and s = sin(phi/2) = 2t/(1 + t^2),
+      cos phi = (c - s)(c + s) and sin phi = 2sc;
+    - one arctangent for both branches: in the basis n = (sin phi, -cos phi), u = (cos phi,
+      sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar angle is
+      phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi]. Hence
       theta1 = phi - pi/2 -+ alpha and theta2 = pi/2 - (theta1 - phi) = pi +- alpha.
+      alpha = beta for h >= 0 and pi - beta for h < 0, with the half angle
+      beta = 2 atan(sqrt(D) / (a1 + |h|)) (as sqrt(D)^2 + h^2 = a1^2; the argument is in
+      [0, 1], where atan is cheapest, and well conditioned everywhere).
+    Both branches are computed at once as rows of (2, n) arrays; an invalid branch is marked
+    by NaN, which the comparisons with the limits then reject.
     """
-    finite = np.isfinite(px) & np.isfinite(py) & np.isfinite(phi)
-    with np.errstate(invalid='ignore', over='ignore'):
-        t = np.tan(0.5 * phi)
-        t2 = t * t
-        cos_phi = (1.0 - t2) / (1.0 + t2)
-        sin_phi = 2.0 * t / (1.0 + t2)
-        p_dot_u = px * cos_phi + py * sin_phi
-        h = px * sin_phi - py * cos_phi
-        a1 = arm.a1
-        D = a1 * a1 - h * h
-        tolerance = arm.singularity_tolerance * a1 * a1
-        reachable = finite & (D >= -tolerance)
-        singular = reachable & (D <= tolerance)
-        root = np.sqrt(np.where(singular, 0.0, D))
-        alpha = np.arctan2(root, h)
-        sign = np.array([1.0, -1.0])                         # the + branch first
-        d3 = p_dot_u[:, None] + sign * root[:, None]         # (n, 2)
-        theta1 = (phi - HALF_PI)[:, None] - sign * alpha[:, None]
-        theta2 = math.pi + sign * alpha[:, None]
-        theta1, ok1 = _angles_within(theta1, *arm.theta1_limits)
-        theta2, ok2 = _angles_within(theta2, *arm.theta2_limits)
-        lower, upper = arm.d3_limits
-        valid = ok1 & ok2 & (d3 >= lower) & (d3 <= upper) & reachable[:, None]
-        valid[:, 1] &= ~singular                             # a double root is one branch
-    branches = out.solutions[chunk]                          # (n, 2, 3), written in place
-    branches[..., 0], branches[..., 1], branches[..., 2] = theta1, theta2, d3
-    # Move a lone valid second branch into the first slot, as solve_ik lists only valid ones.
-    swap = ~valid[:, 0] & valid[:, 1]
-    branches[swap, 0] = branches[swap, 1]
-    count = valid.sum(axis=1)
-    branches[count < 2, 1] = np.nan
-    branches[count < 1, 0] = np.nan
-    status = np.where(count > 0, IKStatus.SOLVED, IKStatus.OUT_OF_LIMITS).astype(np.uint8)
-    status[finite & ~reachable] = IKStatus.UNREACHABLE
-    status[~finite] = IKStatus.INVALID_INPUT
-    out.status[chunk] = status
+    a1 = arm.a1
+    tolerance = arm.singularity_tolerance * a1 * a1
+    beyond = phi * phi > PI_SQUARED
+    if beyond.any():                                    # phi modulo 2 pi, as solve_ik takes it
+        phi = phi.copy()
+        phi[beyond] = _remainder(phi[beyond])
+    # One test for all three inputs (NaN and inf propagate through the sum); the exact test
+    # only when it fails (the sum of huge finite values can overflow too).
+    total = px + py
+    total += phi
+    all_finite = math.isfinite(total.sum())
+    t = np.multiply(phi, 0.25)
+    np.tan(t, t)
+    t2 = t * t
+    inv = np.add(t2, 1.0)
+    np.divide(1.0, inv, inv)
+    cs = np.empty((2, t.size))                           # cos(phi/2), sin(phi/2)
+    np.subtract(1.0, t2, cs[0])
+    np.add(t, t, cs[1])
+    cs *= inv
+    c, s = cs
+    cos_phi = np.subtract(c, s)
+    cos_phi *= np.add(c, s)
+    sin_phi = np.multiply(s, c)
+    sin_phi += sin_phi
+    p_dot_u = px * cos_phi
+    p_dot_u += py * sin_phi
+    h = px * sin_phi
+    h -= py * cos_phi
+    D = np.multiply(h, h)
+    np.subtract(a1 * a1, D, D)
+    root = np.sqrt(D)                                    # NaN where unreachable (D < 0)
+    singular = np.abs(D) <= tolerance
+    any_singular = singular.any()
+    if any_singular:
+        root[singular] = 0.0
+    # alpha = beta for h >= 0, pi - beta for h < 0: pi/2 - copysign(pi/2 - beta, h)
+    alpha = np.abs(h)
+    alpha += a1
+    np.divide(root, alpha, alpha)
+    np.arctan(alpha, alpha)
+    alpha += alpha
+    np.subtract(HALF_PI, alpha, alpha)
+    np.copysign(alpha, h, alpha)
+    np.subtract(HALF_PI, alpha, alpha)
+    # d3 = P.u -+ sqrt(D), + branch in row 0
+    d3 = np.multiply(_PLUS_MINUS, root)
+    d3 += p_dot_u
+    if any_singular:
+        d3[1, singular] = np.nan                        # a double root is one branch
+    d3_lower, d3_upper = arm.d3_limits
+    valid = d3 >= d3_lower
+    valid &= d3 <= d3_upper
+    base = np.subtract(phi, HALF_PI)
+    slots = out.solutions[chunk].transpose(1, 2, 0)     # (2 slots, 3 joints, n)
+    if _wide(arm.theta1_limits) and _wide(arm.theta2_limits):
+        # Every angle has an equivalent within the limits: only d3 decides, and the equivalent
+        # closest to 0 is the wrap into [-pi, pi]. Slot 0 holds the + branch when it is valid,
+        # else the - branch: with sign = +1 or -1 its values are computed, not selected.
+        # sign = +1 or -1 for a slot that holds the + or - branch, NaN for an empty slot (NaN
+        # then propagates to the slot's three values): as num / den with num, den =
+        # 2a - (a|b), a|b in slot 0 and -(a&b), a&b in slot 1 (a, b: the branches are valid;
+        # an empty slot is 0/0).
+        a, b = valid.view(np.uint8)
+        den = np.empty_like(valid, dtype=np.uint8)
+        np.bitwise_or(a, b, den[0])
+        np.bitwise_and(a, b, den[1])
+        count = den[0] + den[1]
+        sign = np.negative(den, dtype=float)
+        sign[0] += a
+        sign[0] += a
+        sign /= den
+        np.multiply(sign, root, d3)                     # d3 = P.u -+ sqrt(D)
+        np.add(d3, p_dot_u, slots[:, 2])
+        np.multiply(sign, alpha, d3)                    # theta1 = phi - pi/2 -+ alpha
+        np.subtract(base, d3, d3)
+        _wrap(d3, slots[:, 0])
+        alpha -= PI                                     # theta2 = pi +- alpha, wrapped
+        np.multiply(sign, alpha, slots[:, 1])
+    else:
+        theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *arm.theta1_limits)
+        valid &= ok
+        theta2, ok = _angles_within(PI + _PLUS_MINUS * alpha, *arm.theta2_limits)
+        valid &= ok
+        valid_plus, valid_minus = valid
+        both = valid_plus & valid_minus
+        count = valid_plus.view(np.uint8) + valid_minus.view(np.uint8)
+        for j, values in enumerate((theta1, theta2, d3)):
+            slots[0, j] = np.where(valid_plus, values[0], np.where(valid_minus, values[1], np.nan))
+            slots[1, j] = np.where(both, values[1], np.nan)
     out.count[chunk] = count
-    out.discriminant[chunk] = np.where(finite, 4.0 * D, np.nan)
+    # SOLVED 0, UNREACHABLE 1, OUT_OF_LIMITS 2, INVALID_INPUT 3; unreachable and invalid poses
+    # have no branch: 2 (no branch) - 1 (unreachable).
+    status = out.status[chunk]
+    np.multiply(count == 0, np.uint8(2), status)
+    status -= (D < -tolerance).view(np.uint8)
+    np.multiply(D, 4.0, out.discriminant[chunk])
     out.singular[chunk] = singular
+    if not all_finite:
+        invalid = ~(np.isfinite(px) & np.isfinite(py) & np.isfinite(phi))
+        status[invalid] = IKStatus.INVALID_INPUT
+        out.discriminant[chunk][invalid] = np.nan
+        out.singular[chunk][invalid] = False
+
+
+def _wide(limits) -> bool:
+    """Angle limits that contain [-pi, pi]: every angle has an equivalent within them."""
+    return limits[0] <= -math.pi and limits[1] >= math.pi
+
+
+def _remainder(angle: np.ndarray) -> np.ndarray:
+    """math.remainder(angle, 2 pi) elementwise: exact, in [-pi, pi] (NaN for +-inf)."""
+    rest = np.fmod(angle, TWO_PI)                       # exact, in (-2 pi, 2 pi)
+    rest -= TWO_PI * (rest > PI)                        # exact too (Sterbenz)
+    rest += TWO_PI * (rest < -PI)
+    return rest
+
+
+def _wrap(angle: np.ndarray, out: np.ndarray) -> None:
+    """``angle`` moved into [-pi, pi] by a multiple of 2 pi, written to ``out``."""
+    turns = np.multiply(angle, 1.0 / TWO_PI)
+    np.rint(turns, turns)
+    turns *= TWO_PI
+    np.subtract(angle, turns, out)
 
 
 def _angles_within(angle: np.ndarray, lower: float, upper: float):
