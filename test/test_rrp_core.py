@@ -191,6 +191,17 @@ def test_branch_below_d3_limit_is_dropped_and_named():
     assert 'slide = -0.666025 m is below the lower limit 0 m' in result.message
 
 
+def test_messages_say_how_many_branches_and_why():
+    arm = RRPArm(1.0, d3_limits=(0.0, 2.0))
+    assert solve_ik(arm, 1.1, 0.6, 0.0).message == '2 branches'
+    assert (solve_ik(arm, 0.2, 0.5, 0.0).message
+            == '1 branch; dropped - branch: d3 = -0.666025 m is below the lower limit 0 m')
+    assert (solve_ik(arm, 0.5, -1.0, 0.0).message
+            == '1 branch (workspace boundary: the branches coincide)')
+    assert (solve_ik(arm, -0.5, -1.0, 0.0).message
+            == 'out of limits: boundary branch: d3 = -0.5 m is below the lower limit 0 m')
+
+
 def test_all_branches_out_of_limits_names_each_violation():
     arm = RRPArm(1.0, d3_limits=(0.0, 2.0))
     result = solve_ik(arm, -2.0, 0.0, 0.0)                           # d3 = -1 and -3

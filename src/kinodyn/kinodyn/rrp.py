@@ -203,9 +203,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     theta1 = base - alpha
     if theta1 < -PI:
         theta1 += TWO_PI
-    theta2 = PI + alpha
-    if theta2 > PI:                            # (pi itself at the boundary, alpha = 0)
-        theta2 -= TWO_PI
+    theta2 = alpha - PI if alpha else PI       # pi + alpha wrapped (pi itself when alpha = 0)
     d3 = p_dot_u + root
     raw_plus = (theta1, theta2, d3)
     plus = ((raw_plus if theta1_lower <= theta1 <= theta1_upper
@@ -252,40 +250,38 @@ def _angles_within_limits(arm: RRPArm, branch):
 def _describe(result: IKResult) -> str:
     """IKResult.message: the facts in ``result.detail`` as a sentence."""
     status, detail = result.status, result.detail
-    if status == IKStatus.INVALID_INPUT:
+    if not detail:                             # solved, no branch dropped: the common answer
+        return ('1 branch (workspace boundary: the branches coincide)' if result.singular
+                else '2 branches')
+    if status is _INVALID_INPUT:
         px, py, phi = detail
         return f'pose must be finite, got x={px}, y={py}, theta={phi}'
-    if status == IKStatus.UNREACHABLE:
+    if status is _UNREACHABLE:
         h, a1 = detail
         return (f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
                 f'farther than a1 = {a1:.6g} m')
-    violations = ()
-    if detail:
-        arm, dropped = detail
-        labels = ('boundary',) if result.singular else ('+', '-')
-        violations = [_describe_violation(arm, labels[index], branch)
-                      for index, branch in dropped]
-    if status == IKStatus.OUT_OF_LIMITS:
-        return 'out of limits: ' + '; '.join(violations)
-    if violations:
-        return '1 branch; dropped ' + '; '.join(violations)
-    if result.singular:
-        return '1 branch (workspace boundary: the branches coincide)'
-    return f'{len(result.solutions)} branches'
+    arm, dropped = detail
+    labels = ('boundary',) if result.singular else ('+', '-')
+    violations = '; '.join(_describe_violation(arm, labels[index], branch)
+                           for index, branch in dropped)
+    if status is _OUT_OF_LIMITS:
+        return 'out of limits: ' + violations
+    return '1 branch; dropped ' + violations
 
 
 def _describe_violation(arm: RRPArm, label: str, branch) -> str:
     """Which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
     broken = []
-    for joint, limits in ((0, arm.theta1_limits), (1, arm.theta2_limits)):
-        if angle_within(branch[joint], *limits) is None:
-            broken.append(f'{arm.joint_names[joint]} = {wrap_to_pi(branch[joint]):.6g} rad has '
-                          f'no 2*pi-equivalent within [{limits[0]:.6g}, {limits[1]:.6g}] rad')
+    for joint, (lower, upper) in ((0, arm.theta1_limits), (1, arm.theta2_limits)):
+        angle = branch[joint]
+        if not lower <= angle <= upper and angle_within(angle, lower, upper) is None:
+            broken.append(f'{arm.joint_names[joint]} = {wrap_to_pi(angle):.6g} rad has no '
+                          f'2*pi-equivalent within [{lower:.6g}, {upper:.6g}] rad')
     d3, (lower, upper) = branch[2], arm.d3_limits
-    if not lower <= d3 <= upper:
-        side = (f'below the lower limit {lower:.6g}' if d3 < lower
-                else f'above the upper limit {upper:.6g}')
-        broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is {side} m')
+    if d3 < lower:
+        broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is below the lower limit {lower:.6g} m')
+    elif d3 > upper:
+        broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is above the upper limit {upper:.6g} m')
     return f'{label} branch: ' + ', '.join(broken)
 
 

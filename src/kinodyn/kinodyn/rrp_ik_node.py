@@ -18,6 +18,8 @@ from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ParameterSpec, ValidatedParameters
 
+SOLVED = rrp.IKStatus.SOLVED
+
 PARAMETERS = (
     ParameterSpec('a1', 1.0, 'Length of link 1 [m].', '> 0, finite'),
     ParameterSpec('joint_names', list(rrp.DEFAULT_JOINT_NAMES),
@@ -82,14 +84,16 @@ class RRPIKNode(Node):
         pose = request.pose
         result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
         response.status = int(result.status)
-        response.success = result.status == rrp.IKStatus.SOLVED
+        response.success = result.status is SOLVED
         response.message = result.message
         response.discriminant = result.discriminant
         response.singular = result.singular
-        solutions = self._solution_messages(arm)
-        for message, branch in zip(solutions, result.solutions):
-            message.position = branch
-        response.solutions = solutions[:len(result.solutions)]
+        branches = result.solutions
+        if branches:                           # (the response's list is empty by default)
+            messages = self._solution_messages(arm)
+            for message, branch in zip(messages, branches):
+                message.position = branch
+            response.solutions = messages[:len(branches)]
         return response
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
