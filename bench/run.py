@@ -111,12 +111,21 @@ def services_rows(t: Table, r: dict):
             continue
         ik, tr = res['ik'], res['trigger']
         headline = executor == 'single'
+        pooled = res.get('p50_ratio_pooled', ik['p50_us'] / tr['p50_us'])
         t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls)', fmt(ik['p50_us']),
-              f'Trigger {fmt(tr["p50_us"])} µs', res['p50_ratio_median'],
+              f'Trigger {fmt(tr["p50_us"])} µs (ratio of these p50s {fmt(pooled)}; ratio: '
+              'median of the per-block ratios)', res['p50_ratio_median'],
               'ratio ≤ 1.15' if headline else '(option)',
               res['p50_ratio_median'] <= 1.15 if headline else None)
         t.add('3', f'IK round trip p99, µs — {label}', fmt(ik['p99_us']),
               f'Trigger {fmt(tr["p99_us"])} µs', res['p99_ratio'])
+        if 'replay' in res:
+            rp = res['replay']
+            t.add('3', '(info) the contract\'s own cost: the IK node answering from a table '
+                  f'(`serve.py replay_ik`), p50 µs ({rp["calls"]:,} calls)', fmt(rp['p50_us']),
+                  f'Trigger {fmt(tr["p50_us"])} µs', res['replay_ratio_median'])
+            t.add('3', '(info) what solving and filling the answer add: IK node / replay, p50',
+                  f'{fmt(ik["p50_us"])} / {fmt(rp["p50_us"])}', 'replay', res['ik_over_replay_median'])
 
 
 def topics_rows(t: Table, r: dict, s: dict):

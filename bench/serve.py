@@ -13,6 +13,9 @@ KIND:
                 entities the dynamics node has besides its subscription and effort publisher
   rrp_ik        kinodyn's RRPIKNode (for the executor options; the headline figures use the
                 installed ``rrp_ik_node`` executable)
+  replay_ik     baseline: RRPIKNode with solve_ik answering from a table of its own answers
+                to the benchmark's requests, made at start-up: the interface's cost (the
+                messages, the node's entities) without the solving and the message filling
   ppr_dynamics  kinodyn's PPRDynamicsNode (idem, installed ``ppr_dynamics_node``)
 EXECUTOR:
   single        exactly kinodyn.node_main.run_node: rclpy.spin() on the default
@@ -80,13 +83,39 @@ def make_rrp_ik() -> Node:
     return RRPIKNode()
 
 
+def make_replay_ik() -> Node:
+    from kinodyn_interfaces.srv import SolveIK
+    from sensor_msgs.msg import JointState
+
+    from kinodyn.rrp_ik_node import RRPIKNode
+    from services import ik_requests
+
+    class ReplayIKNode(RRPIKNode):
+        def __init__(self):
+            super().__init__()
+            self._answers = {}
+            for request in ik_requests():
+                response = RRPIKNode._solve_ik(self, request, SolveIK.Response())
+                # own copies: the node refills the same two JointStates for every answer
+                response.solutions = [JointState(name=list(m.name), position=m.position)
+                                      for m in response.solutions]
+                pose = request.pose
+                self._answers[pose.x, pose.y, pose.theta] = response
+
+        def _solve_ik(self, request, response):
+            pose = request.pose
+            return self._answers.get((pose.x, pose.y, pose.theta), response)
+
+    return ReplayIKNode()
+
+
 def make_ppr_dynamics() -> Node:
     from kinodyn.ppr_dynamics_node import PPRDynamicsNode
     return PPRDynamicsNode()
 
 
 KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
-         'echo3': make_echo3, 'rrp_ik': make_rrp_ik,
+         'echo3': make_echo3, 'rrp_ik': make_rrp_ik, 'replay_ik': make_replay_ik,
          'ppr_dynamics': make_ppr_dynamics}
 
 

@@ -8,6 +8,11 @@ executors. The client is this process: a SingleThreadedExecutor spun in a backgr
 and ``Client.call(request, timeout_sec)`` in the main thread (the recommended pattern;
 spin_until_future_complete costs milliseconds per call here).
 
+With the headline executor a third server runs, ``serve.py replay_ik``: the IK node answering
+each request from a table of its own answers made at start-up. Its round trip is the interface's
+cost (Pose2D in, JointState[] out, the node's entities) without the work, so IK / replay is what
+the solving and message filling add, and replay / Trigger what the contract itself costs.
+
 Requests: 64 reachable poses from random joint values within the default limits, cycled
 (mostly two-branch answers, as a control loop would ask).
 """
@@ -127,6 +132,15 @@ def start_servers(executor: str):
     return trigger, ik, f'{base}/trigger', f'{ns}/solve_ik'
 
 
+def start_replay(executor: str):
+    """The replay baseline (serve.py replay_ik: the IK node answering from a table)."""
+    ns = f'/replay_{executor}'
+    proc = ScriptProcess('serve.py', ['replay_ik', executor, '--ros-args', '--params-file',
+                                      config_file('rrp_ik.yaml'), '-r', f'__ns:={ns}'],
+                         log_path=log_path(f'replay_ik_{executor}'))
+    return proc, f'{ns}/solve_ik'
+
+
 def first_answer(client, request, tries: int = 10) -> None:
     """Call until the server answers (it may be discovered before it can answer)."""
     for _ in range(tries):
@@ -154,12 +168,18 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
     result: Dict = {'executor': executor}
     trigger, ik, trigger_name, ik_name = start_servers(executor)
     procs = (trigger, ik)
+    replay = replay_name = None
+    if memory:                                  # the headline option: with the replay baseline
+        replay, replay_name = start_replay(executor)
+        procs = (trigger, ik, replay)
     try:
         time.sleep(1.0)
         idle = {}
         c0 = {p.pid: cpu_seconds(p.pid) for p in procs if p.poll() is None}
         time.sleep(1.0)
-        for name, p in (('trigger', trigger), ('ik', ik)):
+        for name, p in (('trigger', trigger), ('ik', ik), ('replay', replay)):
+            if p is None:
+                continue
             if p.poll() is not None:
                 raise Unreliable(f'{name} server exited with {p.poll()}: see {p.log_path}')
             idle[name] = cpu_seconds(p.pid) - c0[p.pid]     # CPU s in 1 s with no traffic
@@ -173,6 +193,11 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
         first_answer(ic, requests[0])
         timed_calls(tc, trigger_requests, warm)
         timed_calls(ic, requests, warm)
+        rc = None
+        if replay is not None:
+            rc = caller.client(SolveIK, replay_name)
+            first_answer(rc, requests[0])
+            timed_calls(rc, requests, warm)
         done = warm + 1
         mem = {'trigger': {}, 'ik': {}}
         if memory:
@@ -180,19 +205,37 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
             rss_marks(ik, ic, requests, mem['ik'], memory[0], done)
             done = max(done, memory[0])
         samples = {'trigger': [], 'ik': []}
-        ratios = []
+        if rc is not None:
+            samples['replay'] = []
+        ratios, replay_ratios, ik_replay_ratios = [], [], []
         for _ in range(reps):
             t = timed_calls(tc, trigger_requests, block)
             s = timed_calls(ic, requests, block)
             samples['trigger'] += t
             samples['ik'] += s
-            ratios.append(percentiles(s, (50,))[0] / percentiles(t, (50,))[0])
+            t50, s50 = percentiles(t, (50,))[0], percentiles(s, (50,))[0]
+            ratios.append(s50 / t50)
+            if rc is not None:
+                r = timed_calls(rc, requests, block)
+                samples['replay'] += r
+                r50 = percentiles(r, (50,))[0]
+                replay_ratios.append(r50 / t50)
+                ik_replay_ratios.append(s50 / r50)
         done += reps * block
         for name, values in samples.items():
             p50, p99 = percentiles(values)
             result[name] = {'calls': len(values), 'p50_us': p50, 'p99_us': p99}
         result['p50_ratio_median'] = median(ratios)
         result['p50_ratios'] = ratios
+        result['p50_ratio_pooled'] = result['ik']['p50_us'] / result['trigger']['p50_us']
+        if rc is not None:
+            result['replay_ratio_median'] = median(replay_ratios)
+            result['ik_over_replay_median'] = median(ik_replay_ratios)
+            result['replay_ratios'], result['ik_over_replay_ratios'] = (replay_ratios,
+                                                                        ik_replay_ratios)
+            caller.node.destroy_client(rc)
+            replay.stop(3.0)
+            procs = (trigger, ik)
         result['p99_ratio'] = result['ik']['p99_us'] / result['trigger']['p99_us']
         result['reliable'] = True
         if memory:
