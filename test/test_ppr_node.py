@@ -191,6 +191,23 @@ def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
     assert worst > 0.5
 
 
+def test_a_burst_is_answered_state_by_state_in_order(rig):
+    """States published back to back (9, within the queue depth of 10) reach the callback
+    together: each gets its own outputs, in order, with the stream's estimates."""
+    msgs = [joint_state(T0 + k * MS, Sinusoid.at(k * 1e-3), Sinusoid.at(k * 1e-3, 1))
+            for k in range(9)]
+    for msg in msgs:
+        rig.pub.publish(msg)
+    assert spin_until(rig.executor, lambda: len(rig.efforts) >= 9 and len(rig.terms) >= 9)
+    rig.settle()
+    assert [stamp_ns(m.header.stamp) for m in rig.efforts] == [T0 + k * MS for k in range(9)]
+    assert [m.acceleration_estimated for m in rig.terms] == [False] + [True] * 8
+    for msg, eff, term in zip(msgs, rig.efforts, rig.terms):
+        assert tuple(eff.position) == tuple(msg.position)
+        check_terms_match_core(DEFAULT, term, tuple(msg.position), tuple(msg.velocity),
+                               tuple(term.acceleration))
+
+
 def test_trajectory_without_velocities_differences_positions(rig):
     """Velocities omitted: q̇ from positions, q̈ from two previous samples (bound B)."""
     n, h = 300, 1e-3

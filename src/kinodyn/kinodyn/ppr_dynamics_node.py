@@ -21,14 +21,16 @@ The service uses the given acceleration, so its ``terms.acceleration_estimated``
 
 The mathematics lives in :mod:`kinodyn.ppr`; this node only converts messages. Per message
 cost is kept low: the outgoing messages are allocated once and refilled in place (publishing
-serialises them synchronously), and an output topic without subscribers is neither built nor
-published (with volatile durability nobody could receive it).
+serialises them synchronously), an output topic without subscribers is neither built nor
+published (with volatile durability nobody could receive it), and the joint states that arrive
+while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK).
 """
 import math
 from typing import NamedTuple, Tuple
 
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -47,6 +49,13 @@ PARAMETERS = ARM_PARAMETERS + (
                   'state starts a new stream and has no acceleration estimate.',
                   '> 0, finite'),
 )
+
+# Joint states handled per callback at most. The executor hands the callback one message; the
+# ones that arrived meanwhile are then taken straight from the subscription, not one per
+# executor cycle: rclpy rebuilds its wait set every cycle (about 0.5 ms of Python on the
+# benchmark machine), which otherwise caps the node near 1.5 kHz. The bound keeps the other
+# callbacks (parameter changes, compute_dynamics) served under a flood.
+MAX_TAKES_PER_CALLBACK = 64
 
 
 class DynamicsConfig(NamedTuple):
@@ -94,7 +103,8 @@ class PPRDynamicsNode(Node):
         self._clock = self.get_clock()
         self._effort_pub = self.create_publisher(JointState, 'joint_efforts', QOS)
         self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', QOS)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state, QOS)
+        self._joint_states = self.create_subscription(JointState, 'joint_states',
+                                                      self._on_joint_state, QOS)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         p = config.params
         self.get_logger().info(
@@ -115,6 +125,19 @@ class PPRDynamicsNode(Node):
         self._config = config
 
     def _on_joint_state(self, msg: JointState) -> None:
+        self._handle_joint_state(msg)
+        subscription = self._joint_states
+        for _ in range(MAX_TAKES_PER_CALLBACK - 1):
+            try:
+                with subscription.handle:      # as the executor takes: no destruction meanwhile
+                    taken = subscription.handle.take_message(JointState, False)
+            except InvalidHandle:              # the node is being destroyed
+                return
+            if taken is None:                  # nothing more has arrived
+                return
+            self._handle_joint_state(taken[0])
+
+    def _handle_joint_state(self, msg: JointState) -> None:
         config = self._validated.model
         if config is not self._config:
             self._use(config)
