@@ -135,6 +135,14 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def machine_cpu() -> tuple:
+    """(busy, total) CPU jiffies of the whole machine so far, all cores (/proc/stat)."""
+    values = [int(v) for v in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]]
+    idle = values[3] + values[4]                        # idle + iowait
+    total = sum(values[:8])                             # guest time is inside user already
+    return total - idle, total
+
+
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     """Poll ``predicate()`` until it is true (True) or ``timeout`` seconds pass (False)."""
     deadline = time.monotonic() + timeout

@@ -12,6 +12,7 @@ Latency = arrival wall-clock time - input header stamp (set to the wall-clock se
 it is publisher -> node -> receiver, two DDS hops and the node's work. Phases are told apart
 by header.frame_id, which both nodes copy from input to output.
 """
+import os
 import struct
 import threading
 import time
@@ -21,8 +22,8 @@ import numpy as np
 import rclpy
 from sensor_msgs.msg import JointState
 
-from common import (ScriptProcess, cpu_seconds, log_path, median, percentiles, rss_mib,
-                    start_node, wait_until)
+from common import (ScriptProcess, cpu_seconds, log_path, machine_cpu, median, percentiles,
+                    rss_mib, start_node, wait_until)
 from kinodyn.ppr_dynamics_node import QOS
 from kinodyn.processes import config_file
 from kinodyn_interfaces.msg import DynamicsTerms
@@ -131,6 +132,7 @@ class TopicBench:
         sensitive to the machine's noise than a rate measured at overload).
         """
         cpu0 = cpu_seconds(proc.pid) if proc is not None else None
+        publisher0, machine0 = cpu_seconds(self.publisher.pid), machine_cpu()
         self._tag += 1
         tag = f'p{self._tag:05d}'
         stamps = self.receiver.start(tag)
@@ -142,6 +144,11 @@ class TopicBench:
                                   'concurrent `make test`/`make demo` clean-up?)'
                                   if proc is not None and proc.poll() is not None else ''))
         sent, seconds = int(answer.split()[1]), float(answer.split()[2])
+        publisher_us = (cpu_seconds(self.publisher.pid) - publisher0) / sent * 1e6
+        machine1 = machine_cpu()
+        cores = os.cpu_count() or 1
+        busy = ((machine1[0] - machine0[0]) / (machine1[1] - machine0[1]) * cores
+                if machine1[1] > machine0[1] else float('nan'))
         # Wait for the stragglers: until all arrived or nothing new for 0.3 s (bounded).
         last, quiet_since = -1, time.monotonic()
         deadline = time.monotonic() + 5.0
@@ -162,7 +169,8 @@ class TopicBench:
         self.receiver.phases.pop(tag.encode(), None)
         cpu_us = ((cpu_seconds(proc.pid) - cpu0) / received * 1e6 if cpu0 is not None and received
                   else float('nan'))
-        return {'cpu_us_per_msg': cpu_us, 'sent': sent, 'received': received,
+        return {'cpu_us_per_msg': cpu_us, 'publisher_cpu_us_per_msg': publisher_us,
+                'machine_busy_cores': busy, 'sent': sent, 'received': received,
                 'lost': sent - received,
                 'send_s': seconds, 'send_rate': sent / seconds if seconds else float('nan'),
                 'recv_rate': received / span if span == span and span > 0 else float('nan'),
