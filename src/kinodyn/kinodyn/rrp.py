@@ -289,8 +289,10 @@ class IKBatch(NamedTuple):
     """Answer of :func:`solve_ik_batch` for N poses.
 
     status: (N,) uint8 IKStatus values. count: (N,) number of valid branches (0, 1 or 2).
-    solutions: (N, 2, 3) [theta1, theta2, d3], valid branches first in the order solve_ik gives
-        them, NaN where there is none. discriminant: (N,) Delta [m^2]. singular: (N,) bool.
+    solutions: (N, 2, 3) [theta1 rad, theta2 rad, d3 m], valid branches first in the order
+        solve_ik gives them, NaN where there is none (a view of a (2, 3, N) array when
+        solve_ik_batch allocated it: each joint of each slot is contiguous in memory).
+    discriminant: (N,) Delta [m^2]. singular: (N,) bool.
     """
 
     status: np.ndarray
