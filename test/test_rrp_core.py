@@ -323,12 +323,15 @@ def test_batch_equals_scalar_pose_by_pose(arm):
     n = 20000
     poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (n, 3))
     poses[:50] = [math.nan, 1.0, 0.0]
-    # exact boundary poses: P = a1 n + t u
-    phi = poses[50:300, 2]
-    poses[50:300, 0] = arm.a1 * np.sin(phi) + 0.5 * np.cos(phi)
-    poses[50:300, 1] = -arm.a1 * np.cos(phi) + 0.5 * np.sin(phi)
+    # exact boundary poses P = +-a1 n + t u (h = +-a1), with d3 = t inside and outside limits
+    for rows, side, t in ((slice(50, 300), 1.0, 0.5), (slice(300, 400), 1.0, -0.5),
+                          (slice(400, 500), -1.0, 0.5), (slice(500, 600), -1.0, 3.0)):
+        phi = poses[rows, 2]
+        poses[rows, 0] = side * arm.a1 * np.sin(phi) + t * np.cos(phi)
+        poses[rows, 1] = -side * arm.a1 * np.cos(phi) + t * np.sin(phi)
     batch = solve_ik_batch(arm, poses[:, 0], poses[:, 1], poses[:, 2])
     assert_batch_matches_scalar(arm, poses, batch)
+    assert batch.singular[50:600].all()
     # the sample exercised solved, unreachable and invalid poses
     assert {0, 1, 3} <= set(np.unique(batch.status).tolist())
 
@@ -347,9 +350,8 @@ def assert_batch_matches_scalar(arm, poses, batch, tol=1e-10):
         assert batch.discriminant[i] == pytest.approx(scalar.discriminant, rel=1e-12, abs=1e-12)
         got = batch.solutions[i, :len(scalar.solutions)]
         expected = np.array(scalar.solutions).reshape(-1, 3)
-        # angles equal up to 2 pi: at an exact +-pi tie both equivalents are closest to 0
-        angle_gap = np.abs(np.remainder(got[:, :2] - expected[:, :2] + PI, 2 * PI) - PI)
-        assert (angle_gap < tol).all() and np.allclose(got[:, 2], expected[:, 2], atol=tol)
+        # the same equivalents too (pi, not -pi, for theta2 on the boundary)
+        assert np.allclose(got, expected, rtol=0, atol=tol), (i, pose, got, expected)
         assert np.isnan(batch.solutions[i, len(scalar.solutions):]).all()
 
 

@@ -336,7 +336,8 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     """solve_ik_batch for one chunk, written into ``out[chunk]``.
 
     The quantities of solve_ik, computed with two transcendental calls per pose instead of four:
-    - cos phi and sin phi from t = tan(phi/4) (for |phi| <= pi, tan needs no range reduction):
+    - cos phi and sin phi from t = tan(phi/4) (phi is first taken modulo 2 pi, and for
+      |phi/4| <= pi/4 tan needs no range reduction):
       with c = cos(phi/2) = (1 - t^2)/(1 + t^2) and s = sin(phi/2) = 2t/(1 + t^2),
       cos phi = (c - s)(c + s) and sin phi = 2sc;
     - one arctangent for both branches: in the basis n = (sin phi, -cos phi), u = (cos phi,
@@ -407,11 +408,11 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     if _wide(arm.theta1_limits) and _wide(arm.theta2_limits):
         # Every angle has an equivalent within the limits: only d3 decides, and the equivalent
         # closest to 0 is the wrap into [-pi, pi]. Slot 0 holds the + branch when it is valid,
-        # else the - branch: with sign = +1 or -1 its values are computed, not selected.
-        # sign = +1 or -1 for a slot that holds the + or - branch, NaN for an empty slot (NaN
-        # then propagates to the slot's three values): as num / den with num, den =
-        # 2a - (a|b), a|b in slot 0 and -(a&b), a&b in slot 1 (a, b: the branches are valid;
-        # an empty slot is 0/0).
+        # else the - branch; slot 1 the - branch when both are. The slots' values are computed
+        # with sign = +1 (+ branch), -1 (- branch) or NaN (empty slot: NaN then propagates to
+        # its three values), not selected with masks: sign = num / den with (num, den) =
+        # (2a - (a|b), a|b) in slot 0 and (-(a&b), a&b) in slot 1, a and b telling whether the
+        # + and - branches are valid (an empty slot is 0/0).
         a, b = valid.view(np.uint8)
         den = np.empty_like(valid, dtype=np.uint8)
         np.bitwise_or(a, b, den[0])
@@ -428,6 +429,8 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         _wrap(d3, slots[:, 0])
         alpha -= PI                                     # theta2 = pi +- alpha, wrapped
         np.multiply(sign, alpha, slots[:, 1])
+        if any_singular:                                # as solve_ik: pi itself at alpha = 0
+            slots[0, 1, singular & (h > 0.0) & valid[0]] = PI
     else:
         theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *arm.theta1_limits)
         valid &= ok
@@ -451,7 +454,6 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         invalid = ~(np.isfinite(px) & np.isfinite(py) & np.isfinite(phi))
         status[invalid] = IKStatus.INVALID_INPUT
         out.discriminant[chunk][invalid] = np.nan
-        out.singular[chunk][invalid] = False
 
 
 def _wide(limits) -> bool:
