@@ -159,8 +159,8 @@ def topics_rows(t: Table, r: dict, s: dict):
     t.add('4', '(info) node CPU per message at 1 kHz, µs (all threads; 1/this bounds the rate)',
           fmt(d['cpu_us_per_msg']), f'echo {fmt(e["cpu_us_per_msg"])} µs',
           e['cpu_us_per_msg'] / d['cpu_us_per_msg'])
-    t.add('4', '(info) at 5 kHz: node CPU per message µs; publisher CPU per message µs; '
-          'machine busy, cores (of ' f'{os.cpu_count()})',
+    t.add('4', '(info) at 5 kHz: node CPU per output received µs; publisher CPU per message '
+          f'sent µs; machine busy, cores (of {os.cpu_count()})',
           f'{fmt(d5["cpu_us_per_msg"])}; {fmt(d5["publisher_cpu_us_per_msg"])}; '
           f'{fmt(d5["machine_busy_cores"])}',
           f'echo {fmt(e5["cpu_us_per_msg"])}; {fmt(e5["publisher_cpu_us_per_msg"])}; '

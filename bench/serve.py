@@ -104,7 +104,9 @@ def make_replay_ik() -> Node:
 
         def _solve_ik(self, request, response):
             pose = request.pose
-            return self._answers.get((pose.x, pose.y, pose.theta), response)
+            # A pose not in the table is a benchmark bug: fail loudly (the server process then
+            # dies and the section reports it) rather than answer an empty, cheaper response.
+            return self._answers[pose.x, pose.y, pose.theta]
 
     return ReplayIKNode()
 

@@ -14,7 +14,8 @@ cost (Pose2D in, JointState[] out, the node's entities) without the work, so IK 
 the solving and message filling add, and replay / Trigger what the contract itself costs.
 
 Requests: 64 reachable poses from random joint values within the default limits, cycled
-(mostly two-branch answers, as a control loop would ask).
+(19 two-branch and 45 one-branch answers with the default limits, as a control loop would
+ask).
 """
 import math
 import threading

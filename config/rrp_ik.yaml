@@ -9,4 +9,4 @@
     theta1_limits: [-3.141592653589793, 3.141592653589793]   # [lower, upper] rad, inclusive
     theta2_limits: [-3.141592653589793, 3.141592653589793]   # [lower, upper] rad, inclusive
     d3_limits: [0.0, 2.0]                     # [lower, upper] m, inclusive
-    singularity_tolerance: 1.0e-9             # relative tolerance on a1^2 - h^2
+    singularity_tolerance: 1.0e-9             # relative tolerance on a1^2 - h^2, in [0, 1)

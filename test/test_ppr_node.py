@@ -196,10 +196,14 @@ def test_a_burst_is_answered_state_by_state_in_order(rig):
     together: each gets its own outputs, in order, with the stream's estimates."""
     msgs = [joint_state(T0 + k * MS, Sinusoid.at(k * 1e-3), Sinusoid.at(k * 1e-3, 1))
             for k in range(9)]
+    subscription = rig.node._joint_states
+    callbacks, callback = [], subscription.callback
+    subscription.callback = lambda msg: (callbacks.append(msg), callback(msg))
     for msg in msgs:
         rig.pub.publish(msg)
     assert spin_until(rig.executor, lambda: len(rig.efforts) >= 9 and len(rig.terms) >= 9)
     rig.settle()
+    assert len(callbacks) < 9            # the callback took the queued states itself
     assert [stamp_ns(m.header.stamp) for m in rig.efforts] == [T0 + k * MS for k in range(9)]
     assert [m.acceleration_estimated for m in rig.terms] == [False] + [True] * 8
     for msg, eff, term in zip(msgs, rig.efforts, rig.terms):

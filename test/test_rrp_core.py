@@ -257,6 +257,11 @@ def test_non_finite_pose_is_invalid_input(pose):
     assert 'finite' in result.message
 
 
+def test_invalid_input_message_shows_the_pose_as_given():
+    assert solve_ik(RRPArm(1.0), math.nan, 0.0, 10.0).message == (
+        'pose must be finite, got x=nan, y=0.0, theta=10.0')
+
+
 def test_extreme_finite_poses_never_raise():
     arm = RRPArm(1.0, theta1_limits=(0.0, 7.0))
     values = [0.0, 5e-324, -5e-324, 1e-300, 1e300, -1e300, 1.7e308, -1.7e308, 1.0, PI]
@@ -274,6 +279,7 @@ def test_extreme_finite_poses_never_raise():
     (dict(a1=1.0, theta1_limits=(-math.inf, 0.0)), 'theta1_limits'),
     (dict(a1=1.0, theta2_limits=(0.0,)), 'theta2_limits'),
     (dict(a1=1.0, singularity_tolerance=-1e-9), 'singularity_tolerance'),
+    (dict(a1=1.0, singularity_tolerance=1.0), 'singularity_tolerance'),
     (dict(a1=1.0, joint_names=('a', 'b')), 'joint_names'),
     (dict(a1=1.0, joint_names=('a', 'a', 'b')), 'joint_names'),
 ])
@@ -376,6 +382,17 @@ def test_batch_equals_scalar_beyond_pi_and_at_extremes(arm):
     batch = solve_ik_batch(arm, poses[:, 0], poses[:, 1], poses[:, 2])
     assert_batch_matches_scalar(arm, poses, batch)
     assert {0, 1, 2, 3} <= set(np.unique(batch.status).tolist())
+
+
+@pytest.mark.parametrize('arm', [RRPArm(1.0), RRPArm(0.7, d3_limits=(-0.5, 1.5))])
+def test_batch_decides_exactly_as_scalar_on_the_d3_limits(arm):
+    """Joint states with d3 exactly at a limit (a retracted arm, say): the batch computes d3 with
+    the scalar's operations and math's cos/sin, so both keep or drop the same branches."""
+    lower, upper = arm.d3_limits
+    poses = np.array([forward_kinematics(arm, theta1, theta2, (lower, upper)[k % 2])
+                      for k, (theta1, theta2) in enumerate(rng.uniform(-PI, PI, (3000, 2)))])
+    batch = solve_ik_batch(arm, *poses.T)
+    assert_batch_matches_scalar(arm, poses, batch)
 
 
 def test_batch_out_is_reused_and_may_have_any_layout():

@@ -128,8 +128,9 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
               f'         {tau[0]:+7.3f} {tau[1]:+7.3f} {tau[2]:+9.4f} |'
               f'              {msg.effort[0]:+7.3f} {msg.effort[1]:+7.3f} {msg.effort[2]:+9.4f} |'
               f' {msg.lagrangian:+8.4f}')
-    print(f'\n{len(recovered)} dynamics_terms received for {len(applied)} joint_states '
-          f'({shown} rows shown, one every 0.1 s)\n')
+    print(f'\n{len(recovered)} dynamics_terms received in the {duration:g} s after the loop '
+          f'closed ({len(applied)} joint_states seen in all, the wait for discovery included; '
+          f'{shown} rows shown, one every 0.1 s)\n')
     return params
 
 

@@ -32,6 +32,11 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # Ctrl-C shuts the context down from a signal handler; a take that is under way then
+        # fails with a RuntimeError. That is a clean stop; any other RuntimeError is not.
+        if rclpy.ok():
+            raise
     finally:
         try:
             if executor is not None:

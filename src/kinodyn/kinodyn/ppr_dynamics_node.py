@@ -53,7 +53,7 @@ PARAMETERS = ARM_PARAMETERS + (
 # Joint states handled per callback at most. The executor hands the callback one message; the
 # ones that arrived meanwhile are then taken straight from the subscription, not one per
 # executor cycle: rclpy rebuilds its wait set every cycle (about 0.5 ms of Python on the
-# benchmark machine), which otherwise caps the node near 1.5 kHz. The bound keeps the other
+# benchmark machine), which otherwise caps the node near 2 kHz. The bound keeps the other
 # callbacks (parameter changes, compute_dynamics) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
 

@@ -66,8 +66,9 @@ class RRPArm:
         if not (math.isfinite(a1) and a1 > 0.0):
             raise ValueError(f'a1 must be a finite length > 0 m, got {self.a1}')
         tol = float(self.singularity_tolerance)
-        if not (math.isfinite(tol) and tol >= 0.0):
-            raise ValueError(f'singularity_tolerance must be finite and >= 0, got {tol}')
+        if not (0.0 <= tol < 1.0):
+            # (at 1 every reachable pose would count as the boundary, D <= a1^2 always)
+            raise ValueError(f'singularity_tolerance must be in [0, 1), got {tol}')
         names = tuple(self.joint_names)
         if len(names) != 3 or len(set(names)) != 3 or not all(names):
             raise ValueError(
@@ -176,6 +177,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     # as several lines of arithmetic.
     (a1, a1_squared, tolerance, theta1_lower, theta1_upper, theta2_lower, theta2_upper,
      d3_lower, d3_upper) = arm._ik_constants
+    phi_given = phi
     if not phi * phi <= PI_SQUARED:
         # phi is not finite, or beyond [-pi, pi]: taken modulo 2 pi (exactly, as solve_ik_batch
         # does), so that every angle below is within [-pi, pi].
@@ -191,7 +193,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
         # the test costs nothing on the other paths).
         if _isfinite(px) and _isfinite(py):
             return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False, (h, a1)))
-        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
+        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi_given)))
     singular = D <= tolerance                  # a double root: the branches meet
     root = 0.0 if singular else _sqrt(D)
     alpha = _atan2(root, h)
@@ -335,18 +337,16 @@ _PLUS_MINUS = np.array([[1.0], [-1.0]])
 def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     """solve_ik_batch for one chunk, written into ``out[chunk]``.
 
-    The quantities of solve_ik, computed with two transcendental calls per pose instead of four:
-    - cos phi and sin phi from t = tan(phi/4) (phi is first taken modulo 2 pi, and for
-      |phi/4| <= pi/4 tan needs no range reduction):
-      with c = cos(phi/2) = (1 - t^2)/(1 + t^2) and s = sin(phi/2) = 2t/(1 + t^2),
-      cos phi = (c - s)(c + s) and sin phi = 2sc;
-    - one arctangent for both branches: in the basis n = (sin phi, -cos phi), u = (cos phi,
+    The quantities of solve_ik, in the same operations up to D and d3 (np.cos and np.sin give
+    math's values, so statuses and d3 limits are decided exactly as there), with one
+    arctangent for both branches, as solve_ik does: in the basis n = (sin phi, -cos phi), u = (cos phi,
       sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar angle is
       phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi]. Hence
-      theta1 = phi - pi/2 -+ alpha and theta2 = pi/2 - (theta1 - phi) = pi +- alpha.
-      alpha = beta for h >= 0 and pi - beta for h < 0, with the half angle
-      beta = 2 atan(sqrt(D) / (a1 + |h|)) (as sqrt(D)^2 + h^2 = a1^2; the argument is in
-      [0, 1], where atan is cheapest, and well conditioned everywhere).
+    theta1 = phi - pi/2 -+ alpha and theta2 = pi/2 - (theta1 - phi) = pi +- alpha. Here
+    alpha = beta for h >= 0 and pi - beta for h < 0, with the half angle
+    beta = 2 atan(sqrt(D) / (a1 + |h|)) (as sqrt(D)^2 + h^2 = a1^2): np.arctan on [0, 1] costs a
+    third of np.arctan2 and is well conditioned everywhere, but its last bits differ from
+    atan2's, so an angle exactly on a narrower angle limit can be decided differently.
     Both branches are computed at once as rows of (2, n) arrays; an invalid branch is marked
     by NaN, which the comparisons with the limits then reject.
     """
@@ -361,20 +361,7 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     total = px + py
     total += phi
     all_finite = math.isfinite(total.sum())
-    t = np.multiply(phi, 0.25)
-    np.tan(t, t)
-    t2 = t * t
-    inv = np.add(t2, 1.0)
-    np.divide(1.0, inv, inv)
-    cs = np.empty((2, t.size))                           # cos(phi/2), sin(phi/2)
-    np.subtract(1.0, t2, cs[0])
-    np.add(t, t, cs[1])
-    cs *= inv
-    c, s = cs
-    cos_phi = np.subtract(c, s)
-    cos_phi *= np.add(c, s)
-    sin_phi = np.multiply(s, c)
-    sin_phi += sin_phi
+    cos_phi, sin_phi = np.cos(phi), np.sin(phi)
     p_dot_u = px * cos_phi
     p_dot_u += py * sin_phi
     h = px * sin_phi
@@ -429,8 +416,8 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         _wrap(d3, slots[:, 0])
         alpha -= PI                                     # theta2 = pi +- alpha, wrapped
         np.multiply(sign, alpha, slots[:, 1])
-        if any_singular:                                # as solve_ik: pi itself at alpha = 0
-            slots[0, 1, singular & (h > 0.0) & valid[0]] = PI
+        if any_singular:         # as solve_ik: pi itself where alpha = 0 (alpha is alpha - pi here)
+            slots[0, 1, singular & (alpha == -PI) & valid[0]] = PI
     else:
         theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *arm.theta1_limits)
         valid &= ok
@@ -466,6 +453,12 @@ def _remainder(angle: np.ndarray) -> np.ndarray:
     rest = np.fmod(angle, TWO_PI)                       # exact, in (-2 pi, 2 pi)
     rest -= TWO_PI * (rest > PI)                        # exact too (Sterbenz)
     rest += TWO_PI * (rest < -PI)
+    # A tie (rest = +-pi) goes, as in math.remainder, to the even multiple of 2 pi: flip the
+    # sign where the truncated multiple is odd, i.e. where fmod(angle, 4 pi) is beyond 2 pi.
+    tie = np.abs(rest) == PI
+    if tie.any():
+        odd = np.abs(np.fmod(angle[tie], 2.0 * TWO_PI)) > TWO_PI
+        rest[tie] = np.where(odd, -rest[tie], rest[tie])
     return rest
 
 

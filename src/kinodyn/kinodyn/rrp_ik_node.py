@@ -37,7 +37,7 @@ PARAMETERS = (
                   'finite, lower <= upper'),
     ParameterSpec('singularity_tolerance', 1e-9,
                   'Relative tolerance: the two branches coincide (workspace boundary) when '
-                  '|a1^2 - h^2| <= tolerance * a1^2.', '>= 0, finite'),
+                  '|a1^2 - h^2| <= tolerance * a1^2.', 'in [0, 1)'),
 )
 
 
