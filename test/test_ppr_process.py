@@ -1,5 +1,6 @@
 """The installed ppr_dynamics_node as its own process, on config/ppr_dynamics.yaml: service and
 topics from a client in the test process, a clean Ctrl-C, and refusal of bad parameters."""
+import threading
 import time
 from pathlib import Path
 
@@ -121,3 +122,38 @@ def test_node_process_refuses_bad_parameters(tmp_path, how):
     assert code == 2, output
     assert 'invalid parameters' in output and 'mass_b must be > 0' in output, output
     assert 'Traceback' not in output, output
+
+
+def test_ctrl_c_while_flooded_stops_cleanly(executor, ros_context, tmp_path):
+    """SIGINT while joint states pour in (the callback is then mostly inside a take): exit 0,
+    no traceback. Repeated, as the interrupt lands somewhere else each time."""
+    peer = Node('ppr_flood_test', context=ros_context)
+    executor.add_node(peer)
+    efforts = []
+    peer.create_subscription(JointState, 'joint_efforts', efforts.append, QOS)
+    pub = peer.create_publisher(JointState, 'joint_states', QOS)
+    for trial in range(4):
+        process = NodeProcess(['ppr_dynamics_node'], params_file=str(CONFIG),
+                              log_path=str(tmp_path / f'flood{trial}.log'))
+        stop = threading.Event()
+
+        def flood():
+            k = 0
+            while not stop.is_set():
+                pub.publish(joint_state(10**9 + k * 10**5, (0.1, 0.2, 1e-6 * k), (0.0, 0.0, 1.0)))
+                k += 1
+
+        publisher = threading.Thread(target=flood, daemon=True)
+        publisher.start()
+        try:
+            start = len(efforts)
+            assert spin_until(executor, lambda: len(efforts) - start >= 300, 30.0), \
+                'no joint_efforts from the node process'
+            time.sleep(0.05 * trial)
+        finally:
+            code = process.stop(timeout=10.0)
+            stop.set()
+            publisher.join(5.0)
+        output = process.output()
+        assert code == 0, output
+        assert 'Traceback' not in output, output

@@ -32,10 +32,12 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
-        # Ctrl-C shuts the context down from a signal handler; a take that is under way then
-        # fails with a RuntimeError. That is a clean stop; any other RuntimeError is not.
-        if rclpy.ok():
+    except RuntimeError as exc:
+        # Ctrl-C while rclpy turns a taken message into Python objects: the KeyboardInterrupt
+        # raised inside that conversion reaches us as pybind11's "Unable to convert call
+        # argument" RuntimeError (rclpy 7.1.6), or the take fails because the context is
+        # already shut down. Both are a clean stop; any other RuntimeError is a fault.
+        if rclpy.ok() and 'Unable to convert call argument' not in str(exc):
             raise
     finally:
         try:
