@@ -130,7 +130,8 @@ class PPRDynamicsNode(Node):
         for _ in range(MAX_TAKES_PER_CALLBACK - 1):
             try:
                 with subscription.handle:      # as the executor takes: no destruction meanwhile
-                    taken = subscription.handle.take_message(JointState, False)
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
             except InvalidHandle:              # the node is being destroyed
                 return
             if taken is None:                  # nothing more has arrived
