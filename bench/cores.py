@@ -137,7 +137,7 @@ def bench_ik(n: int, reps: int) -> dict:
 
 def build_model(p: ppr.PPRParams):
     """The PPR arm in Pinocchio: the test suite's oracle model (test/ppr_pinocchio_model.py)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'kinodyn' / 'test'))
     from ppr_pinocchio_model import build_model as build
     return build(p)
 

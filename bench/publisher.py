@@ -24,7 +24,7 @@ import rclpy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from kinodyn.ppr_dynamics_node import QOS
+from kinodyn.qos import TOPIC_QOS
 
 from common import die_with_parent
 
@@ -49,7 +49,7 @@ def ring(tag: str, rate: float):
 def publish(node, publishers, topic: str, rate: float, count: int, tag: str) -> str:
     pub = publishers.get(topic)
     if pub is None:
-        pub = publishers[topic] = node.create_publisher(JointState, topic, QOS)
+        pub = publishers[topic] = node.create_publisher(JointState, topic, TOPIC_QOS)
     deadline = time.monotonic() + 10.0
     while pub.get_subscription_count() < 1:
         if time.monotonic() > deadline:

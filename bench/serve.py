@@ -55,11 +55,11 @@ def make_trigger2() -> Node:
 def make_echo() -> Node:
     from sensor_msgs.msg import JointState
 
-    from kinodyn.ppr_dynamics_node import QOS
+    from kinodyn.qos import TOPIC_QOS
 
     node = Node('bench_echo')
-    publisher = node.create_publisher(JointState, 'joint_efforts', QOS)
-    node.create_subscription(JointState, 'joint_states', publisher.publish, QOS)
+    publisher = node.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
+    node.create_subscription(JointState, 'joint_states', publisher.publish, TOPIC_QOS)
     return node
 
 
@@ -70,10 +70,10 @@ def make_echo3() -> Node:
     from kinodyn_interfaces.msg import DynamicsTerms
     from std_srvs.srv import Trigger
 
-    from kinodyn.ppr_dynamics_node import QOS
+    from kinodyn.qos import TOPIC_QOS
 
     node = make_echo()
-    node.create_publisher(DynamicsTerms, 'dynamics_terms', QOS)
+    node.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
     node.create_service(Trigger, 'idle', lambda request, response: response)
     return node
 

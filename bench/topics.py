@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from common import (ScriptProcess, cpu_seconds, log_path, machine_cpu, median, percentiles,
                     rss_mib, start_node, wait_until)
-from kinodyn.ppr_dynamics_node import QOS
+from kinodyn.qos import TOPIC_QOS
 from kinodyn.processes import config_file
 from kinodyn_interfaces.msg import DynamicsTerms
 
@@ -93,7 +93,7 @@ class Receiver:
                         stamps.append(t)
 
     def subscribe(self, topic: str, msg_type=JointState, counting: bool = False):
-        sub = self.node.create_subscription(msg_type, topic, lambda _: None, QOS, raw=True)
+        sub = self.node.create_subscription(msg_type, topic, lambda _: None, TOPIC_QOS, raw=True)
         self._counting[topic] = counting
         self.subs[topic] = sub
         self._changed.set()

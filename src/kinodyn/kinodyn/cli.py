@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``kinodyn``: call the running kinodyn nodes from a terminal, and draw what the numbers mean.
 
 Subcommands (service and topic names are relative, so ``--ros-args -r __ns:=/arm1`` talks to
@@ -34,6 +35,7 @@ import os
 import re
 import sys
 import textwrap
+from dataclasses import fields
 from pathlib import Path
 from typing import List, Optional, Sequence
 
@@ -41,7 +43,15 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
 
-from kinodyn.ros_client import NoAnswer, call_service, get_parameters, wait_for_service
+from kinodyn import ppr, ppr_parameters, rrp_parameters
+from kinodyn.formatting import (IK_UNITS, dynamics_answer_dict, efforts_dict,
+                                format_dynamics_answer, format_efforts, format_ik_answer,
+                                ik_answer_dict, json_number, numbers, status_name, vector)
+from kinodyn.parameters import read_parameter_file
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.qos import TOPIC_QOS
+from kinodyn.ros_client import (BadAnswer, NoAnswer, call_service, fetch_ik_arm, get_parameters,
+                                solve_ik, wait_for_service)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -51,24 +61,14 @@ EXIT_NOT_WRITTEN = 4
 EXIT_INTERRUPTED = 130
 
 DEFAULT_TIMEOUT = 5.0
-IK_NODE = 'rrp_ik'
-DYNAMICS_NODE = 'ppr_dynamics'
-IK_UNITS = ('rad', 'rad', 'm')           # theta1, theta2, d3
-EFFORT_UNITS = ('N', 'N', 'N.m')         # F1, F2, tau3
-IK_PLOT_SIZE = (1000, 900)
-DYNAMICS_PLOT_SIZE = (1200, 900)
-PPR_PARAMETER_NAMES = ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity')
-
-# Status values of kinodyn_interfaces/srv/SolveIK (the same numbers as kinodyn.rrp.IKStatus).
-STATUS_NAMES = {0: 'SOLVED', 1: 'UNREACHABLE', 2: 'OUT_OF_LIMITS', 3: 'INVALID_INPUT'}
+IK_NODE = rrp_parameters.NODE_NAME
+DYNAMICS_NODE = ppr_parameters.DYNAMICS_NODE_NAME
+# The physical parameters of the PPR arm, each a --option of plot dynamics.
+PPR_PARAMETER_NAMES = tuple(field.name for field in fields(ppr.PPRParams))
 
 
 class UsageError(Exception):
     """Bad input found after argument parsing (exit code 2)."""
-
-
-class CallFailed(Exception):
-    """A node answered, but with something that cannot be used (exit code 1)."""
 
 
 class NotWritten(Exception):
@@ -76,157 +76,11 @@ class NotWritten(Exception):
 
 
 # --------------------------------------------------------------------------------------------
-# Formatting (shared with the demo: ``format_ik_answer`` prints a SolveIK answer)
-# --------------------------------------------------------------------------------------------
-
-def status_name(status: int) -> str:
-    return STATUS_NAMES.get(int(status), f'status {int(status)}')
-
-
-def _json_number(value: float):
-    """A float for JSON; None (null) when not finite (NaN is not valid JSON)."""
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
-def _numbers(values) -> List:
-    return [_json_number(v) for v in values]
-
-
-def format_ik_answer(pose: Sequence[float], answer) -> str:
-    """A SolveIK answer as text: status, message, discriminant, singular, a table of branches."""
-    x, y, phi = pose
-    lines = [f'solve_ik  x = {x:.9g} m, y = {y:.9g} m, phi = {phi:.9g} rad',
-             f'status         {status_name(answer.status)} (success: '
-             f'{str(bool(answer.success)).lower()})',
-             f'message        {answer.message}',
-             f'discriminant   {answer.discriminant:.9g} m^2',
-             f'singular       {str(bool(answer.singular)).lower()}']
-    if not answer.solutions:
-        lines.append('branches       none')
-        return '\n'.join(lines)
-    names = list(answer.solutions[0].name) or ['theta1', 'theta2', 'd3']
-    headers = ['branch'] + [f'{n} [{u}]' for n, u in zip(names, IK_UNITS)]
-    widths = [max(len(h), 14) for h in headers]
-    widths[0] = len(headers[0])
-    lines.append('  '.join(h.rjust(w) for h, w in zip(headers, widths)))
-    for i, branch in enumerate(answer.solutions, 1):
-        cells = [str(i)] + [f'{v:+.9f}' for v in branch.position]
-        lines.append('  '.join(c.rjust(w) for c, w in zip(cells, widths)))
-    return '\n'.join(lines)
-
-
-def ik_answer_dict(pose: Sequence[float], answer) -> dict:
-    return {
-        'pose': dict(zip(('x', 'y', 'theta'), _numbers(pose))),
-        'status': int(answer.status),
-        'status_name': status_name(answer.status),
-        'success': bool(answer.success),
-        'message': answer.message,
-        'discriminant': _json_number(answer.discriminant),
-        'singular': bool(answer.singular),
-        'solutions': [{'name': list(s.name), 'position': _numbers(s.position)}
-                      for s in answer.solutions],
-    }
-
-
-def _vector(values, units=EFFORT_UNITS, names=None) -> str:
-    names = names or [''] * len(values)
-    return ', '.join(f'{(n + " = ") if n else ""}{v:+.9g} {u}'
-                     for n, v, u in zip(names, values, units))
-
-
-def dynamics_answer_dict(request, answer) -> dict:
-    """A ComputeDynamics answer for JSON; the computed terms are null when it failed."""
-    t = answer.terms
-    m = list(t.mass_matrix)
-    state = {'position': _numbers(request.position), 'velocity': _numbers(request.velocity),
-             'acceleration': _numbers(request.acceleration)}
-    if not answer.success:
-        return {'success': False, 'message': answer.message, 'joint_names': list(t.joint_names),
-                **state, **{key: None for key in (
-                    'effort', 'mass_matrix', 'velocity_effort', 'gravity_effort',
-                    'kinetic_energy', 'potential_energy', 'lagrangian')}}
-    return {
-        'success': True,
-        'message': answer.message,
-        'joint_names': list(t.joint_names),
-        **state,
-        'effort': _numbers(t.effort),
-        'mass_matrix': [_numbers(m[0:3]), _numbers(m[3:6]), _numbers(m[6:9])],
-        'velocity_effort': _numbers(t.velocity_effort),
-        'gravity_effort': _numbers(t.gravity_effort),
-        'kinetic_energy': _json_number(t.kinetic_energy),
-        'potential_energy': _json_number(t.potential_energy),
-        'lagrangian': _json_number(t.lagrangian),
-    }
-
-
-def format_dynamics_answer(request, answer) -> str:
-    t = answer.terms
-    names = list(t.joint_names) or ['d1', 'd2', 'theta3']
-    lines = [f'compute_dynamics  joints {", ".join(names)}',
-             f'  q      {_vector(request.position, ("m", "m", "rad"))}',
-             f'  qd     {_vector(request.velocity, ("m/s", "m/s", "rad/s"))}',
-             f'  qdd    {_vector(request.acceleration, ("m/s^2", "m/s^2", "rad/s^2"))}',
-             f'success  {str(bool(answer.success)).lower()}: {answer.message}']
-    if not answer.success:
-        return '\n'.join(lines)
-    m = list(t.mass_matrix)
-    lines += [f'effort   {_vector(t.effort, names=("F1", "F2", "tau3"))}',
-              'M(q)     ' + '\n         '.join(
-                  '[' + ' '.join(f'{v:+.9g}'.rjust(16) for v in m[r:r + 3]) + ' ]'
-                  for r in (0, 3, 6)),
-              f'C qd^2   {_vector(t.velocity_effort)}',
-              f'G(q)     {_vector(t.gravity_effort)}',
-              f'K = {t.kinetic_energy:+.9g} J, P = {t.potential_energy:+.9g} J, '
-              f'L = K - P = {t.lagrangian:+.9g} J']
-    return '\n'.join(lines)
-
-
-def format_efforts(msg) -> str:
-    stamp = msg.header.stamp
-    units = EFFORT_UNITS + ('',) * max(0, len(msg.effort) - 3)
-    values = '  '.join(f'{n} = {v:+.9g} {u}'.rstrip()
-                       for n, v, u in zip(msg.name, msg.effort, units))
-    return f'{stamp.sec}.{stamp.nanosec:09d}  {values}'
-
-
-def efforts_dict(msg) -> dict:
-    stamp = msg.header.stamp
-    return {'stamp': {'sec': stamp.sec, 'nanosec': stamp.nanosec},
-            'time': stamp.sec + 1e-9 * stamp.nanosec,
-            'name': list(msg.name), 'position': _numbers(msg.position),
-            'velocity': _numbers(msg.velocity), 'effort': _numbers(msg.effort)}
-
-
-def _print_json(obj) -> None:
-    print(json.dumps(obj, allow_nan=False), flush=True)
-
-
-# --------------------------------------------------------------------------------------------
 # Talking to the nodes
 # --------------------------------------------------------------------------------------------
 
-def fetch_ik_arm(node, ik_node: str, timeout: float):
-    """The RRPArm the running IK node uses, from its parameters."""
-    from kinodyn.rrp_ik_node import PARAMETERS, build_arm
-    names = [spec.name for spec in PARAMETERS]
-    values = get_parameters(node, ik_node, names, timeout)
-    try:
-        return build_arm(dict(zip(names, values)))
-    except (TypeError, ValueError) as exc:
-        raise CallFailed(f'{ik_node} answered with parameters that describe no arm: '
-                         f'{exc}') from exc
-
-
-def solve_ik(node, pose: Sequence[float], timeout: float, client=None):
-    from geometry_msgs.msg import Pose2D
-    from kinodyn_interfaces.srv import SolveIK
-    client = client or node.create_client(SolveIK, 'solve_ik')
-    x, y, phi = pose
-    request = SolveIK.Request(pose=Pose2D(x=float(x), y=float(y), theta=float(phi)))
-    return call_service(node, client, request, timeout)
+def _print_json(obj) -> None:
+    print(json.dumps(obj, allow_nan=False), flush=True)
 
 
 def run_ik(node, options) -> int:
@@ -253,12 +107,12 @@ def run_fk(node, options) -> int:
     request = ComputeFK.Request(joint_state=JointState(name=names, position=positions))
     answer = call_service(node, client, request, options.timeout)
     if options.json:
-        _print_json({'joint_state': {'name': names, 'position': _numbers(positions)},
+        _print_json({'joint_state': {'name': names, 'position': numbers(positions)},
                      'success': bool(answer.success), 'message': answer.message,
-                     'pose': {'x': _json_number(answer.pose.x), 'y': _json_number(answer.pose.y),
-                              'theta': _json_number(answer.pose.theta)}})
+                     'pose': {'x': json_number(answer.pose.x), 'y': json_number(answer.pose.y),
+                              'theta': json_number(answer.pose.theta)}})
     else:
-        joints = _vector(positions, IK_UNITS, names)
+        joints = vector(positions, IK_UNITS, names)
         print(f'compute_fk  {joints}', flush=True)
         if answer.success:
             p = answer.pose
@@ -285,7 +139,6 @@ def run_dynamics(node, options) -> int:
 
 def run_efforts(node, options) -> int:
     import time
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     received = []
 
@@ -296,10 +149,7 @@ def run_efforts(node, options) -> int:
         else:
             print(format_efforts(msg), flush=True)
 
-    # The QoS the dynamics node publishes with: reliable, keep last 10.
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                     reliability=ReliabilityPolicy.RELIABLE)
-    subscription = node.create_subscription(JointState, 'joint_efforts', on_message, qos)
+    subscription = node.create_subscription(JointState, 'joint_efforts', on_message, TOPIC_QOS)
     topic = subscription.topic_name
     deadline = time.monotonic() + options.timeout
     while node.count_publishers(topic) == 0:
@@ -334,27 +184,16 @@ def run_plot_ik(node, options) -> int:
 
 
 def read_ppr_params(path: str, node_name: str = DYNAMICS_NODE) -> dict:
-    """The PPR parameters (mass_a, ..., gravity) found for ``node_name`` in a ROS parameter file.
-
-    Sections that apply to the node are merged, wildcard ones (``/**``) first: a section keyed
-    ``/**``, or whose last name component is ``node_name`` (e.g. ``/**/ppr_dynamics``).
-    """
-    import yaml
-    document = yaml.safe_load(Path(path).read_text()) or {}
-    if not isinstance(document, dict):
-        raise UsageError(f'{path} is not a ROS parameter file')
-    applying = [key for key in document
-                if key == '/**' or str(key).rstrip('/').rsplit('/', 1)[-1] == node_name]
-    values = {}
-    for key in sorted(applying, key=lambda k: k != '/**'):
-        section = (document[key] or {}).get('ros__parameters', {}) or {}
-        values.update({k: v for k, v in section.items() if k in PPR_PARAMETER_NAMES})
-    return values
+    """Return the PPR parameters (mass_a, ..., gravity) a node gets from a parameter file."""
+    try:
+        values = read_parameter_file(path, node_name)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    return {k: v for k, v in values.items() if k in PPR_PARAMETER_NAMES}
 
 
 def ppr_params_from_options(options):
     """PPRParams from --params-file (default: the installed config) and --mass-a etc."""
-    from kinodyn import ppr
     given = {name: getattr(options, name) for name in PPR_PARAMETER_NAMES
              if getattr(options, name) is not None}
     values = {}
@@ -376,7 +215,7 @@ def ppr_params_from_options(options):
         raise UsageError(f'no value for {", ".join(missing)}: give --params-file FILE or '
                          + ' '.join(f'--{n.replace("_", "-")}' for n in missing))
     try:
-        return ppr.PPRParams(**values)
+        return ppr.PPRParams.from_parameters(values)
     except ValueError as exc:
         raise UsageError(f'invalid PPR parameters: {exc}') from exc
 
@@ -611,7 +450,7 @@ def _run(options, argv: List[str]) -> int:
     except UsageError as exc:
         _report(str(exc))
         return EXIT_USAGE
-    except CallFailed as exc:
+    except BadAnswer as exc:
         _report(str(exc))
         return EXIT_FAILED
     except NotWritten as exc:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``make demo``: start the installed nodes, query them, print the answers, stop them.
 
 Run as ``python -m kinodyn.demo --ik-config config/rrp_ik.yaml
@@ -7,6 +8,7 @@ import argparse
 import math
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import rclpy
@@ -16,17 +18,19 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from kinodyn import plot, ppr, simulation
-from kinodyn.cli import (DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE, fetch_ik_arm, format_ik_answer, solve_ik,
-                         status_name)
-from kinodyn.ppr_parameters import QOS
+from kinodyn import demo_motion, plot, ppr
+from kinodyn.formatting import format_ik_answer, status_name
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.ppr_parameters import SIM_NODE_NAME
 from kinodyn.processes import NodeProcess, config_file
-from kinodyn.ros_client import NoAnswer, call_service, get_parameters
+from kinodyn.qos import TOPIC_QOS
+from kinodyn.ros_client import NoAnswer, call_service, fetch_ik_arm, get_parameters, solve_ik
+from kinodyn.rrp_parameters import NODE_NAME as IK_NODE_NAME
 
 
 def ik_demo(node: Node, plot_dir: Path) -> None:
     """The sample poses through solve_ik, printed; the two-branch pose drawn into plot_dir."""
-    arm = fetch_ik_arm(node, 'rrp_ik', timeout=5.0)
+    arm = fetch_ik_arm(node, IK_NODE_NAME, timeout=5.0)
     a1 = arm.a1
     print(f'RRP inverse kinematics: service solve_ik of node rrp_ik (a1 = {a1:g} m, '
           f'{arm.joint_names[2]} limits [{arm.d3_limits[0]:g}, {arm.d3_limits[1]:g}] m)\n')
@@ -74,13 +78,14 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
     efforts from the motion (q̈ by backward differences). The effort a state's q̈ comes from
     is the command held over the step before it: the 'applied' column.
     """
-    names = ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity')
-    params = ppr.PPRParams(*get_parameters(node, 'ppr_sim', names))
+    names = [field.name for field in fields(ppr.PPRParams)]
+    params = ppr.PPRParams.from_parameters(
+        dict(zip(names, get_parameters(node, SIM_NODE_NAME, names))))
     print(f'PPR dynamics: ppr_sim publishes joint_states, ppr_dynamics turns them into efforts '
           f'(mA = {params.mass_a:g}, mB = {params.mass_b:g}, mC = {params.mass_c:g} kg, '
           f'a3 = {params.a3:g} m, g = {params.gravity:g} m/s^2)\n')
-    law = simulation.tracking_effort(params)     # G(q) + PD tracking of a smooth reference
-    commands = node.create_publisher(Float64MultiArray, 'effort_commands', QOS)
+    law = demo_motion.tracking_effort(params)     # G(q) + PD tracking of a smooth reference
+    commands = node.create_publisher(Float64MultiArray, 'effort_commands', TOPIC_QOS)
     applied, recovered, start = {}, [], []
 
     def control(msg: JointState) -> None:
@@ -91,8 +96,8 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
         tau = law(t - start[0], tuple(msg.position), tuple(msg.velocity))
         commands.publish(Float64MultiArray(data=list(tau)))
 
-    states = node.create_subscription(JointState, 'joint_states', control, QOS)
-    terms = node.create_subscription(DynamicsTerms, 'dynamics_terms', recovered.append, QOS)
+    states = node.create_subscription(JointState, 'joint_states', control, TOPIC_QOS)
+    terms = node.create_subscription(DynamicsTerms, 'dynamics_terms', recovered.append, TOPIC_QOS)
     # wait until the loop is closed (discovery is not symmetric: seeing a publisher does not
     # mean it sees us yet), then run it for `duration` of wall time
     deadline = time.monotonic() + 15.0

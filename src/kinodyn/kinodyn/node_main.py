@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The one ``main`` of every kinodyn node: init, spin until Ctrl-C, shut down."""
 import sys
 from typing import Callable, List, Optional
@@ -7,6 +8,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
 from kinodyn.parameters import InvalidParameters
+from kinodyn.rclpy_compat import is_interrupted_conversion
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
@@ -33,11 +35,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError as exc:
-        # Ctrl-C while rclpy turns a taken message into Python objects: the KeyboardInterrupt
-        # raised inside that conversion reaches us as pybind11's "Unable to convert call
-        # argument" RuntimeError (rclpy 7.1.6), or the take fails because the context is
-        # already shut down. Both are a clean stop; any other RuntimeError is a fault.
-        if rclpy.ok() and 'Unable to convert call argument' not in str(exc):
+        # Ctrl-C inside rclpy's message conversion, or a take after shutdown: a clean stop.
+        if not is_interrupted_conversion(exc):
             raise
     finally:
         try:

@@ -1,14 +1,20 @@
+# SPDX-License-Identifier: Apache-2.0
 """Declared, validated ROS parameters shared by the kinodyn nodes.
 
-Each node lists its parameters once (name, default, description) and gives a ``build`` function
-that turns their values into a math-core model, raising ValueError with a reason when the values
-do not describe a valid robot. The same check guards start-up and every run-time change.
+Each node lists its parameters once (:class:`ParameterSpec`: name, default, description, range,
+read-only) and gives a ``build`` function that turns their values into a math-core model,
+raising ValueError with a reason when the values do not describe a valid robot. rclpy enforces
+the descriptors (type, range, read-only); ``build`` makes the strict and cross-parameter checks.
+The same checks guard start-up and every run-time change. The README's parameter tables and
+the comments of config/*.yaml are generated from these lists (:mod:`kinodyn.parameter_docs`).
 """
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Generic, Sequence, TypeVar
+from pathlib import Path
+from typing import Any, Callable, Dict, Generic, Optional, Sequence, Tuple, TypeVar
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
+import yaml
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 
 Model = TypeVar('Model')
@@ -16,12 +22,28 @@ Model = TypeVar('Model')
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One declared parameter: its default fixes its type (SI units in the description)."""
+    """One declared parameter; its default fixes its type (SI units in the description).
+
+    value_range: inclusive (from, to) of a double parameter, shown by ``ros2 param describe``
+        and enforced by rclpy (an open bound such as "> 0" is then enforced by ``build``).
+    read_only: the value matters only at start-up; rclpy refuses a run-time change.
+    """
 
     name: str
     default: Any
     description: str
     constraints: str = ''
+    value_range: Optional[Tuple[float, float]] = None
+    read_only: bool = False
+
+    def descriptor(self, with_range: bool = True) -> ParameterDescriptor:
+        """Return the ParameterDescriptor the parameter is declared with."""
+        ranges = ([FloatingPointRange(from_value=float(self.value_range[0]),
+                                      to_value=float(self.value_range[1]), step=0.0)]
+                  if self.value_range is not None and with_range else [])
+        return ParameterDescriptor(description=self.description,
+                                   additional_constraints=self.constraints,
+                                   floating_point_range=ranges, read_only=self.read_only)
 
 
 class InvalidParameters(Exception):
@@ -40,25 +62,30 @@ class ValidatedParameters(Generic[Model]):
         self._node = node
         self._names = [spec.name for spec in specs]
         self._build = build
-        try:
-            node.declare_parameters('', [
-                (spec.name, spec.default,
-                 ParameterDescriptor(description=spec.description,
-                                     additional_constraints=spec.constraints))
-                for spec in specs])
-        except ParameterException as exc:   # e.g. an integer given where a double is declared
-            raise InvalidParameters(str(exc)) from exc
+        out_of_range = None
+        for spec in specs:
+            try:
+                node.declare_parameter(spec.name, spec.default, spec.descriptor())
+            except InvalidParameterValueException as exc:
+                # A start-up value outside its range: declared without the range so that
+                # build() can say why in the robot's terms (rclpy's reason is the fallback).
+                out_of_range = str(exc)
+                node.declare_parameter(spec.name, spec.default, spec.descriptor(False))
+            except ParameterException as exc:   # e.g. a wrong type
+                raise InvalidParameters(str(exc)) from exc
         try:
             self.model: Model = build(self.values())
         except ValueError as exc:
             raise InvalidParameters(str(exc)) from exc
+        if out_of_range is not None:
+            raise InvalidParameters(out_of_range)
         # Validate before the change is applied; rebuild only once it has been applied, so a
         # change refused by any other callback never reaches the model.
         node.add_on_set_parameters_callback(self._check_change)
         node.add_post_set_parameters_callback(self._apply_change)
 
     def values(self) -> Dict[str, Any]:
-        """The current values of the declared parameters, by name."""
+        """Return the current values of the declared parameters, by name."""
         return {name: self._node.get_parameter(name).value for name in self._names}
 
     def _check_change(self, parameters) -> SetParametersResult:
@@ -76,3 +103,27 @@ class ValidatedParameters(Generic[Model]):
             self.model = self._build(self.values())
             self._node.get_logger().info(
                 'parameters changed: ' + ', '.join(f'{p.name}={p.value}' for p in parameters))
+
+
+def read_parameter_file(path, node_name: str) -> Dict[str, Any]:
+    """Return the parameter values a node named ``node_name`` gets from a parameter file.
+
+    The sections that apply to the node in any namespace are merged as rcl merges them:
+    ``/**`` first, then the node's own (``/**/NAME``, ``NAME`` or ``/NAME``). Read with PyYAML,
+    as rcl reads the YAML types: rclpy's ``parameter_dict_from_yaml_file`` re-parses each
+    value's ``str()``, which turns 1e-09 and -inf into strings. Raises ValueError when the file
+    is not a ROS parameter file.
+    """
+    document = yaml.safe_load(Path(path).read_text())
+    if not isinstance(document, dict):
+        raise ValueError(f'{path} is not a ROS parameter file')
+    values = {}
+    for key in ('/**', f'/**/{node_name}', node_name, f'/{node_name}'):
+        section = document.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or not isinstance(
+                section.get('ros__parameters', {}), dict):
+            raise ValueError(f'{path}: section {key} has no ros__parameters mapping')
+        values.update(section.get('ros__parameters') or {})
+    return values

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion.
 
 Each plot is split in two steps so that tests can check what is drawn without looking at
@@ -20,13 +21,15 @@ from typing import Sequence, Tuple
 
 import numpy as np
 
-from kinodyn import ppr, rrp, simulation
+from kinodyn import demo_motion, ppr, rrp, simulation
 
 Point = Tuple[float, float]
 
 DPI = 100                # fixed: a figure of (W/DPI, H/DPI) inches is exactly W x H pixels
 MIN_SIZE_PX = 100
 MAX_SIZE_PX = 10000
+IK_PLOT_SIZE = (1000, 900)           # default (width, height) [px] of kinodyn plot ik
+DYNAMICS_PLOT_SIZE = (1200, 900)     # and of kinodyn plot dynamics
 
 
 # --------------------------------------------------------------------------------------------
@@ -262,17 +265,17 @@ def dynamics_plot_data(params: ppr.PPRParams, duration: float = 2.5, time_step: 
                        q0: Sequence[float] = (0.0, 0.0, 0.0),
                        qd0: Sequence[float] = (0.0, 0.0, 0.0),
                        joint_names: Sequence[str] = ppr.JOINT_NAMES) -> DynamicsPlotData:
-    """Simulate ``duration`` s of the demo motion (see ``tracking_effort``) with RK4."""
+    """Simulate ``duration`` s of the demo motion (:mod:`kinodyn.demo_motion`) with RK4."""
     if not (math.isfinite(duration) and 0.0 < duration <= 60.0):
         raise ValueError(f'duration must be in (0, 60] s, got {duration}')
     simulator = simulation.PPRSimulator(params, tuple(q0), tuple(qd0), time_step)
     trajectory = simulation.simulate(simulator, duration,
-                                     simulation.tracking_effort(params, q0))
+                                     demo_motion.tracking_effort(params, q0))
     q = np.array(trajectory.position)
     qd = np.array(trajectory.velocity)
     description = (f'gravity compensation + PD tracking of q0 + A sin(2π f t), '
-                   f'A = {simulation.REFERENCE_AMPLITUDE}, '
-                   f'f = {simulation.REFERENCE_FREQUENCY} Hz; '
+                   f'A = {demo_motion.REFERENCE_AMPLITUDE}, '
+                   f'f = {demo_motion.REFERENCE_FREQUENCY} Hz; '
                    f'RK4, step {time_step:g} s')
     return DynamicsPlotData(
         params, simulator.time_step, np.array(trajectory.time), q, qd,

@@ -1,6 +1,7 @@
+# SPDX-License-Identifier: Apache-2.0
 """Planar PPR arm in the vertical plane: closed-form Lagrangian dynamics.
 
-The equations are those of ``shared/spec/robots.md``, section 2, with the same symbols.
+The derivation is in ``docs/robots.md``, section 2, with the same symbols.
 Joints, in this order everywhere: d1 (prismatic, along Z0) [m], d2 (prismatic, along Y0) [m],
 θ3 (revolute) [rad]. Point masses mA, mB, mC [kg] sit at, in (y, z) coordinates [m],
 
@@ -27,8 +28,8 @@ No ROS import here: the module can be used and tested without a middleware.
 """
 import functools
 import math
-from dataclasses import dataclass
-from typing import NamedTuple, Sequence, Tuple
+from dataclasses import dataclass, fields
+from typing import Any, Mapping, NamedTuple, Sequence, Tuple
 
 import numpy as np
 
@@ -102,9 +103,28 @@ class PPRParams:
 
     def __post_init__(self):
         check_params(self.mass_a, self.mass_b, self.mass_c, self.a3, self.gravity)
-        # Normalise to plain floats (frozen, hence object.__setattr__).
+        # Stored as floats; a frozen dataclass sets its fields through object.__setattr__.
         for name in ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity'):
             object.__setattr__(self, name, float(getattr(self, name)))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, Any]) -> 'PPRParams':
+        """Return the parameters that node parameter values describe, as floats.
+
+        ``values`` maps mass_a, mass_b, mass_c, a3 and (optionally) gravity, the node's
+        parameter names (config/ppr_dynamics.yaml), to numbers; other names are ignored.
+        Raises ValueError, saying why, when they describe no arm.
+
+        Example:
+            >>> PPRParams.from_parameters({'mass_a': 2, 'mass_b': 1.5, 'mass_c': 0.5, 'a3': 0.4})
+            PPRParams(mass_a=2.0, mass_b=1.5, mass_c=0.5, a3=0.4, gravity=9.81)
+
+        """
+        names = [f.name for f in fields(cls) if f.name in values or f.name != 'gravity']
+        missing = [name for name in names if name not in values]
+        if missing:
+            raise ValueError(f'no value for {", ".join(missing)}')
+        return cls(**{name: values[name] for name in names})
 
 
 # --------------------------------------------------------------------------------------------

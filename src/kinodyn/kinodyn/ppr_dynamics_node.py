@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ROS 2 node ``ppr_dynamics``: joint forces and torques of the planar PPR arm.
 
 Topics and service (relative names):
@@ -23,53 +24,31 @@ The mathematics lives in :mod:`kinodyn.ppr`; this node only converts messages. P
 cost is kept low: the outgoing messages are allocated once and refilled in place (publishing
 serialises them synchronously), an output topic without subscribers is neither built nor
 published (with volatile durability nobody could receive it), and the joint states that arrive
-while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK).
+while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
+:mod:`kinodyn.rclpy_compat`).
 """
 import math
-from typing import NamedTuple, Tuple
 
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from kinodyn import ppr
-from kinodyn.estimation import StreamEstimator, check_max_dt
+from kinodyn.estimation import StreamEstimator
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn.parameters import ParameterSpec, ValidatedParameters
-from kinodyn.ppr_parameters import ARM_PARAMETERS, QOS, build_arm
+from kinodyn.parameters import ValidatedParameters
+from kinodyn.ppr_parameters import (DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
+                                    DynamicsConfig, build_dynamics_config)
+from kinodyn.qos import TOPIC_QOS
+from kinodyn.rclpy_compat import QueuedTaker
 
-PARAMETERS = ARM_PARAMETERS + (
-    ParameterSpec('max_dt', 0.1,
-                  'Longest gap between the stamps of two joint states that still counts as one '
-                  'stream [s]; after a longer gap (or a stamp that does not increase) the next '
-                  'state starts a new stream and has no acceleration estimate.',
-                  '> 0, finite'),
-)
-
-# Joint states handled per callback at most. The executor hands the callback one message; the
-# ones that arrived meanwhile are then taken straight from the subscription, not one per
-# executor cycle: rclpy rebuilds its wait set every cycle (about 0.5 ms of Python on the
-# benchmark machine), which otherwise caps the node near 2 kHz. The bound keeps the other
-# callbacks (parameter changes, compute_dynamics) served under a flood.
+# Joint states handled per callback at most: the ones that arrived while one was handled are
+# taken in the same callback (BENCHMARKS.md), and the bound keeps the node's other callbacks
+# (parameter changes, compute_dynamics) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
-
-
-class DynamicsConfig(NamedTuple):
-    """What the node's parameters describe."""
-
-    params: ppr.PPRParams
-    joint_names: Tuple[str, str, str]
-    max_dt: float
-
-
-def build_config(values) -> DynamicsConfig:
-    """The configuration the parameter values describe; ValueError says why they do not."""
-    arm = build_arm(values)
-    return DynamicsConfig(arm.params, arm.joint_names, check_max_dt(values['max_dt']))
 
 
 def _fill_terms(out: DynamicsTerms, position, velocity, acceleration, estimated: bool,
@@ -92,8 +71,9 @@ class PPRDynamicsNode(Node):
     """Publishes the PPR arm's efforts for its joint states; answers ComputeDynamics."""
 
     def __init__(self, **kwargs):
-        super().__init__('ppr_dynamics', **kwargs)
-        self._validated = ValidatedParameters(self, PARAMETERS, build_config)
+        super().__init__(DYNAMICS_NODE_NAME, **kwargs)
+        self._validated = ValidatedParameters(self, DYNAMICS_PARAMETERS,
+                                              build_dynamics_config)
         config = self._validated.model
         self._estimator = StreamEstimator(config.max_dt)
         self._config = None
@@ -101,10 +81,11 @@ class PPRDynamicsNode(Node):
         self._terms = DynamicsTerms()
         self._use(config)
         self._clock = self.get_clock()
-        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', QOS)
-        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', QOS)
+        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
+        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
         self._joint_states = self.create_subscription(JointState, 'joint_states',
-                                                      self._on_joint_state, QOS)
+                                                      self._on_joint_state, TOPIC_QOS)
+        self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         p = config.params
         self.get_logger().info(
@@ -126,17 +107,11 @@ class PPRDynamicsNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         self._handle_joint_state(msg)
-        subscription = self._joint_states
         for _ in range(MAX_TAKES_PER_CALLBACK - 1):
-            try:
-                with subscription.handle:      # as the executor takes: no destruction meanwhile
-                    taken = subscription.handle.take_message(subscription.msg_type,
-                                                             subscription.raw)
-            except InvalidHandle:              # the node is being destroyed
-                return
+            taken = self._taker.take()
             if taken is None:                  # nothing more has arrived
                 return
-            self._handle_joint_state(taken[0])
+            self._handle_joint_state(taken)
 
     def _handle_joint_state(self, msg: JointState) -> None:
         config = self._validated.model

@@ -1,21 +1,31 @@
-"""The PPR arm's ROS parameters and QoS, shared by ppr_dynamics and ppr_sim (one definition,
-so the two nodes read the same names from the same YAML section)."""
+# SPDX-License-Identifier: Apache-2.0
+"""The parameters of the PPR arm's nodes ``ppr_dynamics`` and ``ppr_sim``, declared once.
+
+The arm's own parameters are shared by both nodes, so that they read the same names from the
+same YAML section; each node adds its own. Read by the nodes, the ``kinodyn`` command, the demo
+and the generated documentation.
+"""
+import math
 from typing import NamedTuple, Tuple
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from kinodyn import ppr
+from kinodyn import ppr, simulation
+from kinodyn.estimation import check_max_dt
 from kinodyn.parameters import ParameterSpec
+
+DYNAMICS_NODE_NAME = 'ppr_dynamics'
+SIM_NODE_NAME = 'ppr_sim'
+INF = math.inf
 
 ARM_PARAMETERS = (
     ParameterSpec('mass_a', 2.0, 'Point mass mA at A, carried by joint d1 only [kg].',
-                  '>= 0, finite'),
+                  '>= 0, finite', value_range=(0.0, INF)),
     ParameterSpec('mass_b', 1.5, 'Point mass mB at B, carried by joints d1 and d2 [kg].',
-                  '> 0, finite (mB = 0 makes the mass matrix singular at sin(theta3) = 0)'),
+                  '> 0, finite (mB = 0 makes the mass matrix singular at sin(theta3) = 0)',
+                  value_range=(0.0, INF)),
     ParameterSpec('mass_c', 0.5, 'Point mass mC at C, the end of link 3 [kg].',
-                  '> 0, finite (mC = 0 leaves theta3 without inertia)'),
+                  '> 0, finite (mC = 0 leaves theta3 without inertia)', value_range=(0.0, INF)),
     ParameterSpec('a3', 0.4, 'Length of link 3, from B to C [m].',
-                  '> 0, finite (a3 = 0 leaves theta3 without inertia)'),
+                  '> 0, finite (a3 = 0 leaves theta3 without inertia)', value_range=(0.0, INF)),
     ParameterSpec('gravity', 9.81, 'Gravitational acceleration g, acting along -Y0 [m/s^2].',
                   'finite'),
     ParameterSpec('joint_names', list(ppr.JOINT_NAMES),
@@ -23,19 +33,49 @@ ARM_PARAMETERS = (
                   'as they appear in joint states and effort messages.',
                   '3 distinct non-empty names'),
 )
+ARM_PARAMETER_NAMES = tuple(spec.name for spec in ARM_PARAMETERS)
 
-# Joint states in, efforts and commands: reliable, keep last 10, volatile.
-QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                 reliability=ReliabilityPolicy.RELIABLE)
+DYNAMICS_PARAMETERS = ARM_PARAMETERS + (
+    ParameterSpec('max_dt', 0.1,
+                  'Longest gap between the stamps of two joint states that still counts as one '
+                  'stream [s]; after a longer gap (or a stamp that does not increase) the next '
+                  'state starts a new stream and has no acceleration estimate.',
+                  '> 0, finite', value_range=(0.0, INF)),
+)
+
+SIM_PARAMETERS = ARM_PARAMETERS + (
+    ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
+                  '> 0, finite, at most 1 / time_step', value_range=(0.0, INF), read_only=True),
+    ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]',
+                  value_range=(0.0, simulation.MAX_TIME_STEP), read_only=True),
+    ParameterSpec('initial_position', [0.0, 0.0, 0.0],
+                  'Initial [d1 m, d2 m, theta3 rad]; applied at start-up.', '3 finite values',
+                  read_only=True),
+    ParameterSpec('initial_velocity', [0.0, 0.0, 0.0],
+                  'Initial [d1 m/s, d2 m/s, theta3 rad/s]; applied at start-up.',
+                  '3 finite values', read_only=True),
+    ParameterSpec('initial_effort', [0.0, 0.0, 0.0],
+                  'Effort [F1 N, F2 N, tau3 N.m] held from start-up until the first command '
+                  '(e.g. the gravity effort G(q0) to start at rest).', '3 finite values',
+                  read_only=True),
+    ParameterSpec('position_lower_limits', [-INF, -INF, -INF],
+                  'Hard stops [d1 m, d2 m, theta3 rad]: a joint reaching one stops there, its '
+                  'velocity into the limit zeroed. -.inf: no limit.', 'not NaN, <= upper'),
+    ParameterSpec('position_upper_limits', [INF, INF, INF],
+                  'Upper hard stops, as position_lower_limits. .inf: no limit.',
+                  'not NaN, >= lower'),
+)
 
 
 class ArmConfig(NamedTuple):
+    """The PPR arm the parameters describe."""
+
     params: ppr.PPRParams
     joint_names: Tuple[str, str, str]
 
 
 def check_joint_names(names) -> Tuple[str, str, str]:
-    """``names`` as a tuple, or ValueError unless they are 3 distinct non-empty strings."""
+    """Return ``names`` as a tuple, or ValueError unless they are 3 distinct non-empty strings."""
     names = tuple(names)
     if (len(names) != 3 or len(set(names)) != 3
             or not all(isinstance(n, str) and n.strip() for n in names)):
@@ -44,7 +84,44 @@ def check_joint_names(names) -> Tuple[str, str, str]:
 
 
 def build_arm(values) -> ArmConfig:
-    """The arm the parameter values describe; ValueError says why they do not."""
-    return ArmConfig(ppr.PPRParams(values['mass_a'], values['mass_b'], values['mass_c'],
-                                   values['a3'], values['gravity']),
+    """Return the arm the parameter values describe; ValueError says why they do not."""
+    return ArmConfig(ppr.PPRParams.from_parameters(values),
                      check_joint_names(values['joint_names']))
+
+
+class DynamicsConfig(NamedTuple):
+    """What the parameters of ppr_dynamics describe."""
+
+    params: ppr.PPRParams
+    joint_names: Tuple[str, str, str]
+    max_dt: float
+
+
+def build_dynamics_config(values) -> DynamicsConfig:
+    """Return the configuration of ppr_dynamics; ValueError says why the values give none."""
+    arm = build_arm(values)
+    return DynamicsConfig(arm.params, arm.joint_names, check_max_dt(values['max_dt']))
+
+
+class SimConfig:
+    """What the parameters of ppr_sim describe (validated on construction)."""
+
+    def __init__(self, values):
+        """Check ``values``; ValueError says why they describe no simulation."""
+        self.arm = build_arm(values)
+        self.time_step = simulation.check_time_step(values['time_step'])
+        rate = values['publish_rate']
+        if not (math.isfinite(rate) and 0.0 < rate <= 1.0 / self.time_step + 1e-9):
+            raise ValueError(f'publish_rate must be in (0, 1/time_step = '
+                             f'{1.0 / self.time_step:g}] Hz, got {rate}')
+        self.publish_rate = float(rate)
+        self.initial_state = []
+        for name in ('initial_position', 'initial_velocity', 'initial_effort'):
+            value = tuple(values[name])
+            if len(value) != 3 or not all(map(math.isfinite, value)):
+                raise ValueError(f'{name} must be 3 finite values, got {list(value)}')
+            self.initial_state.append(value)
+        lower, upper = values['position_lower_limits'], values['position_upper_limits']
+        if len(lower) != 3 or len(upper) != 3:
+            raise ValueError('position_lower_limits and position_upper_limits need 3 values each')
+        self.position_limits = simulation.check_position_limits(list(zip(lower, upper)))

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ROS 2 node ``ppr_sim``: a simulated PPR arm that obeys its Lagrangian dynamics.
 
 Topics (relative names):
@@ -22,61 +23,16 @@ from std_msgs.msg import Float64MultiArray
 from kinodyn import simulation
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn.parameters import ParameterSpec, ValidatedParameters
-from kinodyn.ppr_parameters import ARM_PARAMETERS, QOS, build_arm
-
-INF = math.inf
-
-PARAMETERS = ARM_PARAMETERS + (
-    ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
-                  '> 0, finite, at most 1 / time_step'),
-    ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]'),
-    ParameterSpec('initial_position', [0.0, 0.0, 0.0],
-                  'Initial [d1 m, d2 m, theta3 rad]; applied at start-up.', '3 finite values'),
-    ParameterSpec('initial_velocity', [0.0, 0.0, 0.0],
-                  'Initial [d1 m/s, d2 m/s, theta3 rad/s]; applied at start-up.',
-                  '3 finite values'),
-    ParameterSpec('initial_effort', [0.0, 0.0, 0.0],
-                  'Effort [F1 N, F2 N, tau3 N.m] held from start-up until the first command '
-                  '(e.g. the gravity effort G(q0) to start at rest).', '3 finite values'),
-    ParameterSpec('position_lower_limits', [-INF, -INF, -INF],
-                  'Hard stops [d1 m, d2 m, theta3 rad]: a joint reaching one stops there, its '
-                  'velocity into the limit zeroed. -.inf: no limit.', 'not NaN, <= upper'),
-    ParameterSpec('position_upper_limits', [INF, INF, INF],
-                  'Upper hard stops, as position_lower_limits. .inf: no limit.',
-                  'not NaN, >= lower'),
-)
-
-
-class SimConfig:
-    """What the node's parameters describe (validated on construction)."""
-
-    def __init__(self, values):
-        self.arm = build_arm(values)
-        self.time_step = simulation.check_time_step(values['time_step'])
-        rate = values['publish_rate']
-        if not (math.isfinite(rate) and 0.0 < rate <= 1.0 / self.time_step + 1e-9):
-            raise ValueError(f'publish_rate must be in (0, 1/time_step = '
-                             f'{1.0 / self.time_step:g}] Hz, got {rate}')
-        self.publish_rate = float(rate)
-        self.initial_state = []
-        for name in ('initial_position', 'initial_velocity', 'initial_effort'):
-            value = tuple(values[name])
-            if len(value) != 3 or not all(map(math.isfinite, value)):
-                raise ValueError(f'{name} must be 3 finite values, got {list(value)}')
-            self.initial_state.append(value)
-        lower, upper = values['position_lower_limits'], values['position_upper_limits']
-        if len(lower) != 3 or len(upper) != 3:
-            raise ValueError('position_lower_limits and position_upper_limits need 3 values each')
-        self.position_limits = simulation.check_position_limits(list(zip(lower, upper)))
-
+from kinodyn.parameters import ValidatedParameters
+from kinodyn.ppr_parameters import SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
+from kinodyn.qos import TOPIC_QOS
 
 class PPRSimNode(Node):
     """Integrates the arm under the latest effort command and publishes its joint states."""
 
     def __init__(self, **kwargs):
-        super().__init__('ppr_sim', **kwargs)
-        self._config = ValidatedParameters(self, PARAMETERS, SimConfig)
+        super().__init__(SIM_NODE_NAME, **kwargs)
+        self._config = ValidatedParameters(self, SIM_PARAMETERS, SimConfig)
         config = self._config.model
         position, velocity, effort = config.initial_state
         self._sim = simulation.PPRSimulator(config.arm.params, position, velocity,
@@ -85,9 +41,11 @@ class PPRSimNode(Node):
         self._start, self._ticks = 0.0, 0     # simulated time [s] and timer ticks since
         self._applied = config
         self._state = JointState(name=list(config.arm.joint_names))
-        self._publisher = self.create_publisher(JointState, 'joint_states', QOS)
-        self.create_subscription(Float64MultiArray, 'effort_commands', self._on_effort_array, QOS)
-        self.create_subscription(JointState, 'joint_effort_commands', self._on_joint_efforts, QOS)
+        self._publisher = self.create_publisher(JointState, 'joint_states', TOPIC_QOS)
+        self.create_subscription(Float64MultiArray, 'effort_commands', self._on_effort_array,
+                                 TOPIC_QOS)
+        self.create_subscription(JointState, 'joint_effort_commands', self._on_joint_efforts,
+                                 TOPIC_QOS)
         self._timer = self.create_timer(1.0 / config.publish_rate, self._on_timer)
         self.get_logger().info(
             f'ready: publishing joint_states at {config.publish_rate:g} Hz, RK4 step '
@@ -132,16 +90,15 @@ class PPRSimNode(Node):
         self._publisher.publish(state)
 
     def _apply(self, config: SimConfig) -> None:
-        """A run-time parameter change: new physics and stops from now on, state kept."""
+        """Apply a run-time parameter change: new physics and stops from now on, state kept.
+
+        time_step and publish_rate are read-only, so the timer and the step stay as they are.
+        """
         sim = self._sim
         self._sim = simulation.PPRSimulator(config.arm.params, sim.q, sim.qd, config.time_step,
                                             config.position_limits, time=sim.time)
         self._start, self._ticks = sim.time, 0
         self._state.name = list(config.arm.joint_names)
-        if config.publish_rate != self._applied.publish_rate:
-            self._timer.cancel()
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(1.0 / config.publish_rate, self._on_timer)
         self._applied = config
 
 

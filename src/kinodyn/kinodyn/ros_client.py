@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Calling the kinodyn nodes from a script: services and remote parameters, with timeouts.
 
 Shared by the demo and the ``kinodyn`` command line. Every wait is bounded; a node that does
@@ -6,12 +7,20 @@ not answer raises NoAnswer with a message that says which service was waited for
 from typing import Any, List, Sequence
 
 import rclpy
+from geometry_msgs.msg import Pose2D
+from kinodyn_interfaces.srv import SolveIK
 from rcl_interfaces.srv import GetParameters
 from rclpy.node import Node
+
+from kinodyn import rrp, rrp_parameters
 
 
 class NoAnswer(RuntimeError):
     """The service did not appear, or did not answer, within the timeout."""
+
+
+class BadAnswer(RuntimeError):
+    """A node answered, but with something that cannot be used."""
 
 
 def wait_for_service(client, timeout: float = 5.0) -> None:
@@ -43,3 +52,22 @@ def get_parameters(node: Node, node_name: str, names: Sequence[str],
     if len(response.values) != len(names):
         raise NoAnswer(f'{node_name} does not have the parameters {list(names)}')
     return [rclpy.parameter.parameter_value_to_python(v) for v in response.values]
+
+
+def fetch_ik_arm(node: Node, ik_node: str, timeout: float = 5.0) -> rrp.RRPArm:
+    """Return the RRPArm the running IK node ``ik_node`` uses, from its parameters."""
+    names = [spec.name for spec in rrp_parameters.PARAMETERS]
+    values = get_parameters(node, ik_node, names, timeout)
+    try:
+        return rrp_parameters.build_arm(dict(zip(names, values)))
+    except (TypeError, ValueError) as exc:
+        raise BadAnswer(f'{ik_node} answered with parameters that describe no arm: '
+                        f'{exc}') from exc
+
+
+def solve_ik(node: Node, pose: Sequence[float], timeout: float = 5.0, client=None):
+    """Call SolveIK on ``solve_ik`` for pose (x [m], y [m], phi [rad]); the response."""
+    client = client or node.create_client(SolveIK, 'solve_ik')
+    x, y, phi = pose
+    request = SolveIK.Request(pose=Pose2D(x=float(x), y=float(y), theta=float(phi)))
+    return call_service(node, client, request, timeout)

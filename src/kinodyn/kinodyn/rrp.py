@@ -1,21 +1,35 @@
+# SPDX-License-Identifier: Apache-2.0
 """Planar RRP arm: closed-form forward and inverse kinematics.
 
-The equations are those of ``shared/spec/robots.md``, section 1. Joints: theta1 (revolute, at
-the base) [rad], theta2 (revolute) [rad], d3 (prismatic) [m]; link 1 has length ``a1`` [m].
-The end-effector pose (Px, Py, phi) is in the base frame: Px, Py [m], phi [rad].
+The derivation is in ``docs/robots.md``, section 1 (section numbers below refer to it).
+Joints: theta1 (revolute, at the base) [rad], theta2 (revolute) [rad], d3 (prismatic) [m];
+link 1 has length ``a1`` [m]. The tool pose (Px, Py, phi) is in the base frame: Px, Py [m],
+phi [rad].
 
 Pure Python (``math`` for one pose, ``numpy`` for many): no ROS imports, so it can be used and
 tested without a middleware.
+
+Example:
+    >>> arm = RRPArm(a1=1.0, d3_limits=(0.0, 2.0))
+    >>> result = solve_ik(arm, 1.1, 0.6, 0.0)
+    >>> result.status.name, len(result.solutions)
+    ('SOLVED', 2)
+    >>> [round(v, 3) for v in forward_kinematics(arm, *result.solutions[0])]
+    [1.1, 0.6, 0.0]
+
 """
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import IntEnum
-from typing import NamedTuple, Optional, Sequence, Tuple
+from functools import cached_property
+from typing import Any, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
+PI = math.pi
+PI_SQUARED = PI * PI
 
 DEFAULT_JOINT_NAMES = ('theta1', 'theta2', 'd3')
 
@@ -43,15 +57,20 @@ def check_limits(name: str, limits: Sequence[float]) -> Tuple[float, float]:
 
 @dataclass(frozen=True)
 class RRPArm:
-    """Geometry and joint limits of the RRP arm.
+    """Geometry and joint limits of the RRP arm (validated on construction).
 
     a1: length of link 1 [m], > 0.
-    theta1_limits, theta2_limits: inclusive [lower, upper] [rad]; an angle is within them when
-        some 2*pi-equivalent of it is.
-    d3_limits: inclusive [lower, upper] of the prismatic joint [m].
+    theta1_limits, theta2_limits: inclusive (lower, upper) [rad]; an angle is within them when
+        some 2*pi-equivalent of it is (docs/robots.md, section 1.4).
+    d3_limits: inclusive (lower, upper) of the prismatic joint [m].
     singularity_tolerance: relative tolerance on D = a1^2 - h^2 (D is compared with tol * a1^2)
-        under which the two IK branches are taken to coincide.
+        under which the two IK branches are taken to coincide; in [0, 1).
     joint_names: the names of (theta1, theta2, d3), used in messages.
+
+    Example:
+        >>> RRPArm(a1=0.5).d3_limits
+        (0.0, 2.0)
+
     """
 
     a1: float
@@ -62,30 +81,60 @@ class RRPArm:
     joint_names: Tuple[str, str, str] = DEFAULT_JOINT_NAMES
 
     def __post_init__(self):
-        a1 = float(self.a1)
-        if not (math.isfinite(a1) and a1 > 0.0):
+        if not (math.isfinite(self.a1) and self.a1 > 0.0):
             raise ValueError(f'a1 must be a finite length > 0 m, got {self.a1}')
-        tol = float(self.singularity_tolerance)
-        if not (0.0 <= tol < 1.0):
+        if not (0.0 <= self.singularity_tolerance < 1.0):
             # (at 1 every reachable pose would count as the boundary, D <= a1^2 always)
-            raise ValueError(f'singularity_tolerance must be in [0, 1), got {tol}')
+            raise ValueError(
+                f'singularity_tolerance must be in [0, 1), got {self.singularity_tolerance}')
         names = tuple(self.joint_names)
         if len(names) != 3 or len(set(names)) != 3 or not all(names):
             raise ValueError(
                 f'joint_names must be 3 distinct non-empty names, got {list(names)}')
-        # Normalise to floats and tuples (frozen, hence object.__setattr__).
-        object.__setattr__(self, 'a1', a1)
-        object.__setattr__(self, 'singularity_tolerance', tol)
-        object.__setattr__(self, 'joint_names', names)
-        for field in ('theta1_limits', 'theta2_limits', 'd3_limits'):
-            object.__setattr__(self, field, check_limits(field, getattr(self, field)))
-        # What solve_ik reads on every call, in one tuple (one attribute load). The angle
-        # limits are clipped to [-pi, pi], where solve_ik puts its angles: an angle within the
-        # clipped limits is its own equivalent closest to 0; any other takes angle_within.
+        for name in ('theta1_limits', 'theta2_limits', 'd3_limits'):
+            check_limits(name, getattr(self, name))
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, Any]) -> 'RRPArm':
+        """Return the arm that parameter values describe, as floats and tuples.
+
+        ``values`` maps the names of the fields (the node's parameter names, see
+        config/rrp_ik.yaml) to values; a missing name takes the field's default.
+        Raises ValueError, saying why, when the values describe no arm.
+
+        Example:
+            >>> RRPArm.from_parameters({'a1': 2, 'd3_limits': [0, 3]}).d3_limits
+            (0.0, 3.0)
+
+        """
+        given = {f.name: values[f.name] for f in fields(cls) if f.name in values}
+        for name in ('theta1_limits', 'theta2_limits', 'd3_limits'):
+            if name in given:
+                given[name] = check_limits(name, given[name])
+        for name in ('a1', 'singularity_tolerance'):
+            if name in given:
+                given[name] = _real(name, given[name])
+        if 'joint_names' in given:
+            given['joint_names'] = tuple(given['joint_names'])
+        return cls(**given)
+
+    @cached_property
+    def angle_limits_within_pi(self) -> Tuple[float, float, float, float]:
+        """(theta1 lower, upper, theta2 lower, upper) [rad], each clipped to [-pi, pi].
+
+        solve_ik puts its angles in [-pi, pi]; there an angle within the clipped limits is
+        its own equivalent closest to 0, and any other needs :func:`angle_within`.
+        """
         (t1_lower, t1_upper), (t2_lower, t2_upper) = self.theta1_limits, self.theta2_limits
-        object.__setattr__(self, '_ik_constants', (
-            a1, a1 * a1, tol * a1 * a1, max(t1_lower, -math.pi), min(t1_upper, math.pi),
-            max(t2_lower, -math.pi), min(t2_upper, math.pi), *self.d3_limits))
+        return (max(t1_lower, -math.pi), min(t1_upper, math.pi),
+                max(t2_lower, -math.pi), min(t2_upper, math.pi))
+
+
+def _real(name: str, value) -> float:
+    """Return ``value`` as a float, or raise ValueError unless it is a real number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f'{name} must be a real number, got {value!r}')
+    return float(value)
 
 
 class IKResult(NamedTuple):
@@ -95,17 +144,17 @@ class IKResult(NamedTuple):
         d3 = P.u + sqrt(D) branch first.
     discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input.
     singular: the two branches coincide (workspace boundary).
-    detail: the facts behind ``message`` (which is formatted only when read: formatting
-        numbers costs more than solving): the pose for invalid input, (h, a1) when
-        unreachable, (arm, ((index, (theta1, theta2, d3)), ...)) for each dropped branch
-        (index 0: the + branch or the boundary one, 1: the - branch), else ().
+    detail: the facts behind ``message``, which is formatted only when read: the pose for
+        invalid input, (h, a1) when unreachable, (arm, ((index, (theta1, theta2, d3)), ...))
+        for each dropped branch (index 0: the + branch or the boundary one, 1: the - branch),
+        else ().
     """
 
     status: IKStatus
     solutions: Tuple[Tuple[float, float, float], ...]
     discriminant: float
     singular: bool
-    detail: tuple
+    detail: tuple = ()
 
     @property
     def message(self) -> str:
@@ -113,25 +162,18 @@ class IKResult(NamedTuple):
         return _describe(self)
 
 
-# Hot-path shortcuts (this is called once per service request and 10^6 times in benchmarks):
-# a NamedTuple's generated __new__, an Enum attribute and a module attribute lookup each cost
-# a sizeable part of a branch's arithmetic on CPython 3.11.
-_new = tuple.__new__        # IKResult built as _new(IKResult, (fields...)), skipping __new__
-_SOLVED, _UNREACHABLE = IKStatus.SOLVED, IKStatus.UNREACHABLE
-_OUT_OF_LIMITS, _INVALID_INPUT = IKStatus.OUT_OF_LIMITS, IKStatus.INVALID_INPUT
-_NO_DETAIL = ()
-PI = math.pi
-PI_SQUARED = PI * PI
-_atan2, _sqrt, _cos, _sin, _isfinite = math.atan2, math.sqrt, math.cos, math.sin, math.isfinite
-
-
 def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
-    """The 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
+    """Return the 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
 
     With limits [-pi, pi] this is ``angle`` itself for any value atan2 returns.
+
+    Example:
+        >>> angle_within(3.0, 4.0, 7.0)      # 3 + 2 pi
+        9.283185307179586
+
     """
     # Common case first: an angle in [-pi, pi] is the equivalent closest to 0 (ties at +-pi keep
-    # the angle itself, as atan2 returned it). Plain comparisons: min/max/round are slow builtins.
+    # the angle itself, as atan2 returned it).
     if lower <= angle <= upper and -math.pi <= angle <= math.pi:
         return angle
     if not math.isfinite(angle):               # overflowed arithmetic on a huge pose
@@ -141,21 +183,27 @@ def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
     if k_lower > k_upper:
         return None
     # |angle + 2 pi k| is convex in k: clamp its unconstrained minimiser into the allowed range.
-    k = round(-angle / TWO_PI)
-    k = k_lower if k < k_lower else k_upper if k > k_upper else k
+    k = min(max(round(-angle / TWO_PI), k_lower), k_upper)
     # Clamp away the last-ulp rounding of angle + 2 pi k at an inclusive limit.
-    equivalent = angle + k * TWO_PI
-    return lower if equivalent < lower else upper if equivalent > upper else equivalent
+    return min(max(angle + k * TWO_PI, lower), upper)
 
 
 def wrap_to_pi(angle: float) -> float:
-    """``angle`` wrapped to (-pi, pi] [rad]."""
+    """Return ``angle`` [rad] wrapped to (-pi, pi]."""
     wrapped = math.remainder(angle, TWO_PI)
     return math.pi if wrapped == -math.pi else wrapped
 
 
 def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
-    """End-effector pose (Px [m], Py [m], phi [rad] in (-pi, pi]) of joint values in rad, rad, m."""
+    """Return the tool pose (Px [m], Py [m], phi [rad] in (-pi, pi]) of joint values.
+
+    theta1, theta2 [rad], d3 [m]; docs/robots.md, section 1.1.
+
+    Example:
+        >>> forward_kinematics(RRPArm(a1=1.0), 0.0, math.pi / 2, 0.5)
+        (1.5, 0.0, 0.0)
+
+    """
     phi = theta1 + theta2 - HALF_PI
     px = arm.a1 * math.cos(theta1) + d3 * math.cos(phi)
     py = arm.a1 * math.sin(theta1) + d3 * math.sin(phi)
@@ -163,102 +211,105 @@ def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
 
 
 def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
-    """Every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
+    """Return every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
 
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
+    docs/robots.md, sections 1.2-1.4: with u = (cos phi, sin phi) and n = (sin phi, -cos phi),
+    d3 = P.u -+ sqrt(D), D = a1^2 - h^2, h = P.n; the end of link 1, P - d3 u = h n -+ sqrt(D) u,
+    is at the polar angle phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi], so
+    theta1 = phi - pi/2 -+ alpha and theta2 = pi +- alpha (one arctangent for both branches).
 
-    The spec's theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1) is computed once for
-    both roots d3 = P.u -+ sqrt(D): in the basis n = (sin phi, -cos phi), u = (cos phi, sin phi)
-    the end of link 1 is P - d3 u = h n -+ sqrt(D) u, at the polar angle phi - pi/2 -+ alpha
-    with alpha = atan2(sqrt(D), h) in [0, pi]; then theta2 = pi/2 - (theta1 - phi) = pi +- alpha.
+    Example:
+        >>> result = solve_ik(RRPArm(a1=1.0), 0.0, 3.0, 0.0)
+        >>> result.status.name, result.message
+        ('UNREACHABLE', 'unreachable: the tool axis passes 3 m from the base, farther than a1 = 1 m')
+
     """
-    # Written out for both branches, without loops or lists: this runs once per service request
-    # and 10^6 times in the benchmarks, and on CPython 3.11 each call, list or loop costs as much
-    # as several lines of arithmetic.
-    (a1, a1_squared, tolerance, theta1_lower, theta1_upper, theta2_lower, theta2_upper,
-     d3_lower, d3_upper) = arm._ik_constants
+    a1 = arm.a1
+    tolerance = arm.singularity_tolerance * a1 * a1
     phi_given = phi
     if not phi * phi <= PI_SQUARED:
         # phi is not finite, or beyond [-pi, pi]: taken modulo 2 pi (exactly, as solve_ik_batch
         # does), so that every angle below is within [-pi, pi].
-        if not _isfinite(phi):
-            return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi)))
+        if not math.isfinite(phi):
+            return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
+                            discriminant=math.nan, singular=False, detail=(px, py, phi))
         phi = math.remainder(phi, TWO_PI)
-    cos_phi, sin_phi = _cos(phi), _sin(phi)
+    cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
     h = px * sin_phi - py * cos_phi            # signed distance from the base to the tool-axis line
-    D = a1_squared - h * h                     # = Delta / 4
+    D = a1 * a1 - h * h                        # = Delta / 4
     if not D >= -tolerance:
-        # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf, so
-        # the test costs nothing on the other paths).
-        if _isfinite(px) and _isfinite(py):
-            return _new(IKResult, (_UNREACHABLE, (), 4.0 * D, False, (h, a1)))
-        return _new(IKResult, (_INVALID_INPUT, (), math.nan, False, (px, py, phi_given)))
+        # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf).
+        if math.isfinite(px) and math.isfinite(py):
+            return IKResult(status=IKStatus.UNREACHABLE, solutions=(),
+                            discriminant=4.0 * D, singular=False, detail=(h, a1))
+        return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
+                        discriminant=math.nan, singular=False, detail=(px, py, phi_given))
     singular = D <= tolerance                  # a double root: the branches meet
-    root = 0.0 if singular else _sqrt(D)
-    alpha = _atan2(root, h)
+    root = 0.0 if singular else math.sqrt(D)
+    alpha = math.atan2(root, h)
     base = phi - HALF_PI
-    # Each branch is valid when d3 is within its limits and each angle is within the clipped
-    # limits (the angles are in [-pi, pi], so there they are their own equivalents closest to
-    # 0); otherwise _angles_within_limits decides for the angles.
-    # + branch: d3 = P.u + sqrt(D), theta1 = phi - pi/2 - alpha, theta2 = pi + alpha.
+    # + branch: d3 = P.u + sqrt(D), theta1 = phi - pi/2 - alpha, theta2 = pi + alpha, wrapped
+    # into [-pi, pi] (pi itself when alpha = 0).
     theta1 = base - alpha
-    if theta1 < -PI:
+    if theta1 < -math.pi:
         theta1 += TWO_PI
-    theta2 = alpha - PI if alpha else PI       # pi + alpha wrapped (pi itself when alpha = 0)
-    d3 = p_dot_u + root
-    raw_plus = (theta1, theta2, d3)
-    plus = ((raw_plus if theta1_lower <= theta1 <= theta1_upper
-             and theta2_lower <= theta2 <= theta2_upper
-             else _angles_within_limits(arm, raw_plus))
-            if d3_lower <= d3 <= d3_upper else None)
+    theta2 = alpha - math.pi if alpha else math.pi
+    raw_plus = (theta1, theta2, p_dot_u + root)
+    plus = _within_limits(arm, raw_plus)
     if singular:
         if plus is not None:
-            return _new(IKResult, (_SOLVED, (plus,), 4.0 * D, True, _NO_DETAIL))
-        return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, True, (arm, ((0, raw_plus),))))
+            return IKResult(status=IKStatus.SOLVED, solutions=(plus,),
+                            discriminant=4.0 * D, singular=True)
+        return IKResult(status=IKStatus.OUT_OF_LIMITS, solutions=(), discriminant=4.0 * D,
+                        singular=True, detail=(arm, ((0, raw_plus),)))
     # - branch: d3 = P.u - sqrt(D), theta1 = phi - pi/2 + alpha, theta2 = pi - alpha.
     theta1 = base + alpha
-    if theta1 > PI:
+    if theta1 > math.pi:
         theta1 -= TWO_PI
-    elif theta1 < -PI:
+    elif theta1 < -math.pi:
         theta1 += TWO_PI
-    theta2 = PI - alpha
-    d3 = p_dot_u - root
-    raw_minus = (theta1, theta2, d3)
-    minus = ((raw_minus if theta1_lower <= theta1 <= theta1_upper
-              and theta2_lower <= theta2 <= theta2_upper
-              else _angles_within_limits(arm, raw_minus))
-             if d3_lower <= d3 <= d3_upper else None)
-    if plus is not None:
-        if minus is not None:
-            return _new(IKResult, (_SOLVED, (plus, minus), 4.0 * D, False, _NO_DETAIL))
-        return _new(IKResult, (_SOLVED, (plus,), 4.0 * D, False, (arm, ((1, raw_minus),))))
-    if minus is not None:
-        return _new(IKResult, (_SOLVED, (minus,), 4.0 * D, False, (arm, ((0, raw_plus),))))
-    return _new(IKResult, (_OUT_OF_LIMITS, (), 4.0 * D, False,
-                           (arm, ((0, raw_plus), (1, raw_minus)))))
+    raw_minus = (theta1, math.pi - alpha, p_dot_u - root)
+    minus = _within_limits(arm, raw_minus)
+    dropped = tuple((index, raw) for index, (raw, valid)
+                    in enumerate(((raw_plus, plus), (raw_minus, minus))) if valid is None)
+    solutions = tuple(branch for branch in (plus, minus) if branch is not None)
+    return IKResult(status=IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS,
+                    solutions=solutions, discriminant=4.0 * D, singular=False,
+                    detail=(arm, dropped) if dropped else ())
 
 
-def _angles_within_limits(arm: RRPArm, branch):
-    """``branch`` (theta1, theta2, d3) with each angle replaced by its equivalent within the
-    arm's limits closest to 0, or None when an angle has none."""
-    theta1 = angle_within(branch[0], *arm.theta1_limits)
-    theta2 = angle_within(branch[1], *arm.theta2_limits)
+def _within_limits(arm: RRPArm, branch):
+    """Return ``branch`` (theta1, theta2, d3) as reported, or None when it breaks a limit.
+
+    Each angle (in [-pi, pi]) is replaced by its equivalent within the arm's limits closest
+    to 0; within the limits clipped to [-pi, pi] that is the angle itself.
+    """
+    theta1, theta2, d3 = branch
+    d3_lower, d3_upper = arm.d3_limits
+    if not d3_lower <= d3 <= d3_upper:
+        return None
+    t1_lower, t1_upper, t2_lower, t2_upper = arm.angle_limits_within_pi
+    if t1_lower <= theta1 <= t1_upper and t2_lower <= theta2 <= t2_upper:
+        return branch
+    theta1 = angle_within(theta1, *arm.theta1_limits)
+    theta2 = angle_within(theta2, *arm.theta2_limits)
     if theta1 is None or theta2 is None:
         return None
-    return theta1, theta2, branch[2]
+    return theta1, theta2, d3
 
 
 def _describe(result: IKResult) -> str:
-    """IKResult.message: the facts in ``result.detail`` as a sentence."""
+    """Return IKResult.message: the facts in ``result.detail`` as a sentence."""
     status, detail = result.status, result.detail
     if not detail:                             # solved, no branch dropped: the common answer
         return ('1 branch (workspace boundary: the branches coincide)' if result.singular
                 else '2 branches')
-    if status is _INVALID_INPUT:
+    if status is IKStatus.INVALID_INPUT:
         px, py, phi = detail
         return f'pose must be finite, got x={px}, y={py}, theta={phi}'
-    if status is _UNREACHABLE:
+    if status is IKStatus.UNREACHABLE:
         h, a1 = detail
         return (f'unreachable: the tool axis passes {abs(h):.6g} m from the base, '
                 f'farther than a1 = {a1:.6g} m')
@@ -266,13 +317,13 @@ def _describe(result: IKResult) -> str:
     labels = ('boundary',) if result.singular else ('+', '-')
     violations = '; '.join(_describe_violation(arm, labels[index], branch)
                            for index, branch in dropped)
-    if status is _OUT_OF_LIMITS:
+    if status is IKStatus.OUT_OF_LIMITS:
         return 'out of limits: ' + violations
     return '1 branch; dropped ' + violations
 
 
 def _describe_violation(arm: RRPArm, label: str, branch) -> str:
-    """Which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
+    """Say which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
     broken = []
     for joint, (lower, upper) in ((0, arm.theta1_limits), (1, arm.theta2_limits)):
         angle = branch[joint]

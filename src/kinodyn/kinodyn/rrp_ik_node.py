@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
 
 Services (relative names):
@@ -6,8 +7,6 @@ Services (relative names):
 
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
-import math
-
 from geometry_msgs.msg import Pose2D
 from kinodyn_interfaces.srv import ComputeFK, SolveIK
 from rclpy.node import Node
@@ -16,46 +15,17 @@ from sensor_msgs.msg import JointState
 from kinodyn import rrp
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn.parameters import ParameterSpec, ValidatedParameters
+from kinodyn.parameters import ValidatedParameters
+from kinodyn.rrp_parameters import NODE_NAME, PARAMETERS, build_arm
 
 SOLVED = rrp.IKStatus.SOLVED
-
-PARAMETERS = (
-    ParameterSpec('a1', 1.0, 'Length of link 1 [m].', '> 0, finite'),
-    ParameterSpec('joint_names', list(rrp.DEFAULT_JOINT_NAMES),
-                  'Names of the joints theta1, theta2 (revolute) and d3 (prismatic), in that '
-                  'order, used in answers and looked up in joint states.',
-                  '3 distinct non-empty names'),
-    ParameterSpec('theta1_limits', [-math.pi, math.pi],
-                  'Inclusive [lower, upper] limits of theta1 [rad]; an angle is within them when '
-                  'some 2*pi-equivalent of it is.', 'finite, lower <= upper'),
-    ParameterSpec('theta2_limits', [-math.pi, math.pi],
-                  'Inclusive [lower, upper] limits of theta2 [rad], as for theta1.',
-                  'finite, lower <= upper'),
-    ParameterSpec('d3_limits', [0.0, 2.0],
-                  'Inclusive [lower, upper] limits of the prismatic joint d3 [m].',
-                  'finite, lower <= upper'),
-    ParameterSpec('singularity_tolerance', 1e-9,
-                  'Relative tolerance: the two branches coincide (workspace boundary) when '
-                  '|a1^2 - h^2| <= tolerance * a1^2.', 'in [0, 1)'),
-)
-
-
-def build_arm(values) -> rrp.RRPArm:
-    """The arm the parameter values describe; ValueError says why they do not."""
-    return rrp.RRPArm(a1=values['a1'],
-                      theta1_limits=tuple(values['theta1_limits']),
-                      theta2_limits=tuple(values['theta2_limits']),
-                      d3_limits=tuple(values['d3_limits']),
-                      singularity_tolerance=values['singularity_tolerance'],
-                      joint_names=tuple(values['joint_names']))
 
 
 class RRPIKNode(Node):
     """Answers SolveIK and ComputeFK for the arm its parameters describe."""
 
     def __init__(self, **kwargs):
-        super().__init__('rrp_ik', **kwargs)
+        super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_arm)
         self._solutions, self._solutions_for = [], None
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
@@ -69,8 +39,7 @@ class RRPIKNode(Node):
     def _solution_messages(self, arm: rrp.RRPArm):
         """Two JointStates named for ``arm``, made once and refilled for every answer.
 
-        Building a JointState costs ~20 us in rclpy, a fifth of a round trip's extra cost over
-        an empty service here. Reuse is safe: both services are in the node's default, mutually
+        Reuse (measured in BENCHMARKS.md) is safe: both services are in the node's default, mutually
         exclusive callback group (even under a multi-threaded executor no two of its callbacks
         run at once), and a response is serialised before the next callback starts.
         """

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Fixed-step simulation of the PPR arm: q̈ = M⁻¹(τ − C q̇² − G), integrated with RK4.
 
 Why RK4 rather than semi-implicit Euler: the efforts change with the commands, the tests
@@ -37,9 +38,13 @@ def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
 NO_LIMITS: Limits = ((-math.inf, math.inf),) * 3
 
 
+MAX_TIME_STEP = 0.1   # [s]: a longer step would no longer resolve the arm's motion
+
+
 def check_time_step(time_step: float) -> float:
-    if not (math.isfinite(time_step) and 0.0 < time_step <= 0.1):
-        raise ValueError(f'time_step must be in (0, 0.1] s, got {time_step}')
+    """Return ``time_step`` as a float, or ValueError unless it is in (0, MAX_TIME_STEP] s."""
+    if not (math.isfinite(time_step) and 0.0 < time_step <= MAX_TIME_STEP):
+        raise ValueError(f'time_step must be in (0, {MAX_TIME_STEP:g}] s, got {time_step}')
     return float(time_step)
 
 
@@ -145,36 +150,3 @@ def simulate(simulator: PPRSimulator, duration: float,
         if k < n_steps:
             simulator.step(tau)
     return out
-
-
-# The demo motion (make demo, kinodyn plot dynamics): gravity compensation plus a PD
-# controller that tracks a sinusoid in each joint,
-#   tau = G(q) + Kp (q_ref(t) - q) + Kd (qd_ref(t) - qd),  q_ref = q0 + A sin(2 pi f t).
-# A pure sinusoidal force would make the prismatic joints drift (nothing pulls them back);
-# the PD terms keep the motion bounded and smooth. Gains: a 2 Hz, 0.7-damped loop on the
-# diagonal of M at theta3 = 0.
-REFERENCE_AMPLITUDE = (0.10, 0.05, 0.6)      # m, m, rad
-REFERENCE_FREQUENCY = (0.5, 0.8, 0.6)        # Hz
-LOOP_FREQUENCY = 2.0                          # Hz
-LOOP_DAMPING = 0.7
-
-
-def tracking_effort(params: ppr.PPRParams, q0: Sequence[float] = (0.0, 0.0, 0.0)
-                    ) -> Callable[[float, Sequence[float], Sequence[float]], Tuple[float, ...]]:
-    """The effort law of the demo motion: effort(t, q, qd) -> (F1 [N], F2 [N], tau3 [N·m])."""
-    inertia = (params.mass_a + params.mass_b + params.mass_c, params.mass_b + params.mass_c,
-               params.mass_c * params.a3 ** 2)
-    wn = 2.0 * math.pi * LOOP_FREQUENCY
-    kp = tuple(m * wn * wn for m in inertia)
-    kd = tuple(2.0 * LOOP_DAMPING * wn * m for m in inertia)
-    omega = tuple(2.0 * math.pi * f for f in REFERENCE_FREQUENCY)
-    q0 = tuple(float(v) for v in q0)
-
-    def effort(t, q, qd):
-        gravity = ppr.gravity_effort(params, q)
-        return tuple(
-            gravity[i]
-            + kp[i] * (q0[i] + REFERENCE_AMPLITUDE[i] * math.sin(omega[i] * t) - q[i])
-            + kd[i] * (REFERENCE_AMPLITUDE[i] * omega[i] * math.cos(omega[i] * t) - qd[i])
-            for i in range(3))
-    return effort

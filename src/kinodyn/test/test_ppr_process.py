@@ -11,21 +11,21 @@ from kinodyn_interfaces.srv import ComputeDynamics
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from helpers import call, spin_until, stamp_ns
+from helpers import DYNAMICS_CONFIG, call, spin_until, stamp_ns
 from kinodyn import ppr
-from kinodyn.ppr_dynamics_node import PARAMETERS, QOS
-from kinodyn.ppr_sim_node import PARAMETERS as SIM_PARAMETERS
+from kinodyn.parameters import read_parameter_file
+from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
+from kinodyn.ppr_parameters import SIM_PARAMETERS
+from kinodyn.qos import TOPIC_QOS
 from kinodyn.processes import NodeProcess
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'ppr_dynamics.yaml'
+CONFIG = DYNAMICS_CONFIG
 NAMES = ['d1', 'd2', 'theta3']
 
 
-def yaml_parameters(node='ppr_dynamics', path=CONFIG):
+def yaml_parameters(node='ppr_dynamics', path=DYNAMICS_CONFIG):
     """What the YAML gives ``node``: the shared arm section, then the node's own section."""
-    document = yaml.safe_load(Path(path).read_text())
-    return {**document['/**']['ros__parameters'],
-            **document[f'/**/{node}']['ros__parameters']}
+    return read_parameter_file(path, node)
 
 
 def joint_state(t_ns, q, qd):
@@ -47,8 +47,7 @@ def test_yaml_declares_every_parameter_with_its_type(node, parameters):
 
 def test_node_process_serves_and_publishes_and_stops_cleanly(executor, ros_context, tmp_path):
     values = yaml_parameters()
-    params = ppr.PPRParams(values['mass_a'], values['mass_b'], values['mass_c'], values['a3'],
-                           values['gravity'])
+    params = ppr.PPRParams.from_parameters(values)
     process = NodeProcess(['ppr_dynamics_node'], params_file=str(CONFIG),
                           log_path=str(tmp_path / 'ppr_dynamics.log'))
     try:
@@ -66,8 +65,8 @@ def test_node_process_serves_and_publishes_and_stops_cleanly(executor, ros_conte
                                                           rel=1e-12)
 
         efforts = []
-        peer.create_subscription(JointState, 'joint_efforts', efforts.append, QOS)
-        pub = peer.create_publisher(JointState, 'joint_states', QOS)
+        peer.create_subscription(JointState, 'joint_efforts', efforts.append, TOPIC_QOS)
+        pub = peer.create_publisher(JointState, 'joint_states', TOPIC_QOS)
         # Handshake: the node only publishes to subscriptions it has matched; probe (at 1 s)
         # until an answer comes back, then send a stream of its own far later (a new stream).
         probe_t = 10**9
@@ -130,8 +129,8 @@ def test_ctrl_c_while_flooded_stops_cleanly(executor, ros_context, tmp_path):
     peer = Node('ppr_flood_test', context=ros_context)
     executor.add_node(peer)
     efforts = []
-    peer.create_subscription(JointState, 'joint_efforts', efforts.append, QOS)
-    pub = peer.create_publisher(JointState, 'joint_states', QOS)
+    peer.create_subscription(JointState, 'joint_efforts', efforts.append, TOPIC_QOS)
+    pub = peer.create_publisher(JointState, 'joint_states', TOPIC_QOS)
     for trial in range(4):
         process = NodeProcess(['ppr_dynamics_node'], params_file=str(CONFIG),
                               log_path=str(tmp_path / f'flood{trial}.log'))

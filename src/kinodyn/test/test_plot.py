@@ -16,12 +16,10 @@ import pytest
 import yaml
 from matplotlib.path import Path as PolygonPath
 
-from kinodyn import plot, ppr, rrp, simulation
+from helpers import DYNAMICS_CONFIG, IK_CONFIG, config_arm, config_ppr_params
+from kinodyn import demo_motion, plot, ppr, rrp, simulation
 from kinodyn.processes import NodeProcess
 
-ROOT = Path(__file__).resolve().parents[1]
-IK_CONFIG = ROOT / 'config' / 'rrp_ik.yaml'
-DYNAMICS_CONFIG = ROOT / 'config' / 'ppr_dynamics.yaml'
 
 
 def png_size(path: Path):
@@ -33,20 +31,6 @@ def png_size(path: Path):
     width, height = struct.unpack('>II', data[16:24])
     assert data[-12:] == b'\x00\x00\x00\x00IEND\xaeB`\x82', 'PNG not complete'
     return width, height
-
-
-def yaml_arm() -> rrp.RRPArm:
-    p = yaml.safe_load(IK_CONFIG.read_text())['/**/rrp_ik']['ros__parameters']
-    return rrp.RRPArm(p['a1'], tuple(p['theta1_limits']), tuple(p['theta2_limits']),
-                      tuple(p['d3_limits']), p['singularity_tolerance'], tuple(p['joint_names']))
-
-
-def yaml_params() -> ppr.PPRParams:
-    document = yaml.safe_load(DYNAMICS_CONFIG.read_text())
-    p = {}
-    for key in ('/**', '/**/ppr_dynamics'):
-        p.update(document.get(key, {}).get('ros__parameters', {}))
-    return ppr.PPRParams(p['mass_a'], p['mass_b'], p['mass_c'], p['a3'], p['gravity'])
 
 
 def angle_difference(a: float, b: float) -> float:
@@ -116,11 +100,11 @@ def test_draw_ik_writes_a_png_of_the_stated_size(tmp_path):
 
 @pytest.fixture(scope='module')
 def motion():
-    return plot.dynamics_plot_data(yaml_params(), duration=1.5, time_step=1e-3)
+    return plot.dynamics_plot_data(config_ppr_params(), duration=1.5, time_step=1e-3)
 
 
 def test_dynamics_plot_data_is_the_simulated_motion(motion):
-    params = yaml_params()
+    params = config_ppr_params()
     t = motion.time
     assert t.shape == (1501,) and t[0] == 0.0 and t[-1] == pytest.approx(1.5, abs=1e-12)
     assert np.all(np.diff(t) > 0)
@@ -135,14 +119,14 @@ def test_dynamics_plot_data_is_the_simulated_motion(motion):
     # The sampled tau is what the simulator applied: replaying it step by step reproduces the
     # motion exactly, and it is the documented effort law at each sample.
     replay = simulation.PPRSimulator(params, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 1e-3)
-    law = simulation.tracking_effort(params)
+    law = demo_motion.tracking_effort(params)
     for k in range(len(t)):
         assert replay.q == tuple(motion.position[k]) and replay.qd == tuple(motion.velocity[k])
         assert replay.time == pytest.approx(t[k], abs=1e-12)
         assert tuple(motion.effort[k]) == law(t[k], replay.q, replay.qd)
         replay.step(tuple(motion.effort[k]))
     # Bounded and not trivial: the PD loop tracks the reference within a fraction of it.
-    amplitude = np.array(simulation.REFERENCE_AMPLITUDE)
+    amplitude = np.array(demo_motion.REFERENCE_AMPLITUDE)
     assert np.all(np.max(np.abs(motion.position), axis=0) < 1.5 * amplitude)
     assert np.all(np.max(np.abs(motion.position), axis=0) > 0.5 * amplitude)
 
@@ -170,7 +154,7 @@ def kinodyn(*args, timeout: float = 60.0) -> subprocess.CompletedProcess:
 
 @pytest.mark.timeout(90)
 def test_kinodyn_plot_ik_draws_what_the_running_node_returns(tmp_path):
-    arm = yaml_arm()
+    arm = config_arm()
     with NodeProcess(['rrp_ik_node'], params_file=str(IK_CONFIG),
                      log_path=str(tmp_path / 'rrp_ik.log')) as node:
         deadline = time.monotonic() + 40.0
@@ -213,7 +197,7 @@ def test_kinodyn_plot_dynamics_writes_the_png(tmp_path):
     run = kinodyn('plot', 'dynamics', '-o', path, '--duration', 0.5)
     assert run.returncode == 0, run.stderr
     assert png_size(path) == (1200, 900)
-    p = yaml_params()
+    p = config_ppr_params()
     assert f'mass_a={p.mass_a:g} kg' in run.stdout and '0.5 s simulated' in run.stdout
     unwritable = kinodyn('plot', 'dynamics', '-o', tmp_path / 'no' / 'such' / 'dir.png',
                          '--duration', 0.1)

@@ -12,7 +12,7 @@ from helpers import set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_parameters import QOS
+from kinodyn.qos import TOPIC_QOS
 from kinodyn.ppr_sim_node import PPRSimNode
 
 PARAMS = ppr.PPRParams(2.0, 1.5, 0.5, 0.4)    # the declared defaults
@@ -26,9 +26,9 @@ def rig(executor, ros_context):
                      parameter_overrides=[Parameter('initial_position', value=Q0)])
     probe = Node('sim_probe', context=ros_context)
     states = []
-    probe.create_subscription(JointState, 'joint_states', states.append, QOS)
-    commands = probe.create_publisher(Float64MultiArray, 'effort_commands', QOS)
-    named = probe.create_publisher(JointState, 'joint_effort_commands', QOS)
+    probe.create_subscription(JointState, 'joint_states', states.append, TOPIC_QOS)
+    commands = probe.create_publisher(Float64MultiArray, 'effort_commands', TOPIC_QOS)
+    named = probe.create_publisher(JointState, 'joint_effort_commands', TOPIC_QOS)
     executor.add_node(sim)
     executor.add_node(probe)
     return sim, probe, states, commands, named
@@ -66,8 +66,8 @@ def test_gravity_compensation_holds_still(executor, ros_context):
         Parameter('initial_position', value=Q0), Parameter('initial_effort', value=hold)])
     probe = Node('sim_probe', context=ros_context)
     states = []
-    probe.create_subscription(JointState, 'joint_states', states.append, QOS)
-    commands = probe.create_publisher(Float64MultiArray, 'effort_commands', QOS)
+    probe.create_subscription(JointState, 'joint_states', states.append, TOPIC_QOS)
+    commands = probe.create_publisher(Float64MultiArray, 'effort_commands', TOPIC_QOS)
     executor.add_node(sim)
     executor.add_node(probe)
     assert spin_until(executor, lambda: len(states) >= 150, timeout=20.0)
@@ -109,7 +109,7 @@ def test_closed_loop_recovers_the_applied_effort(executor, ros_context, rig):
     dynamics = PPRDynamicsNode(context=ros_context)
     executor.add_node(dynamics)
     efforts = []
-    probe.create_subscription(JointState, 'joint_efforts', efforts.append, QOS)
+    probe.create_subscription(JointState, 'joint_efforts', efforts.append, TOPIC_QOS)
     applied = (3.0, 25.0, 0.8)
     commands.publish(Float64MultiArray(data=list(applied)))
     assert spin_until(executor, lambda: len(efforts) >= 300, timeout=30.0)

@@ -8,19 +8,11 @@ from geometry_msgs.msg import Pose2D
 from kinodyn_interfaces.srv import SolveIK
 from rclpy.node import Node
 
-from helpers import call
+from helpers import IK_CONFIG, call, config_arm
 from kinodyn import rrp
 from kinodyn.processes import NodeProcess
 
-CONFIG = str(Path(__file__).resolve().parents[1] / 'config' / 'rrp_ik.yaml')
-
-
-def yaml_arm() -> rrp.RRPArm:
-    (section,) = yaml.safe_load(Path(CONFIG).read_text()).values()
-    p = section['ros__parameters']
-    return rrp.RRPArm(p['a1'], tuple(p['theta1_limits']), tuple(p['theta2_limits']),
-                      tuple(p['d3_limits']), p['singularity_tolerance'],
-                      tuple(p['joint_names']))
+CONFIG = str(IK_CONFIG)
 
 
 @pytest.mark.timeout(60)
@@ -30,7 +22,7 @@ def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context
         client_node = Node('process_test_client', context=ros_context)
         executor.add_node(client_node)
         client = client_node.create_client(SolveIK, 'solve_ik')
-        arm = yaml_arm()
+        arm = config_arm()
         for pose in [(1.1, 0.6, 0.0), (0.5, -1.0, 0.0), (0.0, 3.0, 0.0), (-2.0, 0.0, 0.0),
                      (math.nan, 0.0, 0.0)]:
             response = call(executor, client,

@@ -1,10 +1,27 @@
 """Helpers for tests that talk to nodes through real ROS 2 services and topics."""
 import math
 import time
+from pathlib import Path
 
 import numpy as np
-
 import rclpy
+
+from kinodyn import ppr, rrp
+from kinodyn.parameters import read_parameter_file
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
+IK_CONFIG = CONFIG_DIR / 'rrp_ik.yaml'
+DYNAMICS_CONFIG = CONFIG_DIR / 'ppr_dynamics.yaml'
+
+
+def config_arm(**overrides) -> rrp.RRPArm:
+    """Return the arm config/rrp_ik.yaml gives rrp_ik, with ``overrides`` (parameter values)."""
+    return rrp.RRPArm.from_parameters({**read_parameter_file(IK_CONFIG, 'rrp_ik'), **overrides})
+
+
+def config_ppr_params(node: str = 'ppr_dynamics') -> ppr.PPRParams:
+    """Return the PPR parameters config/ppr_dynamics.yaml gives ``node``."""
+    return ppr.PPRParams.from_parameters(read_parameter_file(DYNAMICS_CONFIG, node))
 
 
 def call(executor, client, request, timeout: float = 10.0):

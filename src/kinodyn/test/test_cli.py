@@ -20,37 +20,20 @@ import yaml
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from helpers import DYNAMICS_CONFIG, IK_CONFIG, config_arm, config_ppr_params
 from kinodyn import cli, ppr, rrp
+from kinodyn.parameters import read_parameter_file
 from kinodyn.processes import NodeProcess
 
-ROOT = Path(__file__).resolve().parents[1]
-IK_CONFIG = ROOT / 'config' / 'rrp_ik.yaml'
-DYNAMICS_CONFIG = ROOT / 'config' / 'ppr_dynamics.yaml'
 IK_JOINTS = ['shoulder', 'elbow', 'slide']
 ARM1 = ['--ros-args', '-r', '__ns:=/arm1']
 NOBODY = ['--ros-args', '-r', '__ns:=/nobody']
 WAIT = ['--timeout', '15']          # generous: the nodes are up, discovery may be slow
 
 
-def parameters(path: Path, node_name: str) -> dict:
-    """The parameters a node gets from a YAML: its "/**" section, then its "/**/NAME" one."""
-    document = yaml.safe_load(path.read_text())
-    values = {}
-    for key in ('/**', f'/**/{node_name}'):
-        values.update(document.get(key, {}).get('ros__parameters', {}))
-    return values
-
-
 def ik_arm() -> rrp.RRPArm:
     """The arm the test's rrp_ik node runs: config/rrp_ik.yaml with IK_JOINTS."""
-    p = parameters(IK_CONFIG, 'rrp_ik')
-    return rrp.RRPArm(p['a1'], tuple(p['theta1_limits']), tuple(p['theta2_limits']),
-                      tuple(p['d3_limits']), p['singularity_tolerance'], tuple(IK_JOINTS))
-
-
-def ppr_params() -> ppr.PPRParams:
-    p = parameters(DYNAMICS_CONFIG, 'ppr_dynamics')
-    return ppr.PPRParams(p['mass_a'], p['mass_b'], p['mass_c'], p['a3'], p['gravity'])
+    return config_arm(joint_names=IK_JOINTS)
 
 
 def wait_ready(node: NodeProcess, timeout: float = 40.0) -> None:
@@ -219,9 +202,9 @@ def test_dynamics_json_matches_inverse_dynamics(nodes):
     run = kinodyn('dynamics', *q, '--velocity', *qd, '--acceleration', *qdd, '--json', *WAIT)
     assert run.returncode == 0, run.stderr
     answer = json.loads(run.stdout)
-    p = ppr_params()
+    p = config_ppr_params()
     assert answer['success'] is True
-    assert answer['joint_names'] == parameters(DYNAMICS_CONFIG, 'ppr_dynamics')['joint_names']
+    assert answer['joint_names'] == read_parameter_file(DYNAMICS_CONFIG, 'ppr_dynamics')['joint_names']
     assert answer['position'] == list(q) and answer['velocity'] == list(qd)
     assert answer['acceleration'] == list(qdd)
     assert answer['effort'] == pytest.approx(ppr.inverse_dynamics(p, q, qd, qdd), abs=1e-12)
@@ -243,7 +226,7 @@ def test_dynamics_table_defaults_to_rest_and_bad_state_exits_1(nodes):
                       re.MULTILINE)
     assert match, run.stdout
     assert [float(v) for v in match.groups()] == pytest.approx(
-        ppr.gravity_effort(ppr_params(), q), abs=1e-8)
+        ppr.gravity_effort(config_ppr_params(), q), abs=1e-8)
     assert bad.returncode == 1, bad.stderr
     answer = json.loads(bad.stdout)
     assert answer['success'] is False and 'not finite' in answer['message']
@@ -300,7 +283,7 @@ def test_efforts_prints_count_messages_then_exits_0(nodes, ros_context):
     assert process.returncode == 0, err
     messages = [json.loads(line) for line in out.splitlines()]
     assert len(messages) == 3, out
-    gravity = ppr.gravity_effort(ppr_params(), q)   # at rest: q̈ = 0, effort = G(q)
+    gravity = ppr.gravity_effort(config_ppr_params(), q)   # at rest: q̈ = 0, effort = G(q)
     for msg in messages:
         assert msg['name'] == ['d1', 'd2', 'theta3']
         assert msg['effort'] == pytest.approx(gravity, abs=1e-12)
@@ -327,7 +310,7 @@ def test_efforts_stops_cleanly_on_ctrl_c(nodes, ros_context):
                       lines.lines[0].rstrip('\n'))
     assert fields, lines.lines[0]
     assert [float(v) for v in fields.groups()[2:]] == pytest.approx(
-        ppr.gravity_effort(ppr_params(), q), abs=1e-8)
+        ppr.gravity_effort(config_ppr_params(), q), abs=1e-8)
 
 
 # --------------------------------------------------------------------------------------------
@@ -409,10 +392,10 @@ def test_negative_numbers_are_values():
 
 def test_plot_dynamics_parameters_default_to_the_shipped_yaml(tmp_path):
     assert cli.read_ppr_params(str(DYNAMICS_CONFIG)) == {
-        k: v for k, v in parameters(DYNAMICS_CONFIG, 'ppr_dynamics').items()
+        k: v for k, v in read_parameter_file(DYNAMICS_CONFIG, 'ppr_dynamics').items()
         if k in cli.PPR_PARAMETER_NAMES}
     options = cli.build_parser().parse_args(['plot', 'dynamics', '-o', 'x.png'])
-    assert cli.ppr_params_from_options(options) == ppr_params()    # the installed copy
+    assert cli.ppr_params_from_options(options) == config_ppr_params()    # the installed copy
     custom = tmp_path / 'custom.yaml'
     custom.write_text('/**:\n  ros__parameters:\n    gravity: 1.0\n'
                       '/**/ppr_dynamics:\n  ros__parameters:\n    mass_a: 1.0\n    mass_b: 2.0\n'

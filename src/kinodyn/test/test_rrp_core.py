@@ -1,4 +1,4 @@
-"""The RRP math core against the spec (shared/spec/robots.md, section 1), round trips and a
+"""The RRP math core against the spec (docs/robots.md, section 1), round trips and a
 numerical scan that knows nothing of the closed form."""
 import math
 

@@ -31,7 +31,8 @@ from sensor_msgs.msg import JointState
 from helpers import Sinusoid, call, set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import QOS, PPRDynamicsNode
+from kinodyn.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.qos import TOPIC_QOS
 
 NAMES = ['d1', 'd2', 'theta3']
 MS = 1_000_000
@@ -62,12 +63,12 @@ class Rig:
             context=context,
             parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
         self.peer = Node('ppr_dynamics_peer', context=context)
-        self.pub = self.peer.create_publisher(JointState, 'joint_states', QOS)
+        self.pub = self.peer.create_publisher(JointState, 'joint_states', TOPIC_QOS)
         self.efforts, self.terms, self.warnings = [], [], []
         subs = [self.peer.create_subscription(JointState, 'joint_efforts',
-                                              self.efforts.append, QOS),
+                                              self.efforts.append, TOPIC_QOS),
                 self.peer.create_subscription(DynamicsTerms, 'dynamics_terms',
-                                              self.terms.append, QOS)]
+                                              self.terms.append, TOPIC_QOS)]
         self.peer.create_subscription(
             Log, '/rosout', self._on_log,
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
