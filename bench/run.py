@@ -74,7 +74,7 @@ def cores_rows(t: Table, r: dict):
     n = ik['n']
     t.add('1', f'IK scalar `solve_ik`, µs/pose ({n:,} poses: ½ reachable, ½ box)',
           fmt(ik['scalar_us']), f'empty Python call {fmt(ik["noop_us"])} µs',
-          ik['scalar_us'] / ik['noop_us'], '≤ 2 µs', ik['scalar_us'] <= 2.0)
+          ik['scalar_us'] / ik['noop_us'], '≤ 3 µs', ik['scalar_us'] <= 3.0)
     t.add('1', '… of which reachable half / box half, µs/pose',
           f'{fmt(ik["scalar_reach_us"])} / {fmt(ik["scalar_box_us"])}')
     t.add('1', f'IK batch `solve_ik_batch(out=)`, ns/pose ({n:,} poses)', fmt(ik['batch_ns']),

@@ -1,31 +1,56 @@
-# Parameters of the PPR arm's nodes: ppr_dynamics (executable ppr_dynamics_node) and the
-# simulator ppr_sim (executable ppr_sim_node). SI units: kg, m, s, rad. Start with:
+# Parameters of the PPR arm's nodes: ppr_dynamics (executable ppr_dynamics_node) and the simulator
+# ppr_sim (executable ppr_sim_node). SI units: kg, m, s, rad. Start with:
 #   ppr_dynamics_node --ros-args --params-file config/ppr_dynamics.yaml
 #   ppr_sim_node --ros-args --params-file config/ppr_dynamics.yaml
-# Write floats as floats (1.0, not 1): the parameters are declared as doubles and an integer
-# value is refused.
+# Write floats as floats (1.0, not 1): the parameters are declared as doubles and an integer value
+# is refused.
+# Generated from the declarations: python -m kinodyn.parameter_docs --write
 
 # The arm itself, one source of truth for both nodes ("/**" matches every node given this file).
 /**:
   ros__parameters:
-    mass_a: 2.0                               # point mass at A [kg], >= 0 (carried by d1 only)
-    mass_b: 1.5                               # point mass at B [kg], > 0
-    mass_c: 0.5                               # point mass at C, end of link 3 [kg], > 0
-    a3: 0.4                                   # length of link 3, B to C [m], > 0
-    gravity: 9.81                             # g [m/s^2], acting along -Y0
-    joint_names: [d1, d2, theta3]             # names of d1, d2, theta3, in that order
+    # Point mass mA at A, carried by joint d1 only [kg]. Valid: >= 0, finite.
+    mass_a: 2.0
+    # Point mass mB at B, carried by joints d1 and d2 [kg]. Valid: > 0, finite (mB = 0 makes the
+    # mass matrix singular at sin(theta3) = 0).
+    mass_b: 1.5
+    # Point mass mC at C, the end of link 3 [kg]. Valid: > 0, finite (mC = 0 leaves theta3 without
+    # inertia).
+    mass_c: 0.5
+    # Length of link 3, from B to C [m]. Valid: > 0, finite (a3 = 0 leaves theta3 without inertia).
+    a3: 0.4
+    # Gravitational acceleration g, acting along -Y0 [m/s^2]. Valid: finite.
+    gravity: 9.81
+    # Names of the joints d1, d2 (prismatic) and theta3 (revolute), in that order, as they appear
+    # in joint states and effort messages. Valid: 3 distinct non-empty names.
+    joint_names: [d1, d2, theta3]
 
 # "/**/NAME" matches the node in any namespace.
 /**/ppr_dynamics:
   ros__parameters:
-    max_dt: 0.1                               # longest gap within one stream of states [s], > 0
+    # Longest gap between the stamps of two joint states that still counts as one stream [s]; after
+    # a longer gap (or a stamp that does not increase) the next state starts a new stream and has
+    # no acceleration estimate. Valid: > 0, finite.
+    max_dt: 0.1
 
 /**/ppr_sim:
   ros__parameters:
-    publish_rate: 500.0                       # joint_states rate, simulated time [Hz]
-    time_step: 0.001                          # RK4 step [s], in (0, 0.1]
-    initial_position: [0.0, 0.0, 0.0]         # [d1 m, d2 m, theta3 rad]
-    initial_velocity: [0.0, 0.0, 0.0]         # [m/s, m/s, rad/s]
-    initial_effort: [0.0, 0.0, 0.0]           # held until the first command [N, N, N.m]
-    position_lower_limits: [-.inf, -.inf, -.inf]   # hard stops [m, m, rad]; -.inf: none
-    position_upper_limits: [.inf, .inf, .inf]      # hard stops [m, m, rad]; .inf: none
+    # Rate of joint_states, in simulated time [Hz]. Valid: > 0, finite, at most 1 / time_step.
+    # Read-only (start-up only).
+    publish_rate: 500.0
+    # Fixed integration step of RK4 [s]. Valid: (0, 0.1]. Read-only (start-up only).
+    time_step: 0.001
+    # Initial [d1 m, d2 m, theta3 rad]; applied at start-up. Valid: 3 finite values. Read-only
+    # (start-up only).
+    initial_position: [0.0, 0.0, 0.0]
+    # Initial [d1 m/s, d2 m/s, theta3 rad/s]; applied at start-up. Valid: 3 finite values.
+    # Read-only (start-up only).
+    initial_velocity: [0.0, 0.0, 0.0]
+    # Effort [F1 N, F2 N, tau3 N.m] held from start-up until the first command (e.g. the gravity
+    # effort G(q0) to start at rest). Valid: 3 finite values. Read-only (start-up only).
+    initial_effort: [0.0, 0.0, 0.0]
+    # Hard stops [d1 m, d2 m, theta3 rad]: a joint reaching one stops there, its velocity into the
+    # limit zeroed. -.inf: no limit. Valid: not NaN, <= upper.
+    position_lower_limits: [-.inf, -.inf, -.inf]
+    # Upper hard stops, as position_lower_limits. .inf: no limit. Valid: not NaN, >= lower.
+    position_upper_limits: [.inf, .inf, .inf]

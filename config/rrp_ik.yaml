@@ -1,12 +1,24 @@
-# Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name rrp_ik).
-# SI units: metres and radians. Start with:
+# Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name rrp_ik). SI
+# units: metres and radians. Start with:
 #   rrp_ik_node --ros-args --params-file config/rrp_ik.yaml
+# Generated from the declarations: python -m kinodyn.parameter_docs --write
+
 # "/**/rrp_ik" matches the node in any namespace.
 /**/rrp_ik:
   ros__parameters:
-    a1: 1.0                                   # length of link 1 [m], > 0
-    joint_names: [theta1, theta2, d3]         # names of theta1, theta2, d3, in that order
-    theta1_limits: [-3.141592653589793, 3.141592653589793]   # [lower, upper] rad, inclusive
-    theta2_limits: [-3.141592653589793, 3.141592653589793]   # [lower, upper] rad, inclusive
-    d3_limits: [0.0, 2.0]                     # [lower, upper] m, inclusive
-    singularity_tolerance: 1.0e-9             # relative tolerance on a1^2 - h^2, in [0, 1)
+    # Length of link 1 [m]. Valid: > 0, finite.
+    a1: 1.0
+    # Names of the joints theta1, theta2 (revolute) and d3 (prismatic), in that order, used in
+    # answers and looked up in joint states. Valid: 3 distinct non-empty names.
+    joint_names: [theta1, theta2, d3]
+    # Inclusive [lower, upper] limits of theta1 [rad]; an angle is within them when some
+    # 2*pi-equivalent of it is. Valid: finite, lower <= upper.
+    theta1_limits: [-3.141592653589793, 3.141592653589793]
+    # Inclusive [lower, upper] limits of theta2 [rad], as for theta1. Valid: finite, lower <=
+    # upper.
+    theta2_limits: [-3.141592653589793, 3.141592653589793]
+    # Inclusive [lower, upper] limits of the prismatic joint d3 [m]. Valid: finite, lower <= upper.
+    d3_limits: [0.0, 2.0]
+    # Relative tolerance: the two branches coincide (workspace boundary) when |a1^2 - h^2| <=
+    # tolerance * a1^2. Valid: in [0, 1).
+    singularity_tolerance: 1.0e-09

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -15,6 +16,8 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},
+    tests_require=['pytest'],
     zip_safe=True,
     maintainer='kinodyn developers',
     maintainer_email='dev@kinodyn.example.com',

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""``kinodyn``: call the running kinodyn nodes from a terminal, and draw what the numbers mean.
+"""
+``kinodyn``: call the running kinodyn nodes from a terminal, and draw what the numbers mean.
 
 Subcommands (service and topic names are relative, so ``--ros-args -r __ns:=/arm1`` talks to
 the nodes in namespace /arm1):
@@ -29,29 +30,28 @@ Exit codes:
   130  interrupted by Ctrl-C while waiting for an answer (efforts: Ctrl-C is the normal end, 0)
 """
 import argparse
+from dataclasses import fields
 import json
 import math
 import os
+from pathlib import Path
 import re
 import sys
 import textwrap
-from dataclasses import fields
-from pathlib import Path
 from typing import List, Optional, Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.utilities import remove_ros_args
-
 from kinodyn import ppr, ppr_parameters, rrp_parameters
-from kinodyn.formatting import (IK_UNITS, dynamics_answer_dict, efforts_dict,
-                                format_dynamics_answer, format_efforts, format_ik_answer,
-                                ik_answer_dict, json_number, numbers, status_name, vector)
+from kinodyn.formatting import (dynamics_answer_dict, efforts_dict, format_dynamics_answer,
+                                format_efforts, format_ik_answer, ik_answer_dict, IK_UNITS,
+                                json_number, numbers, status_name, vector)
 from kinodyn.parameters import read_parameter_file
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import TOPIC_QOS
-from kinodyn.ros_client import (BadAnswer, NoAnswer, call_service, fetch_ik_arm, get_parameters,
+from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
                                 solve_ik, wait_for_service)
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.utilities import remove_ros_args
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -193,7 +193,7 @@ def read_ppr_params(path: str, node_name: str = DYNAMICS_NODE) -> dict:
 
 
 def ppr_params_from_options(options):
-    """PPRParams from --params-file (default: the installed config) and --mass-a etc."""
+    """Return the PPRParams from --params-file (default: the installed config) and --mass-a etc."""
     given = {name: getattr(options, name) for name in PPR_PARAMETER_NAMES
              if getattr(options, name) is not None}
     values = {}
@@ -334,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     fk = add(commands, 'fk', 'Compute the RRP forward kinematics (service compute_fk, '
              'kinodyn_interfaces/srv/ComputeFK) of a joint state. The joint names are read '
-             'from the IK node\'s joint_names parameter unless --names is given.',
+             "from the IK node's joint_names parameter unless --names is given.",
              [common, as_json, ik_node], run_fk)
     fk.add_argument('t1', type=float, metavar='T1', help='theta1 [rad]')
     fk.add_argument('t2', type=float, metavar='T2', help='theta2 [rad]')
@@ -371,8 +371,8 @@ def build_parser() -> argparse.ArgumentParser:
                              f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]})')
     pik = add(plots, 'ik', 'Draw the RRP arm in each IK branch for a pose: links, joints, the '
               'target, the reachable band for phi and the link-1 circle. The branches are what '
-              'the running node\'s solve_ik service returns, and a1 is read from its '
-              'parameters, so the plot shows the service\'s answer. Exit code as for '
+              "the running node's solve_ik service returns, and a1 is read from its "
+              "parameters, so the plot shows the service's answer. Exit code as for "
               '"kinodyn ik" (the plot is written for an unsolved pose too).',
               [common, ik_node, output], run_plot_ik)
     pik.add_argument('x', type=float, metavar='X', help='target Px [m]')

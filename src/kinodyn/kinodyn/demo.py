@@ -1,35 +1,35 @@
 # SPDX-License-Identifier: Apache-2.0
-"""``make demo``: start the installed nodes, query them, print the answers, stop them.
+"""
+``make demo``: start the installed nodes, query them, print the answers, stop them.
 
 Run as ``python -m kinodyn.demo --ik-config config/rrp_ik.yaml
 --dynamics-config config/ppr_dynamics.yaml`` in a shell with the workspace sourced.
 """
 import argparse
+from dataclasses import fields
 import math
+from pathlib import Path
 import sys
 import time
-from dataclasses import fields
-from pathlib import Path
-
-import rclpy
-from kinodyn_interfaces.msg import DynamicsTerms
-from kinodyn_interfaces.srv import ComputeDynamics, SolveIK
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from kinodyn import demo_motion, plot, ppr
 from kinodyn.formatting import format_ik_answer, status_name
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.ppr_parameters import SIM_NODE_NAME
-from kinodyn.processes import NodeProcess, config_file
+from kinodyn.processes import config_file, NodeProcess
 from kinodyn.qos import TOPIC_QOS
-from kinodyn.ros_client import NoAnswer, call_service, fetch_ik_arm, get_parameters, solve_ik
+from kinodyn.ros_client import call_service, fetch_ik_arm, get_parameters, NoAnswer, solve_ik
 from kinodyn.rrp_parameters import NODE_NAME as IK_NODE_NAME
+from kinodyn_interfaces.msg import DynamicsTerms
+from kinodyn_interfaces.srv import ComputeDynamics, SolveIK
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 
 def ik_demo(node: Node, plot_dir: Path) -> None:
-    """The sample poses through solve_ik, printed; the two-branch pose drawn into plot_dir."""
+    """Print the sample poses through solve_ik; draw the two-branch pose into plot_dir."""
     arm = fetch_ik_arm(node, IK_NODE_NAME, timeout=5.0)
     a1 = arm.a1
     print(f'RRP inverse kinematics: service solve_ik of node rrp_ik (a1 = {a1:g} m, '
@@ -72,7 +72,8 @@ def holding_effort(node: Node, q0) -> list:
 
 
 def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
-    """Drive the simulated arm with a PD + gravity-compensation controller, print a few rows.
+    """
+    Drive the simulated arm with a PD + gravity-compensation controller, print a few rows.
 
     ppr_sim integrates the motion; ppr_dynamics sees only its joint_states and recovers the
     efforts from the motion (q̈ by backward differences). The effort a state's q̈ comes from
@@ -140,7 +141,7 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
 
 
 def main(args=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--ik-config', default=config_file('rrp_ik.yaml'),
                         help='parameter file of rrp_ik_node (default: the installed one)')
     parser.add_argument('--dynamics-config', default=config_file('ppr_dynamics.yaml'),

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The demo motion of the PPR arm (``make demo``, ``kinodyn plot dynamics``).
+"""
+The demo motion of the PPR arm (``make demo``, ``kinodyn plot dynamics``).
 
 Gravity compensation plus a PD controller that tracks a sinusoid in each joint,
   tau = G(q) + Kp (q_ref(t) - q) + Kd (qd_ref(t) - qd),  q_ref = q0 + A sin(2 pi f t).
@@ -20,7 +21,7 @@ LOOP_DAMPING = 0.7
 
 def tracking_effort(params: ppr.PPRParams, q0: Sequence[float] = (0.0, 0.0, 0.0)
                     ) -> Callable[[float, Sequence[float], Sequence[float]], Tuple[float, ...]]:
-    """The effort law of the demo motion: effort(t, q, qd) -> (F1 [N], F2 [N], tau3 [N·m])."""
+    """Return the demo motion's effort law: effort(t, q, qd) -> (F1 [N], F2 [N], tau3 [N·m])."""
     inertia = (params.mass_a + params.mass_b + params.mass_c, params.mass_b + params.mass_c,
                params.mass_c * params.a3 ** 2)
     wn = 2.0 * math.pi * LOOP_FREQUENCY

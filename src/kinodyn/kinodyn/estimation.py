@@ -1,4 +1,6 @@
-"""Velocities and accelerations of a stream of joint states, by backward differences.
+# SPDX-License-Identifier: Apache-2.0
+"""
+Velocities and accelerations of a stream of joint states, by backward differences.
 
 A sensor_msgs/JointState carries positions and (optionally) velocities, never accelerations.
 ``StreamEstimator`` turns consecutive samples (time, positions, velocities or None) into
@@ -56,12 +58,22 @@ def check_max_dt(max_dt) -> float:
 
 
 class StreamEstimator:
-    """Backward-difference estimator of q̇ and q̈ over one stream of samples at a time.
+    """
+    Backward-difference estimator of q̇ and q̈ over one stream of samples at a time.
 
     ``update(t_ns, positions, velocities=None)`` for each sample, in arrival order; the caller
     validates samples first (finite values; a wrong number of joints raises ValueError): a
     sample that is not passed to ``update`` neither restarts the stream nor takes part in any
     difference.
+
+    Examples
+    --------
+    >>> estimator = StreamEstimator(max_dt=0.1, size=1)
+    >>> estimator.update(0, [0.0], [1.0])             # first sample: no acceleration yet
+    Estimate(velocity=(1.0,), acceleration=(0.0,), acceleration_estimated=False)
+    >>> estimator.update(10_000_000, [0.01], [1.5])   # 10 ms later: (1.5 - 1.0) / 0.01
+    Estimate(velocity=(1.5,), acceleration=(50.0,), acceleration_estimated=True)
+
     """
 
     __slots__ = ('_max_dt', '_max_dt_ns', '_size', '_zeros',
@@ -76,7 +88,11 @@ class StreamEstimator:
 
     @property
     def max_dt(self) -> float:
-        """The longest Δt [s] between two samples of one stream; may be changed at any time."""
+        """
+        Return the longest Δt [s] between two samples of one stream.
+
+        It may be changed at any time.
+        """
         return self._max_dt
 
     @max_dt.setter

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Answers of the kinodyn services and topics as text and as JSON-ready dicts.
+"""
+Answers of the kinodyn services and topics as text and as JSON-ready dicts.
 
 Shared by the ``kinodyn`` command and ``make demo``. Works on the response messages (any
 object with their fields); imports no ROS module.
@@ -22,7 +23,7 @@ def status_name(status: int) -> str:
 
 
 def json_number(value: float):
-    """A float for JSON; None (null) when not finite (NaN is not valid JSON)."""
+    """Return a float for JSON; None (null) when not finite (NaN is not valid JSON)."""
     value = float(value)
     return value if math.isfinite(value) else None
 
@@ -32,7 +33,7 @@ def numbers(values) -> List:
 
 
 def format_ik_answer(pose: Sequence[float], answer) -> str:
-    """A SolveIK answer as text: status, message, discriminant, singular, a table of branches."""
+    """Format a SolveIK answer as text: status, message, discriminant, singular, branch table."""
     x, y, phi = pose
     lines = [f'solve_ik  x = {x:.9g} m, y = {y:.9g} m, phi = {phi:.9g} rad',
              f'status         {status_name(answer.status)} (success: '
@@ -75,16 +76,16 @@ def vector(values, units=EFFORT_UNITS, names=None) -> str:
 
 
 def dynamics_answer_dict(request, answer) -> dict:
-    """A ComputeDynamics answer for JSON; the computed terms are null when it failed."""
+    """Return a ComputeDynamics answer for JSON; the computed terms are null when it failed."""
     t = answer.terms
     m = list(t.mass_matrix)
     state = {'position': numbers(request.position), 'velocity': numbers(request.velocity),
              'acceleration': numbers(request.acceleration)}
     if not answer.success:
         return {'success': False, 'message': answer.message, 'joint_names': list(t.joint_names),
-                **state, **{key: None for key in (
+                **state, **dict.fromkeys((
                     'effort', 'mass_matrix', 'velocity_effort', 'gravity_effort',
-                    'kinetic_energy', 'potential_energy', 'lagrangian')}}
+                    'kinetic_energy', 'potential_energy', 'lagrangian'))}
     return {
         'success': True,
         'message': answer.message,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Looking joints up by name in a sensor_msgs/JointState, shared by the kinodyn nodes."""
 import math
 from typing import Optional, Sequence, Tuple
@@ -11,7 +12,8 @@ class JointStateError(ValueError):
 
 def select_joints(msg, names: Sequence[str], required: Sequence[str],
                   optional: Sequence[str] = ()) -> Tuple[Optional[Tuple[float, ...]], ...]:
-    """The values of ``names`` (in that order) in each field of ``required`` then ``optional``.
+    """
+    Return the values of ``names`` (in that order) in each field of ``required`` then ``optional``.
 
     Fields are 'position', 'velocity' or 'effort'. An empty optional field gives None
     (JointState allows empty arrays). Raises JointStateError when any non-empty array's length

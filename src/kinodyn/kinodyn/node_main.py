@@ -3,17 +3,17 @@
 import sys
 from typing import Callable, List, Optional
 
+from kinodyn.parameters import InvalidParameters
+from kinodyn.rclpy_compat import is_interrupted_conversion
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
-from kinodyn.parameters import InvalidParameters
-from kinodyn.rclpy_compat import is_interrupted_conversion
-
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
              make_executor: Optional[Callable[[], Executor]] = None) -> int:
-    """Spin the node ``make_node()`` builds; return the process exit code.
+    """
+    Spin the node ``make_node()`` builds; return the process exit code.
 
     The nodes run on rclpy.spin (the default single-threaded executor); ``make_executor``
     lets the benchmarks try others. Exit code 0 after Ctrl-C (SIGINT) or an external shutdown,

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Declared, validated ROS parameters shared by the kinodyn nodes.
+"""
+Declared, validated ROS parameters shared by the kinodyn nodes.
 
 Each node lists its parameters once (:class:`ParameterSpec`: name, default, description, range,
 read-only) and gives a ``build`` function that turns their values into a math-core model,
@@ -12,17 +13,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generic, Optional, Sequence, Tuple, TypeVar
 
-import yaml
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
+import yaml
 
 Model = TypeVar('Model')
 
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One declared parameter; its default fixes its type (SI units in the description).
+    """
+    One declared parameter; its default fixes its type (SI units in the description).
 
     value_range: inclusive (from, to) of a double parameter, shown by ``ros2 param describe``
         and enforced by rclpy (an open bound such as "> 0" is then enforced by ``build``).
@@ -51,7 +53,8 @@ class InvalidParameters(Exception):
 
 
 class ValidatedParameters(Generic[Model]):
-    """Declares ``specs`` on ``node`` and keeps ``model`` built from valid values only.
+    """
+    Declares ``specs`` on ``node`` and keeps ``model`` built from valid values only.
 
     A run-time change that ``build`` refuses is rejected with its reason, and the old values
     and model stay. Raises InvalidParameters at construction when the start-up values are bad.
@@ -106,7 +109,8 @@ class ValidatedParameters(Generic[Model]):
 
 
 def read_parameter_file(path, node_name: str) -> Dict[str, Any]:
-    """Return the parameter values a node named ``node_name`` gets from a parameter file.
+    """
+    Return the parameter values a node named ``node_name`` gets from a parameter file.
 
     The sections that apply to the node in any namespace are merged as rcl merges them:
     ``/**`` first, then the node's own (``/**/NAME``, ``NAME`` or ``/NAME``). Read with PyYAML,

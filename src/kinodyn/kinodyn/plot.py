@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion.
+"""
+Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion.
 
 Each plot is split in two steps so that tests can check what is drawn without looking at
 pixels:
@@ -14,14 +15,13 @@ functions, so the data functions work without it.
 
 Units: m, rad, s, N, N·m, J. No ROS imports.
 """
+from dataclasses import dataclass
 import math
 import textwrap
-from dataclasses import dataclass
 from typing import Sequence, Tuple
 
-import numpy as np
-
 from kinodyn import demo_motion, ppr, rrp, simulation
+import numpy as np
 
 Point = Tuple[float, float]
 
@@ -38,7 +38,8 @@ DYNAMICS_PLOT_SIZE = (1200, 900)     # and of kinodyn plot dynamics
 
 @dataclass(frozen=True)
 class BranchGeometry:
-    """One IK branch drawn as the arm: base -> end of link 1 (elbow) -> tool tip.
+    """
+    One IK branch drawn as the arm: base -> end of link 1 (elbow) -> tool tip.
 
     joints: (theta1 [rad], theta2 [rad], d3 [m]) as the IK returned it.
     elbow: end of link 1, (a1 cos theta1, a1 sin theta1) [m].
@@ -52,13 +53,14 @@ class BranchGeometry:
 
     @property
     def points(self) -> Tuple[Point, Point, Point]:
-        """The polyline of the arm: base, elbow, tool tip [m]."""
+        """Return the polyline of the arm: base, elbow, tool tip [m]."""
         return ((0.0, 0.0), self.elbow, (self.tip[0], self.tip[1]))
 
 
 @dataclass(frozen=True)
 class ReachBand:
-    """Where a pose of orientation phi is reachable: the strip |P . n| <= a1.
+    """
+    Where a pose of orientation phi is reachable: the strip |P . n| <= a1.
 
     normal n = (sin phi, -cos phi), direction u = (cos phi, sin phi) (the tool axis),
     half_width = a1 [m]. polygon: the strip cut to a length that covers the view, as four
@@ -78,7 +80,8 @@ class ReachBand:
 
 @dataclass(frozen=True)
 class IKPlotData:
-    """Everything ``draw_ik`` draws.
+    """
+    Everything ``draw_ik`` draws.
 
     a1: link 1 length [m] (the circle the elbow moves on, centred on the base at (0, 0)).
     target: the requested pose (x [m], y [m], phi [rad]).
@@ -98,7 +101,7 @@ class IKPlotData:
     title: str = ''
 
     def as_dict(self) -> dict:
-        """A JSON-ready summary of the geometry (what the drawing shows)."""
+        """Return a JSON-ready summary of the geometry (what the drawing shows)."""
         return {
             'a1': self.a1,
             'target': {'x': self.target[0], 'y': self.target[1], 'theta': self.target[2]},
@@ -113,7 +116,8 @@ class IKPlotData:
 
 def ik_plot_data(arm: rrp.RRPArm, pose: Sequence[float],
                  solutions: Sequence[Sequence[float]], title: str = '') -> IKPlotData:
-    """The geometry of the IK branches ``solutions`` [(theta1, theta2, d3), ...] for ``pose``.
+    """
+    Return the geometry of the IK branches ``solutions`` [(theta1, theta2, d3), ...] for ``pose``.
 
     pose: the target (x [m], y [m], phi [rad]). Each branch is drawn from the forward
     kinematics of its own joint values (rrp.forward_kinematics), not from the target, so a
@@ -157,7 +161,7 @@ def ik_plot_data(arm: rrp.RRPArm, pose: Sequence[float],
 
 
 def _figure(width_px: int, height_px: int):
-    """A matplotlib Figure of exactly width_px x height_px pixels on an Agg canvas."""
+    """Return a matplotlib Figure of exactly width_px x height_px pixels on an Agg canvas."""
     for name, value in (('width', width_px), ('height', height_px)):
         if not (isinstance(value, int) and MIN_SIZE_PX <= value <= MAX_SIZE_PX):
             raise ValueError(f'{name} must be an integer number of pixels in '
@@ -241,7 +245,8 @@ def draw_ik(data: IKPlotData, path, width_px: int = 1000, height_px: int = 1000)
 
 @dataclass(frozen=True)
 class DynamicsPlotData:
-    """A simulated PPR motion, sampled at every step (N samples).
+    """
+    A simulated PPR motion, sampled at every step (N samples).
 
     time (N,) [s]; position, velocity, effort (N, 3) in joint order (d1, d2, theta3): m, rad;
     m/s, rad/s; N, N·m. effort[k] is the effort held over the step from time[k] to
@@ -331,7 +336,7 @@ def draw_dynamics(data: DynamicsPlotData, path, width_px: int = 1200,
 
 
 def parse_size(text: str) -> Tuple[int, int]:
-    """'WxH' -> (W, H) pixels; ValueError unless both are integers in the allowed range."""
+    """Parse 'WxH' -> (W, H) pixels; ValueError unless both are integers in the allowed range."""
     parts = text.lower().split('x')
     if len(parts) != 2 or not all(part.strip().isdigit() for part in parts):
         raise ValueError(f'size must be WIDTHxHEIGHT in pixels, e.g. 1200x900, got {text!r}')

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Planar PPR arm in the vertical plane: closed-form Lagrangian dynamics.
+"""
+Planar PPR arm in the vertical plane: closed-form Lagrangian dynamics.
 
 The derivation is in ``docs/robots.md``, section 2, with the same symbols.
 Joints, in this order everywhere: d1 (prismatic, along Z0) [m], d2 (prismatic, along Y0) [m],
@@ -26,9 +27,9 @@ only + − × ÷, so they work unchanged on floats and on numpy arrays; only sin
 
 No ROS import here: the module can be used and tested without a middleware.
 """
+from dataclasses import dataclass, fields
 import functools
 import math
-from dataclasses import dataclass, fields
 from typing import Any, Mapping, NamedTuple, Sequence, Tuple
 
 import numpy as np
@@ -55,7 +56,8 @@ def _real(name: str, value) -> float:
 
 
 def check_params(mass_a, mass_b, mass_c, a3, gravity) -> None:
-    """Raise ValueError, with the reason, unless the parameters define a well-posed arm.
+    """
+    Raise ValueError, with the reason, unless the parameters define a well-posed arm.
 
     mass_a, mass_b, mass_c: point masses mA, mB, mC [kg]; a3: link length [m];
     gravity: g [m/s²], acting along −Y0 (any finite value; 0 and negative are allowed).
@@ -87,7 +89,8 @@ def check_params(mass_a, mass_b, mass_c, a3, gravity) -> None:
 
 @dataclass(frozen=True)
 class PPRParams:
-    """Physical parameters of the PPR arm.
+    """
+    Physical parameters of the PPR arm.
 
     mass_a, mass_b, mass_c: point masses mA, mB, mC at A, B, C [kg] (mA >= 0; mB, mC > 0).
     a3: distance from B to C, the length of link 3 [m] (> 0).
@@ -109,15 +112,17 @@ class PPRParams:
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> 'PPRParams':
-        """Return the parameters that node parameter values describe, as floats.
+        """
+        Return the parameters that node parameter values describe, as floats.
 
         ``values`` maps mass_a, mass_b, mass_c, a3 and (optionally) gravity, the node's
         parameter names (config/ppr_dynamics.yaml), to numbers; other names are ignored.
         Raises ValueError, saying why, when they describe no arm.
 
-        Example:
-            >>> PPRParams.from_parameters({'mass_a': 2, 'mass_b': 1.5, 'mass_c': 0.5, 'a3': 0.4})
-            PPRParams(mass_a=2.0, mass_b=1.5, mass_c=0.5, a3=0.4, gravity=9.81)
+        Examples
+        --------
+        >>> PPRParams.from_parameters({'mass_a': 2, 'mass_b': 1.5, 'mass_c': 0.5, 'a3': 0.4})
+        PPRParams(mass_a=2.0, mass_b=1.5, mass_c=0.5, a3=0.4, gravity=9.81)
 
         """
         names = [f.name for f in fields(cls) if f.name in values or f.name != 'gravity']
@@ -132,7 +137,8 @@ class PPRParams:
 # --------------------------------------------------------------------------------------------
 
 def _mass_entries(p: PPRParams, s3, c3):
-    """Distinct entries (M11, M22, M33, M13, M23) of M(q); M12 = M21 = 0, M is symmetric.
+    """
+    Distinct entries (M11, M22, M33, M13, M23) of M(q); M12 = M21 = 0, M is symmetric.
 
     M11, M22 [kg], M33 [kg·m²], M13, M23 [kg·m].
     """
@@ -145,7 +151,8 @@ def _mass_entries(p: PPRParams, s3, c3):
 
 
 def _velocity_entries(p: PPRParams, s3, c3, th3d):
-    """First two entries of C(q) [ḋ1², ḋ2², θ̇3²]ᵀ [N]; the third is 0.
+    """
+    First two entries of C(q) [ḋ1², ḋ2², θ̇3²]ᵀ [N]; the third is 0.
 
     Only column 3 of C is non-zero: C13 = mC a3 cos θ3, C23 = −mC a3 sin θ3 (centrifugal
     force of C on the two sliders), so only θ̇3² appears.
@@ -157,7 +164,8 @@ def _velocity_entries(p: PPRParams, s3, c3, th3d):
 
 
 def _gravity_entries(p: PPRParams, c3):
-    """Entries 2 and 3 of G(q): ((mB + mC) g [N], mC g a3 cos θ3 [N·m]); entry 1 is 0.
+    """
+    Entries 2 and 3 of G(q): ((mB + mC) g [N], mC g a3 cos θ3 [N·m]); entry 1 is 0.
 
     G1 = 0 because joint 1 slides along Z0, perpendicular to gravity.
     """
@@ -167,7 +175,8 @@ def _gravity_entries(p: PPRParams, c3):
 
 
 def _effort(p: PPRParams, s3, c3, th3d, d1dd, d2dd, th3dd):
-    """(F1 [N], F2 [N], τ3 [N·m]) as printed in the spec (θ̈3 in F1, F2: the corrected typo).
+    """
+    (F1 [N], F2 [N], τ3 [N·m]) as printed in the spec (θ̈3 in F1, F2: the corrected typo).
 
     Written in the spec's closed form, not assembled from M, C, G, so that the tests comparing
     inverse dynamics with M q̈ + C q̇² + G compare the spec's two forms with each other.
@@ -189,7 +198,8 @@ def _kinetic(p: PPRParams, s3, c3, d1d, d2d, th3d):
 
 
 def _potential(p: PPRParams, d2, s3):
-    """Potential energy P [J] = (mB + mC) g d2 + mC g a3 sin θ3; zero at y = 0.
+    """
+    Potential energy P [J] = (mB + mC) g d2 + mC g a3 sin θ3; zero at y = 0.
 
     P = Σ m g y: only the heights y of B and C (both depend on d2) matter; A stays at y = 0.
     """
@@ -198,7 +208,8 @@ def _potential(p: PPRParams, d2, s3):
 
 
 def _forward(p: PPRParams, s3, c3, b1, b2, b3):
-    """Solve M(q) q̈ = b for q̈ = (d̈1, d̈2, θ̈3), with b = τ − C q̇² − G.
+    """
+    Solve M(q) q̈ = b for q̈ = (d̈1, d̈2, θ̈3), with b = τ − C q̇² − G.
 
     M has the arrow shape [[M11, 0, M13], [0, M22, M23], [M13, M23, M33]], so rows 1 and 2
     give d̈1 = (b1 − M13 θ̈3)/M11, d̈2 = (b2 − M23 θ̈3)/M22; putting them in row 3 leaves
@@ -280,7 +291,8 @@ def forward_dynamics(p: PPRParams, q: Sequence[float], qd: Sequence[float],
 
 
 class DynamicsTerms(NamedTuple):
-    """Everything the dynamics gives at one state (q, qd, qdd).
+    """
+    Everything the dynamics gives at one state (q, qd, qdd).
 
     effort: (F1 [N], F2 [N], τ3 [N·m]) = M q̈ + C q̇² + G.
     mass_matrix: M(q), 9 floats row-major (kg, kg·m, kg·m² by entry).
@@ -300,7 +312,8 @@ class DynamicsTerms(NamedTuple):
 
 def dynamics_terms(p: PPRParams, q: Sequence[float], qd: Sequence[float],
                    qdd: Sequence[float]) -> DynamicsTerms:
-    """All the terms at once (one call per message), sin θ3 and cos θ3 computed a single time.
+    """
+    All the terms at once (one call per message), sin θ3 and cos θ3 computed a single time.
 
     The effort is assembled as M q̈ + C q̇² + G from the entries computed anyway, rather than
     by re-evaluating the closed form of ``inverse_dynamics``; the two agree (tested).
@@ -337,8 +350,12 @@ _CHUNK = 8192   # states per pass: the temporaries stay in cache (1.5x faster at
 
 
 def _in_chunks(batch):
-    """Evaluate ``batch(p, *states)`` chunk by chunk; rows are independent, so the result is
-    the same as one pass over all N states, without N-sized temporaries."""
+    """
+    Evaluate ``batch(p, *states)`` chunk by chunk.
+
+    Rows are independent, so the result is the same as one pass over all N states, without
+    N-sized temporaries.
+    """
     @functools.wraps(batch)
     def chunked(p: PPRParams, *states):
         states = [np.asarray(x, dtype=float) for x in states]
@@ -355,8 +372,11 @@ def _in_chunks(batch):
 
 
 def _sin_cos(q: np.ndarray):
-    """sin θ3 and cos θ3 from one transcendental, t = tan(θ3/2):
-    sin = 2t/(1 + t²), cos = (1 − t²)/(1 + t²), a few ulps from np.sin/np.cos."""
+    """
+    Return sin θ3 and cos θ3 from one transcendental, t = tan(θ3/2).
+
+    sin = 2t/(1 + t²), cos = (1 − t²)/(1 + t²), a few ulps from np.sin/np.cos.
+    """
     t = np.tan(0.5 * q[:, 2])
     t2 = t * t
     inverse = 1.0 / (1.0 + t2)

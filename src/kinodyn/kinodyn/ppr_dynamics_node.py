@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""ROS 2 node ``ppr_dynamics``: joint forces and torques of the planar PPR arm.
+"""
+ROS 2 node ``ppr_dynamics``: joint forces and torques of the planar PPR arm.
 
 Topics and service (relative names):
   joint_states      sensor_msgs/JointState               in: the arm's state (joints by name)
@@ -29,21 +30,20 @@ while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK 
 """
 import math
 
-from kinodyn_interfaces.msg import DynamicsTerms
-from kinodyn_interfaces.srv import ComputeDynamics
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
-
 from kinodyn import ppr
 from kinodyn.estimation import StreamEstimator
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.ppr_parameters import (DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
-                                    DynamicsConfig, build_dynamics_config)
+from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
+                                    DynamicsConfig)
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.rclpy_compat import QueuedTaker
+from kinodyn_interfaces.msg import DynamicsTerms
+from kinodyn_interfaces.srv import ComputeDynamics
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 # Joint states handled per callback at most: the ones that arrived while one was handled are
 # taken in the same callback (BENCHMARKS.md), and the bound keeps the node's other callbacks

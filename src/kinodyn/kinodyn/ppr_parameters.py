@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The parameters of the PPR arm's nodes ``ppr_dynamics`` and ``ppr_sim``, declared once.
+"""
+The parameters of the PPR arm's nodes ``ppr_dynamics`` and ``ppr_sim``, declared once.
 
 The arm's own parameters are shared by both nodes, so that they read the same names from the
 same YAML section; each node adds its own. Read by the nodes, the ``kinodyn`` command, the demo

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""ROS 2 node ``ppr_sim``: a simulated PPR arm that obeys its Lagrangian dynamics.
+"""
+ROS 2 node ``ppr_sim``: a simulated PPR arm that obeys its Lagrangian dynamics.
 
 Topics (relative names):
   joint_states           sensor_msgs/JointState          out: q, q̇ and the applied effort,
@@ -16,16 +17,16 @@ The integration (RK4 with a fixed ``time_step``) lives in :mod:`kinodyn.simulati
 """
 import math
 
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-
 from kinodyn import simulation
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
 from kinodyn.qos import TOPIC_QOS
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
 
 class PPRSimNode(Node):
     """Integrates the arm under the latest effort command and publishes its joint states."""
@@ -90,7 +91,8 @@ class PPRSimNode(Node):
         self._publisher.publish(state)
 
     def _apply(self, config: SimConfig) -> None:
-        """Apply a run-time parameter change: new physics and stops from now on, state kept.
+        """
+        Apply a run-time parameter change: new physics and stops from now on, state kept.
 
         time_step and publish_rate are read-only, so the timer and the step stay as they are.
         """

@@ -1,13 +1,15 @@
-"""Starting installed kinodyn nodes as processes, with a hard bound on how they stop.
+# SPDX-License-Identifier: Apache-2.0
+"""
+Starting installed kinodyn nodes as processes, with a hard bound on how they stop.
 
 Used by the demo, the process-level tests and the benchmarks. A process stuck inside rclpy's
 C++ can ignore SIGTERM, so every node runs in its own session (process group) and is stopped
 with SIGINT first, then SIGKILL to the whole group.
 """
 import os
+from pathlib import Path
 import signal
 import subprocess
-from pathlib import Path
 from typing import List, Optional, Sequence
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
@@ -22,12 +24,17 @@ def executable(name: str, package: str = 'kinodyn') -> str:
 
 
 def config_file(name: str, package: str = 'kinodyn') -> str:
-    """Path of an installed parameter file, e.g. ``config_file('rrp_ik.yaml')``."""
+    """
+    Return the path of an installed parameter file.
+
+    For example ``config_file('rrp_ik.yaml')``.
+    """
     return str(Path(get_package_share_directory(package)) / 'config' / name)
 
 
 class NodeProcess:
-    """One node process: ``with NodeProcess(['rrp_ik_node'], params_file=...) as node: ...``.
+    """
+    One node process: ``with NodeProcess(['rrp_ik_node'], params_file=...) as node: ...``.
 
     stdout and stderr go to ``log_path`` (or are discarded). ``stop()`` returns the exit code.
     """
@@ -56,7 +63,7 @@ class NodeProcess:
         return self.process.poll()
 
     def output(self) -> str:
-        """What the process has printed so far (needs ``log_path``)."""
+        """Return what the process has printed so far (needs ``log_path``)."""
         return Path(self.log_path).read_text(errors='replace') if self.log_path else ''
 
     def wait(self, timeout: float) -> Optional[int]:

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The two places where kinodyn relies on rclpy beyond its public API (checked: rclpy 7.1.6).
+"""
+The two places where kinodyn relies on rclpy beyond its public API (checked: rclpy 7.1.6).
 
 Nothing else in the package touches rclpy's private API. Each function checks what it relies
 on and falls back to the public behaviour when that is missing:
@@ -34,7 +35,8 @@ class QueuedTaker:
                           and hasattr(subscription, 'msg_type') and hasattr(subscription, 'raw'))
 
     def take(self) -> Optional[Any]:
-        """Return the next queued message, or None when none is queued (or taking is missing).
+        """
+        Return the next queued message, or None when none is queued (or taking is missing).
 
         A take that fails with TypeError (another rclpy signature) switches taking off for good.
         """
@@ -52,6 +54,6 @@ class QueuedTaker:
         return None if taken is None else taken[0]
 
 
-def is_interrupted_conversion(exc: RuntimeError) -> bool:
-    """Tell whether ``exc`` is a Ctrl-C (or a shutdown) that interrupted rclpy, not a fault."""
-    return not rclpy.ok() or _CONVERSION_ERROR in str(exc)
+def is_interrupted_conversion(exc: RuntimeError, context=None) -> bool:
+    """Tell whether ``exc`` is a Ctrl-C (or a shutdown of ``context``) that stopped rclpy."""
+    return not rclpy.ok(context=context) or _CONVERSION_ERROR in str(exc)

@@ -1,18 +1,18 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Calling the kinodyn nodes from a script: services and remote parameters, with timeouts.
+"""
+Calling the kinodyn nodes from a script: services and remote parameters, with timeouts.
 
 Shared by the demo and the ``kinodyn`` command line. Every wait is bounded; a node that does
 not answer raises NoAnswer with a message that says which service was waited for.
 """
 from typing import Any, List, Sequence
 
-import rclpy
 from geometry_msgs.msg import Pose2D
+from kinodyn import rrp, rrp_parameters
 from kinodyn_interfaces.srv import SolveIK
 from rcl_interfaces.srv import GetParameters
+import rclpy
 from rclpy.node import Node
-
-from kinodyn import rrp, rrp_parameters
 
 
 class NoAnswer(RuntimeError):

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Planar RRP arm: closed-form forward and inverse kinematics.
+"""
+Planar RRP arm: closed-form forward and inverse kinematics.
 
 The derivation is in ``docs/robots.md``, section 1 (section numbers below refer to it).
 Joints: theta1 (revolute, at the base) [rad], theta2 (revolute) [rad], d3 (prismatic) [m];
@@ -9,19 +10,20 @@ phi [rad].
 Pure Python (``math`` for one pose, ``numpy`` for many): no ROS imports, so it can be used and
 tested without a middleware.
 
-Example:
-    >>> arm = RRPArm(a1=1.0, d3_limits=(0.0, 2.0))
-    >>> result = solve_ik(arm, 1.1, 0.6, 0.0)
-    >>> result.status.name, len(result.solutions)
-    ('SOLVED', 2)
-    >>> [round(v, 3) for v in forward_kinematics(arm, *result.solutions[0])]
-    [1.1, 0.6, 0.0]
+Examples
+--------
+>>> arm = RRPArm(a1=1.0, d3_limits=(0.0, 2.0))
+>>> result = solve_ik(arm, 1.1, 0.6, 0.0)
+>>> result.status.name, len(result.solutions)
+('SOLVED', 2)
+>>> [round(v, 3) for v in forward_kinematics(arm, *result.solutions[0])]
+[1.1, 0.6, 0.0]
 
 """
-import math
 from dataclasses import dataclass, fields
 from enum import IntEnum
 from functools import cached_property
+import math
 from typing import Any, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -57,7 +59,8 @@ def check_limits(name: str, limits: Sequence[float]) -> Tuple[float, float]:
 
 @dataclass(frozen=True)
 class RRPArm:
-    """Geometry and joint limits of the RRP arm (validated on construction).
+    """
+    Geometry and joint limits of the RRP arm (validated on construction).
 
     a1: length of link 1 [m], > 0.
     theta1_limits, theta2_limits: inclusive (lower, upper) [rad]; an angle is within them when
@@ -67,9 +70,10 @@ class RRPArm:
         under which the two IK branches are taken to coincide; in [0, 1).
     joint_names: the names of (theta1, theta2, d3), used in messages.
 
-    Example:
-        >>> RRPArm(a1=0.5).d3_limits
-        (0.0, 2.0)
+    Examples
+    --------
+    >>> RRPArm(a1=0.5).d3_limits
+    (0.0, 2.0)
 
     """
 
@@ -96,15 +100,17 @@ class RRPArm:
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> 'RRPArm':
-        """Return the arm that parameter values describe, as floats and tuples.
+        """
+        Return the arm that parameter values describe, as floats and tuples.
 
         ``values`` maps the names of the fields (the node's parameter names, see
         config/rrp_ik.yaml) to values; a missing name takes the field's default.
         Raises ValueError, saying why, when the values describe no arm.
 
-        Example:
-            >>> RRPArm.from_parameters({'a1': 2, 'd3_limits': [0, 3]}).d3_limits
-            (0.0, 3.0)
+        Examples
+        --------
+        >>> RRPArm.from_parameters({'a1': 2, 'd3_limits': [0, 3]}).d3_limits
+        (0.0, 3.0)
 
         """
         given = {f.name: values[f.name] for f in fields(cls) if f.name in values}
@@ -120,7 +126,8 @@ class RRPArm:
 
     @cached_property
     def angle_limits_within_pi(self) -> Tuple[float, float, float, float]:
-        """(theta1 lower, upper, theta2 lower, upper) [rad], each clipped to [-pi, pi].
+        """
+        (theta1 lower, upper, theta2 lower, upper) [rad], each clipped to [-pi, pi].
 
         solve_ik puts its angles in [-pi, pi]; there an angle within the clipped limits is
         its own equivalent closest to 0, and any other needs :func:`angle_within`.
@@ -138,7 +145,8 @@ def _real(name: str, value) -> float:
 
 
 class IKResult(NamedTuple):
-    """Answer of :func:`solve_ik`.
+    """
+    Answer of :func:`solve_ik`.
 
     solutions: the valid branches as (theta1 [rad], theta2 [rad], d3 [m]) tuples, the
         d3 = P.u + sqrt(D) branch first.
@@ -163,13 +171,15 @@ class IKResult(NamedTuple):
 
 
 def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
-    """Return the 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
+    """
+    Return the 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
 
     With limits [-pi, pi] this is ``angle`` itself for any value atan2 returns.
 
-    Example:
-        >>> angle_within(3.0, 4.0, 7.0)      # 3 + 2 pi
-        9.283185307179586
+    Examples
+    --------
+    >>> angle_within(3.0, 4.0, 10.0)      # 3 + 2 pi
+    9.283185307179586
 
     """
     # Common case first: an angle in [-pi, pi] is the equivalent closest to 0 (ties at +-pi keep
@@ -195,13 +205,15 @@ def wrap_to_pi(angle: float) -> float:
 
 
 def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
-    """Return the tool pose (Px [m], Py [m], phi [rad] in (-pi, pi]) of joint values.
+    """
+    Return the tool pose (Px [m], Py [m], phi [rad] in (-pi, pi]) of joint values.
 
     theta1, theta2 [rad], d3 [m]; docs/robots.md, section 1.1.
 
-    Example:
-        >>> forward_kinematics(RRPArm(a1=1.0), 0.0, math.pi / 2, 0.5)
-        (1.5, 0.0, 0.0)
+    Examples
+    --------
+    >>> forward_kinematics(RRPArm(a1=1.0), 0.0, math.pi / 2, 0.5)
+    (1.5, 0.0, 0.0)
 
     """
     phi = theta1 + theta2 - HALF_PI
@@ -211,7 +223,8 @@ def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
 
 
 def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
-    """Return every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
+    """
+    Return every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
 
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
     docs/robots.md, sections 1.2-1.4: with u = (cos phi, sin phi) and n = (sin phi, -cos phi),
@@ -219,10 +232,11 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     is at the polar angle phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi], so
     theta1 = phi - pi/2 -+ alpha and theta2 = pi +- alpha (one arctangent for both branches).
 
-    Example:
-        >>> result = solve_ik(RRPArm(a1=1.0), 0.0, 3.0, 0.0)
-        >>> result.status.name, result.message
-        ('UNREACHABLE', 'unreachable: the tool axis passes 3 m from the base, farther than a1 = 1 m')
+    Examples
+    --------
+    >>> result = solve_ik(RRPArm(a1=1.0), 0.0, 3.0, 0.0)
+    >>> result.status.name, result.message
+    ('UNREACHABLE', 'unreachable: the tool axis passes 3 m from the base, farther than a1 = 1 m')
 
     """
     a1 = arm.a1
@@ -237,7 +251,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
         phi = math.remainder(phi, TWO_PI)
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
-    h = px * sin_phi - py * cos_phi            # signed distance from the base to the tool-axis line
+    # signed distance from the base to the tool-axis line
+    h = px * sin_phi - py * cos_phi
     D = a1 * a1 - h * h                        # = Delta / 4
     if not D >= -tolerance:
         # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf).
@@ -281,7 +296,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
 
 
 def _within_limits(arm: RRPArm, branch):
-    """Return ``branch`` (theta1, theta2, d3) as reported, or None when it breaks a limit.
+    """
+    Return ``branch`` (theta1, theta2, d3) as reported, or None when it breaks a limit.
 
     Each angle (in [-pi, pi]) is replaced by its equivalent within the arm's limits closest
     to 0; within the limits clipped to [-pi, pi] that is the angle itself.
@@ -339,7 +355,8 @@ def _describe_violation(arm: RRPArm, label: str, branch) -> str:
 
 
 class IKBatch(NamedTuple):
-    """Answer of :func:`solve_ik_batch` for N poses.
+    """
+    Answer of :func:`solve_ik_batch` for N poses.
 
     status: (N,) uint8 IKStatus values. count: (N,) number of valid branches (0, 1 or 2).
     solutions: (N, 2, 3) [theta1 rad, theta2 rad, d3 m], valid branches first in the order
@@ -359,7 +376,8 @@ _CHUNK = 16384   # poses per pass: the temporaries stay in cache instead of stre
 
 
 def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> IKBatch:
-    """Vectorised :func:`solve_ik` over arrays of N poses (same semantics, no messages).
+    """
+    Vectorised :func:`solve_ik` over arrays of N poses (same semantics, no messages).
 
     ``out``: an IKBatch of arrays for N poses to write into (as returned by an earlier call),
     so that a control loop does not allocate every cycle.
@@ -386,13 +404,14 @@ _PLUS_MINUS = np.array([[1.0], [-1.0]])
 
 
 def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
-    """solve_ik_batch for one chunk, written into ``out[chunk]``.
+    """
+    solve_ik_batch for one chunk, written into ``out[chunk]``.
 
     The quantities of solve_ik, in the same operations up to D and d3 (np.cos and np.sin give
     math's values, so statuses and d3 limits are decided exactly as there), with one
-    arctangent for both branches, as solve_ik does: in the basis n = (sin phi, -cos phi), u = (cos phi,
-      sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar angle is
-      phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi]. Hence
+    arctangent for both branches, as solve_ik does: in the basis n = (sin phi, -cos phi),
+    u = (cos phi, sin phi), the end of link 1 is P - d3 u = h n -+ sqrt(D) u, whose polar angle
+    is phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi]. Hence
     theta1 = phi - pi/2 -+ alpha and theta2 = pi/2 - (theta1 - phi) = pi +- alpha. Here
     alpha = beta for h >= 0 and pi - beta for h < 0, with the half angle
     beta = 2 atan(sqrt(D) / (a1 + |h|)) (as sqrt(D)^2 + h^2 = a1^2): np.arctan on [0, 1] costs a
@@ -467,7 +486,7 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         _wrap(d3, slots[:, 0])
         alpha -= PI                                     # theta2 = pi +- alpha, wrapped
         np.multiply(sign, alpha, slots[:, 1])
-        if any_singular:         # as solve_ik: pi itself where alpha = 0 (alpha is alpha - pi here)
+        if any_singular:  # as solve_ik: pi itself where alpha = 0 (alpha is alpha - pi here)
             slots[0, 1, singular & (alpha == -PI) & valid[0]] = PI
     else:
         theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *arm.theta1_limits)

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
+"""
+ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
 
 Services (relative names):
   solve_ik    kinodyn_interfaces/srv/SolveIK    every joint-limit-valid branch for a pose
@@ -8,15 +9,14 @@ Services (relative names):
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
 from geometry_msgs.msg import Pose2D
-from kinodyn_interfaces.srv import ComputeFK, SolveIK
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 from kinodyn import rrp
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import NODE_NAME, PARAMETERS, build_arm
+from kinodyn.rrp_parameters import build_arm, NODE_NAME, PARAMETERS
+from kinodyn_interfaces.srv import ComputeFK, SolveIK
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 SOLVED = rrp.IKStatus.SOLVED
 
@@ -37,11 +37,12 @@ class RRPIKNode(Node):
             f'{arm.joint_names[2]} {list(arm.d3_limits)} m')
 
     def _solution_messages(self, arm: rrp.RRPArm):
-        """Two JointStates named for ``arm``, made once and refilled for every answer.
+        """
+        Two JointStates named for ``arm``, made once and refilled for every answer.
 
-        Reuse (measured in BENCHMARKS.md) is safe: both services are in the node's default, mutually
-        exclusive callback group (even under a multi-threaded executor no two of its callbacks
-        run at once), and a response is serialised before the next callback starts.
+        Reuse (measured in BENCHMARKS.md) is safe: both services are in the node's default,
+        mutually exclusive callback group (even under a multi-threaded executor no two of its
+        callbacks run at once), and a response is serialised before the next callback starts.
         """
         if self._solutions_for != arm.joint_names:
             self._solutions = [JointState(name=list(arm.joint_names)) for _ in range(2)]

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The parameters of the RRP inverse-kinematics node ``rrp_ik``, declared once.
+"""
+The parameters of the RRP inverse-kinematics node ``rrp_ik``, declared once.
 
 Read by the node, by the ``kinodyn`` command (to rebuild the node's arm from its parameters)
 and by the generated documentation.

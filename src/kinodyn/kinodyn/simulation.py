@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Fixed-step simulation of the PPR arm: q̈ = M⁻¹(τ − C q̇² − G), integrated with RK4.
+"""
+Fixed-step simulation of the PPR arm: q̈ = M⁻¹(τ − C q̇² − G), integrated with RK4.
 
 Why RK4 rather than semi-implicit Euler: the efforts change with the commands, the tests
 compare against analytic motions, and RK4's fourth-order error keeps both the trajectory and
@@ -9,8 +10,8 @@ cost a few microseconds, so a 500 Hz publisher with a 1 ms step spends well unde
 
 Pure Python: no ROS imports. Units: m, rad, s, N, N·m; joint order (d1, d2, θ3).
 """
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Callable, List, NamedTuple, Sequence, Tuple
 
 from kinodyn import ppr
@@ -20,7 +21,8 @@ Limits = Tuple[Tuple[float, float], ...]
 
 
 def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
-    """Per-joint (lower, upper) hard stops as floats; an infinite bound means no stop.
+    """
+    Per-joint (lower, upper) hard stops as floats; an infinite bound means no stop.
 
     Raises ValueError with the reason unless there are 3 pairs with lower <= upper, no NaN.
     """
@@ -133,7 +135,8 @@ class Trajectory(NamedTuple):
 
 def simulate(simulator: PPRSimulator, duration: float,
              effort: Callable[[float, Vec3, Vec3], Vec3]) -> Trajectory:
-    """Run ``simulator`` for ``duration`` [s]; effort(t, q, q̇) is evaluated once per step.
+    """
+    Run ``simulator`` for ``duration`` [s]; effort(t, q, q̇) is evaluated once per step.
 
     Samples are taken at the start of each step, plus the final state.
     """

@@ -1,4 +1,6 @@
-"""Test-wide set-up: DDS isolation and in-process ROS fixtures.
+# SPDX-License-Identifier: Apache-2.0
+"""
+Test-wide set-up: DDS isolation and in-process ROS fixtures.
 
 Every run gets its own random ROS_DOMAIN_ID and discovery stays on this host, so two runs on
 one machine (or a user's robot on the same network) never see each other's traffic.
@@ -16,7 +18,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 @pytest.fixture
 def ros_context():
-    """A fresh, initialised rclpy context, shut down after the test."""
+    """Yield a fresh, initialised rclpy context, shut down after the test."""
     context = rclpy.Context()
     rclpy.init(context=context)
     yield context
@@ -25,7 +27,7 @@ def ros_context():
 
 @pytest.fixture
 def executor(ros_context):
-    """A single-threaded executor on ``ros_context``; its nodes are destroyed afterwards."""
+    """Yield a single-threaded executor on ``ros_context``; its nodes are destroyed afterwards."""
     executor = SingleThreadedExecutor(context=ros_context)
     yield executor
     for node in executor.get_nodes():

@@ -1,13 +1,13 @@
+# SPDX-License-Identifier: Apache-2.0
 """Helpers for tests that talk to nodes through real ROS 2 services and topics."""
 import math
-import time
 from pathlib import Path
-
-import numpy as np
-import rclpy
+import time
 
 from kinodyn import ppr, rrp
 from kinodyn.parameters import read_parameter_file
+import numpy as np
+import rclpy
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
 IK_CONFIG = CONFIG_DIR / 'rrp_ik.yaml'
@@ -57,13 +57,16 @@ def set_parameters(executor, node_name: str, client_node, parameters, timeout: f
 
 
 def stamp_ns(stamp) -> int:
-    """A builtin_interfaces/Time as integer nanoseconds."""
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class Sinusoid:
-    """The test trajectory q_j(t) = A_j sin(w_j t + phi_j) + c_j (d1, d2 [m], theta3 [rad]),
-    with every time derivative in closed form."""
+    """
+    The test trajectory, with every time derivative in closed form.
+
+    q_j(t) = A_j sin(w_j t + phi_j) + c_j (d1, d2 [m], theta3 [rad]).
+    """
 
     A = np.array([0.2, 0.15, 1.0])
     W = np.array([3.0, 4.0, 5.0])
@@ -72,11 +75,11 @@ class Sinusoid:
 
     @classmethod
     def at(cls, t, order=0):
-        """The order-th time derivative of q at t [s]."""
+        """Return the order-th time derivative of q at t [s]."""
         return (cls.A * cls.W**order * np.sin(cls.W * t + cls.PHI + order * math.pi / 2)
                 + (cls.C if order == 0 else 0.0))
 
     @classmethod
     def bound(cls, order):
-        """max over t of |d^order q / dt^order|, per joint."""
+        """Return the max over t of |d^order q / dt^order|, per joint."""
         return cls.A * cls.W**order

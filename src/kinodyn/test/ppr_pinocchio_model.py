@@ -1,4 +1,6 @@
-"""The spec's PPR arm as a Pinocchio model, built independently of kinodyn.ppr.
+# SPDX-License-Identifier: Apache-2.0
+"""
+The spec's PPR arm as a Pinocchio model, built independently of kinodyn.ppr.
 
 Used as an oracle by test_ppr_pinocchio.py and as the baseline of bench/cores.py. The plane of
 motion is (y, z) with x = 0: joint 1 slides along Z, joint 2 along Y, joint 3 turns about X;
@@ -10,8 +12,12 @@ import pinocchio as pin
 
 
 def build_model(p) -> pin.Model:
-    """Model of the arm with parameters ``p`` (a kinodyn.ppr.PPRParams, or anything with its
-    mass_a, mass_b, mass_c, a3 and gravity)."""
+    """
+    Build the model of the arm with parameters ``p``.
+
+    ``p`` is a kinodyn.ppr.PPRParams, or anything with its mass_a, mass_b, mass_c, a3 and
+    gravity.
+    """
     model = pin.Model()
     identity = pin.SE3.Identity()
     zero_rot = np.zeros((3, 3))

@@ -1,4 +1,6 @@
-"""The ``kinodyn`` command line, run as a process against the installed nodes.
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ``kinodyn`` command line, run as a process against the installed nodes.
 
 rrp_ik_node runs in namespace /arm1 with joint names that differ from the defaults (so the
 tests see that the client reads them from the node and that ``--ros-args -r __ns:=/arm1``
@@ -13,17 +15,15 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
-import pytest
-import yaml
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
-from helpers import DYNAMICS_CONFIG, IK_CONFIG, config_arm, config_ppr_params
+from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG, IK_CONFIG
 from kinodyn import cli, ppr, rrp
 from kinodyn.parameters import read_parameter_file
 from kinodyn.processes import NodeProcess
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+import yaml
 
 IK_JOINTS = ['shoulder', 'elbow', 'slide']
 ARM1 = ['--ros-args', '-r', '__ns:=/arm1']
@@ -32,7 +32,7 @@ WAIT = ['--timeout', '15']          # generous: the nodes are up, discovery may 
 
 
 def ik_arm() -> rrp.RRPArm:
-    """The arm the test's rrp_ik node runs: config/rrp_ik.yaml with IK_JOINTS."""
+    """Return the arm the test's rrp_ik node runs: config/rrp_ik.yaml with IK_JOINTS."""
     return config_arm(joint_names=IK_JOINTS)
 
 
@@ -95,7 +95,7 @@ def kinodyn_all(*commands, timeout: float = 60.0):
 
 
 def branch_rows(stdout: str):
-    """The (theta1, theta2, d3) rows of the ik table."""
+    """Return the (theta1, theta2, d3) rows of the ik table."""
     number = r'([+-]\d+\.\d+)'
     return [tuple(float(v) for v in m.groups()[1:]) for m in re.finditer(
         rf'^\s*(\d+)\s+{number}\s+{number}\s+{number}\s*$', stdout, re.MULTILINE)]
@@ -204,7 +204,8 @@ def test_dynamics_json_matches_inverse_dynamics(nodes):
     answer = json.loads(run.stdout)
     p = config_ppr_params()
     assert answer['success'] is True
-    assert answer['joint_names'] == read_parameter_file(DYNAMICS_CONFIG, 'ppr_dynamics')['joint_names']
+    assert answer['joint_names'] == read_parameter_file(DYNAMICS_CONFIG,
+                                                        'ppr_dynamics')['joint_names']
     assert answer['position'] == list(q) and answer['velocity'] == list(qd)
     assert answer['acceleration'] == list(qdd)
     assert answer['effort'] == pytest.approx(ppr.inverse_dynamics(p, q, qd, qdd), abs=1e-12)

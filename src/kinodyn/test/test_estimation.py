@@ -1,4 +1,6 @@
-"""The stream estimator (kinodyn.estimation) against analytic derivatives, and its stream rules.
+# SPDX-License-Identifier: Apache-2.0
+"""
+The stream estimator (kinodyn.estimation) against analytic derivatives, and its stream rules.
 
 Backward differences on a smooth q(t), by Taylor expansion at t_k (h = Δt):
   (q̇_k − q̇_{k−1}) / h            = q̈(t_k) − (h/2) q⃛(t_k) + (h²/6) q⁗ …
@@ -9,11 +11,10 @@ difference, or a wrong Δt, would fail).
 """
 import math
 
+from helpers import Sinusoid
+from kinodyn.estimation import check_max_dt, Estimate, StreamEstimator
 import numpy as np
 import pytest
-
-from helpers import Sinusoid
-from kinodyn.estimation import Estimate, StreamEstimator, check_max_dt
 
 MS = 1_000_000                       # one millisecond in nanoseconds
 EPOCH = 1_700_000_000 * 10**9        # a wall-clock-like stamp: float seconds would lose ~0.24 µs
@@ -75,9 +76,12 @@ def test_velocity_and_acceleration_from_positions(dt_ns):
 
 
 def test_quadratic_positions_give_the_exact_acceleration_at_epoch_stamps():
-    """q = c t² has a constant second difference 2c: exact up to rounding, even at stamps of
-    1.7e9 s, because times are integer nanoseconds (float seconds would resolve 0.24 µs only,
-    an error of ~2e-4·|q̇|/h in q̈)."""
+    """
+    Check that q = c t² has a constant second difference 2c, exact up to rounding.
+
+    Exact even at stamps of 1.7e9 s, because times are integer nanoseconds (float seconds
+    would resolve 0.24 µs only, an error of ~2e-4·|q̇|/h in q̈).
+    """
     c = np.array([0.7, -1.3, 2.9])
     est = StreamEstimator(0.1)
     h = 1e-3

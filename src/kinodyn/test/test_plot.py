@@ -1,25 +1,24 @@
-"""The plots: the data handed to the drawing (geometry, simulated motion) and the PNG files.
+# SPDX-License-Identifier: Apache-2.0
+"""
+The plots: the data handed to the drawing (geometry, simulated motion) and the PNG files.
 
 No pixel comparisons: the geometry is checked against the forward kinematics of the branches,
 the motion against the simulator, and a file by its PNG signature and IHDR size.
 """
 import json
 import math
+from pathlib import Path
 import struct
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
-from matplotlib.path import Path as PolygonPath
-
-from helpers import DYNAMICS_CONFIG, IK_CONFIG, config_arm, config_ppr_params
+from helpers import config_arm, config_ppr_params, IK_CONFIG
 from kinodyn import demo_motion, plot, ppr, rrp, simulation
 from kinodyn.processes import NodeProcess
-
+from matplotlib.path import Path as PolygonPath
+import numpy as np
+import pytest
 
 
 def png_size(path: Path):

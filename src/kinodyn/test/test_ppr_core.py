@@ -1,4 +1,6 @@
-"""Tests of kinodyn.ppr against checks that do not reuse its formulas.
+# SPDX-License-Identifier: Apache-2.0
+"""
+Tests of kinodyn.ppr against checks that do not reuse its formulas.
 
 - scalar path vs batch path over thousands of random states and random valid parameters;
 - structure of M (symmetric, positive definite, det M = the spec's closed form);
@@ -11,14 +13,11 @@
   direction, integrating the forward dynamics with RK4;
 - parameter validation.
 """
-import ast
 import math
-from pathlib import Path
 
+from kinodyn import ppr
 import numpy as np
 import pytest
-
-from kinodyn import ppr, rrp, simulation
 
 N_STATES = 3000
 
@@ -45,29 +44,9 @@ def params_list(seed, count=10):
 
 
 def spec_det_m(p, th3):
-    """det M as printed in the spec: mC a3² [(mA + mB + mC) mB + mA mC sin² θ3]."""
+    """Return det M as printed in the spec: mC a3² [(mA + mB + mC) mB + mA mC sin² θ3]."""
     mA, mB, mC, a3 = p.mass_a, p.mass_b, p.mass_c, p.a3
     return mC * a3**2 * ((mA + mB + mC) * mB + mA * mC * np.sin(th3)**2)
-
-
-# ------------------------------------------------------------------------------------------
-# Module hygiene
-# ------------------------------------------------------------------------------------------
-
-@pytest.mark.parametrize('core', [ppr, rrp, simulation])
-def test_cores_import_no_ros(core):
-    """The math cores import only the standard library's math helpers, numpy and each other."""
-    tree = ast.parse(Path(core.__file__).read_text())
-    modules = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            modules.update(alias.name.split('.')[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            modules.add(node.module.split('.')[0])
-    allowed = {'math', 'dataclasses', 'enum', 'functools', 'typing', 'numpy', 'kinodyn'}
-    assert modules <= allowed, modules
-    if 'kinodyn' in modules:      # only other cores
-        assert 'from kinodyn import ppr' in Path(core.__file__).read_text()
 
 
 # ------------------------------------------------------------------------------------------
@@ -243,14 +222,15 @@ _D1_O8 = np.array([1 / 280, -4 / 105, 1 / 5, -4 / 5, 0.0, 4 / 5, -1 / 5, 4 / 105
 
 
 def _trajectory(t, a, b, w, phi):
-    """q = a + b sin(ωt + φ) per joint, with its exact first and second derivatives."""
+    """Return q = a + b sin(ωt + φ) per joint, with its exact first and second derivatives."""
     arg = np.outer(t, w) + phi
     return a + b * np.sin(arg), b * w * np.cos(arg), -b * w**2 * np.sin(arg)
 
 
 @pytest.mark.parametrize('p', params_list(12, count=4))
 def test_power_balance_along_smooth_trajectory(p):
-    """d(K + P)/dt = q̇ᵀτ with τ = inverse_dynamics along q(t) = a + b sin(ωt + φ).
+    """
+    d(K + P)/dt = q̇ᵀτ with τ = inverse_dynamics along q(t) = a + b sin(ωt + φ).
 
     d/dt by the 8th-order central difference with h = 1e-3 s: truncation ~ h⁸ ω⁹ E / 630,
     negligible here; round-off ~ 1.5 eps |E| / h ~ 1e-12 |E|. Tolerance: 1e-10 × (1 + the
@@ -299,7 +279,8 @@ def _rk4_free_motion(p, q0, qd0, dt, steps):
 
 @pytest.mark.parametrize('p', params_list(14, count=2))
 def test_free_motion_conserves_energy_and_d1_momentum(p):
-    """τ = 0, RK4 with dt = 1 ms for 3 s, 16 initial states at once.
+    """
+    τ = 0, RK4 with dt = 1 ms for 3 s, 16 initial states at once.
 
     K + P is conserved: drift bound 1e-11 relative to the energy scale (max K plus the range
     of P over the run; P's zero is arbitrary, so |E| itself is not a meaningful scale). RK4's
@@ -345,7 +326,7 @@ def test_free_motion_conserves_energy_and_d1_momentum(p):
 # Parameter validation
 # ------------------------------------------------------------------------------------------
 
-VALID = dict(mass_a=1.0, mass_b=2.0, mass_c=0.5, a3=0.7, gravity=9.81)
+VALID = {'mass_a': 1.0, 'mass_b': 2.0, 'mass_c': 0.5, 'a3': 0.7, 'gravity': 9.81}
 INVALID = [
     ('mass_a', -1.0), ('mass_a', -1e-12), ('mass_a', math.nan), ('mass_a', math.inf),
     ('mass_b', 0.0), ('mass_b', -2.0), ('mass_b', math.nan), ('mass_b', math.inf),

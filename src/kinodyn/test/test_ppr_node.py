@@ -1,5 +1,8 @@
-"""The ppr_dynamics node in-process: the node and a peer (publisher, subscribers, clients) on
-one SingleThreadedExecutor, talking through real topics and services.
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ppr_dynamics node in-process, talking to a peer through real topics and services.
+
+The node and the peer (publisher, subscribers, clients) run on one SingleThreadedExecutor.
 
 Accuracy of the efforts on a smooth trajectory. The efforts are linear in q̈ at fixed (q, q̇):
 τ(q, q̇, q̈ + e) − τ(q, q̇, q̈) = M(q) e. With given velocities the node's q̈ is the backward
@@ -17,22 +20,21 @@ import math
 import random
 import time
 
-import numpy as np
-import pytest
 from builtin_interfaces.msg import Time
+from helpers import call, set_parameters, Sinusoid, spin_until, stamp_ns
+from kinodyn import ppr
+from kinodyn.parameters import InvalidParameters
+from kinodyn.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.qos import TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
+import numpy as np
+import pytest
 from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-
-from helpers import Sinusoid, call, set_parameters, spin_until, stamp_ns
-from kinodyn import ppr
-from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import TOPIC_QOS
 
 NAMES = ['d1', 'd2', 'theta3']
 MS = 1_000_000
@@ -89,8 +91,12 @@ class Rig:
             self.warnings.append(msg.msg)
 
     def send(self, msgs, window: int = 5):
-        """Publish valid states, never more than ``window`` ahead of their outputs (so no queue
-        exceeds depth 10); wait for one output per state on each topic; the new outputs."""
+        """
+        Publish valid states and return the new outputs.
+
+        Never more than ``window`` states ahead of their outputs (so no queue exceeds depth
+        10); wait for one output per state on each topic; return the new outputs.
+        """
         e0, t0 = len(self.efforts), len(self.terms)
         for i, msg in enumerate(msgs):
             self.pub.publish(msg)
@@ -112,7 +118,7 @@ class Rig:
                                           acceleration=list(acceleration))
         return call(self.executor, self.client, request)
 
-    def set(self, **values):
+    def set_params(self, **values):
         return set_parameters(self.executor, 'ppr_dynamics', self.peer, values)
 
 
@@ -147,8 +153,12 @@ def check_terms_match_core(p, terms: DynamicsTerms, q, qd, qdd):
 # --- a 1 kHz trajectory ----------------------------------------------------------------------
 
 def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
-    """Shuffled joint order, extra joints (one with a NaN, ignored), frame_id copied, one
-    output per state on each topic, efforts within bound A of the exact inverse dynamics."""
+    """
+    Check the efforts are within bound A of the exact inverse dynamics.
+
+    Shuffled joint order, extra joints (one with a NaN, ignored), frame_id copied, one
+    output per state on each topic, efforts within bound A of the exact inverse dynamics.
+    """
     shuffle = random.Random(7)
     n, h = 500, 1e-3
     states, msgs = [], []
@@ -193,8 +203,12 @@ def test_trajectory_with_velocities_matches_inverse_dynamics(rig):
 
 
 def test_a_burst_is_answered_state_by_state_in_order(rig):
-    """States published back to back (9, within the queue depth of 10) reach the callback
-    together: each gets its own outputs, in order, with the stream's estimates."""
+    """
+    Check states published back to back each get their own outputs, in order.
+
+    States published back to back (9, within the queue depth of 10) reach the callback
+    together: each gets its own outputs, in order, with the stream's estimates.
+    """
     msgs = [joint_state(T0 + k * MS, Sinusoid.at(k * 1e-3), Sinusoid.at(k * 1e-3, 1))
             for k in range(9)]
     subscription = rig.node._joint_states
@@ -265,7 +279,7 @@ def test_gaps_and_non_increasing_stamps_restart_the_stream(rig):
             assert term.acceleration_estimated
             assert list(term.acceleration) == pytest.approx(v3(a), rel=1e-9)
     # max_dt changed at run time: a 200 ms gap now continues the stream
-    assert [r.successful for r in rig.set(max_dt=0.5)] == [True]
+    assert [r.successful for r in rig.set_params(max_dt=0.5)] == [True]
     _, (term,) = rig.send([joint_state(t[-1] + 200 * MS, q, v3(5.5))], window=0)
     assert term.acceleration_estimated
     assert list(term.acceleration) == pytest.approx(v3(1.0 / 0.2), rel=1e-9)
@@ -295,8 +309,11 @@ def test_zero_stamp_uses_the_arrival_time(make_rig):
 # --- bad input -------------------------------------------------------------------------------
 
 def bad_states(t_ns):
-    """Every kind of message the node must reject, stamped ``t_ns`` (their values would change
-    the next estimate if they were used)."""
+    """
+    Return every kind of message the node must reject, stamped ``t_ns``.
+
+    Their values would change the next estimate if they were used.
+    """
     q, v = (0.1, 0.2, 0.3), v3(50.0)
     nan, inf = math.nan, math.inf
     msgs = {
@@ -376,7 +393,7 @@ def test_compute_dynamics_refuses_non_finite_input(rig, field, value):
 def test_parameter_changes_at_run_time_are_applied(rig):
     q, qd = (0.1, 0.2, 0.7), (0.3, -0.4, 1.5)
     old = rig.compute(q, qd, ZERO3).terms.effort
-    results = rig.set(mass_c=1.0, a3=0.5, gravity=3.0)
+    results = rig.set_params(mass_c=1.0, a3=0.5, gravity=3.0)
     assert [r.successful for r in results] == [True, True, True]
     new = ppr.PPRParams(2.0, 1.5, 1.0, 0.5, 3.0)
     assert rig.node.get_parameter('a3').value == 0.5
@@ -387,7 +404,7 @@ def test_parameter_changes_at_run_time_are_applied(rig):
     assert list(eff.effort) == pytest.approx(ppr.inverse_dynamics(new, q, qd, ZERO3), abs=1e-12)
 
     # new joint names: old names are now missing joints; the stream starts again
-    assert [r.successful for r in rig.set(joint_names=['j1', 'j2', 'j3'])] == [True]
+    assert [r.successful for r in rig.set_params(joint_names=['j1', 'j2', 'j3'])] == [True]
     rig.pub.publish(joint_state(T0 + MS, q, qd))                      # rejected
     (eff,), (term,) = rig.send([joint_state(T0 + 2 * MS, q, qd, names=['j3', 'j1', 'j2'])],
                                window=0)
@@ -409,7 +426,7 @@ def test_parameter_changes_at_run_time_are_applied(rig):
 def test_bad_parameter_changes_are_refused_and_the_old_values_stay(rig, values):
     before = {name: rig.node.get_parameter(name).value for name in
               ('mass_a', 'mass_b', 'mass_c', 'a3', 'gravity', 'joint_names', 'max_dt')}
-    (result,) = rig.set(**values)
+    (result,) = rig.set_params(**values)
     assert not result.successful and result.reason
     after = {name: rig.node.get_parameter(name).value for name in before}
     assert after == before

@@ -1,4 +1,6 @@
-"""kinodyn.ppr vs Pinocchio's rigid-body algorithms on an independently built model.
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.ppr vs Pinocchio's rigid-body algorithms on an independently built model.
 
 The model, in Pinocchio's 3-D frame with the arm in the (y, z) plane at x = 0:
     joint 1: prismatic along Z (PZ), joint 2: prismatic along Y (PY), joint 3: revolute about
@@ -16,14 +18,13 @@ mass of body i in the world frame and g = model.gravity.linear (algorithm/energy
 g = (0, −g, 0) that is Σ m_i g y_i, zero at y = 0 — the spec's P exactly, so it is compared
 exactly (to round-off), not only up to a constant.
 """
+from kinodyn import ppr
 import numpy as np
 import pinocchio as pin
+from ppr_pinocchio_model import build_model
 import pytest
 
-from kinodyn import ppr
-from ppr_pinocchio_model import build_model
-
-TOL = dict(rtol=1e-9, atol=1e-9)
+TOL = {'rtol': 1e-9, 'atol': 1e-9}
 N_PARAMS = 20
 N_STATES = 250      # per parameter set: 5000 states in all
 

@@ -1,30 +1,33 @@
-"""The installed ppr_dynamics_node as its own process, on config/ppr_dynamics.yaml: service and
-topics from a client in the test process, a clean Ctrl-C, and refusal of bad parameters."""
+# SPDX-License-Identifier: Apache-2.0
+"""
+The installed ppr_dynamics_node as its own process, on config/ppr_dynamics.yaml.
+
+Service and topics from a client in the test process, a clean Ctrl-C, and refusal of bad
+parameters.
+"""
 import threading
 import time
-from pathlib import Path
 
-import pytest
-import yaml
 from builtin_interfaces.msg import Time
-from kinodyn_interfaces.srv import ComputeDynamics
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
-from helpers import DYNAMICS_CONFIG, call, spin_until, stamp_ns
+from helpers import call, DYNAMICS_CONFIG, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import read_parameter_file
 from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
 from kinodyn.ppr_parameters import SIM_PARAMETERS
-from kinodyn.qos import TOPIC_QOS
 from kinodyn.processes import NodeProcess
+from kinodyn.qos import TOPIC_QOS
+from kinodyn_interfaces.srv import ComputeDynamics
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+import yaml
 
 CONFIG = DYNAMICS_CONFIG
 NAMES = ['d1', 'd2', 'theta3']
 
 
 def yaml_parameters(node='ppr_dynamics', path=DYNAMICS_CONFIG):
-    """What the YAML gives ``node``: the shared arm section, then the node's own section."""
+    """Return what the YAML gives ``node``: the shared arm section, then the node's own one."""
     return read_parameter_file(path, node)
 
 
@@ -104,13 +107,13 @@ def test_node_process_serves_and_publishes_and_stops_cleanly(executor, ros_conte
 @pytest.mark.parametrize('how', ['ros_args', 'params_file'])
 def test_node_process_refuses_bad_parameters(tmp_path, how):
     if how == 'ros_args':
-        kwargs = dict(params_file=str(CONFIG), ros_args=['-p', 'mass_b:=0.0'])
+        kwargs = {'params_file': str(CONFIG), 'ros_args': ['-p', 'mass_b:=0.0']}
     else:
         bad = yaml.safe_load(CONFIG.read_text())
         bad['/**']['ros__parameters']['mass_b'] = 0.0
         path = tmp_path / 'bad.yaml'
         path.write_text(yaml.safe_dump(bad))
-        kwargs = dict(params_file=str(path))
+        kwargs = {'params_file': str(path)}
     process = NodeProcess(['ppr_dynamics_node'], log_path=str(tmp_path / 'node.log'), **kwargs)
     try:
         code = process.wait(30.0)
@@ -124,8 +127,12 @@ def test_node_process_refuses_bad_parameters(tmp_path, how):
 
 
 def test_ctrl_c_while_flooded_stops_cleanly(executor, ros_context, tmp_path):
-    """SIGINT while joint states pour in (the callback is then mostly inside a take): exit 0,
-    no traceback. Repeated, as the interrupt lands somewhere else each time."""
+    """
+    Check SIGINT while joint states pour in gives exit 0 and no traceback.
+
+    The callback is then mostly inside a take. Repeated, as the interrupt lands somewhere
+    else each time.
+    """
     peer = Node('ppr_flood_test', context=ros_context)
     executor.add_node(peer)
     efforts = []

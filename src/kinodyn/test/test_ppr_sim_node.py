@@ -1,19 +1,22 @@
-"""The ppr_sim node on an in-process executor: physics, commands, and the closed loop
-sim -> ppr_dynamics that recovers the applied effort."""
-import math
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ppr_sim node on an in-process executor.
 
-import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+Physics, commands, and the closed loop sim -> ppr_dynamics that recovers the applied effort.
+"""
+import math
 
 from helpers import set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import TOPIC_QOS
 from kinodyn.ppr_sim_node import PPRSimNode
+from kinodyn.qos import TOPIC_QOS
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 PARAMS = ppr.PPRParams(2.0, 1.5, 0.5, 0.4)    # the declared defaults
 Q0 = [0.1, 0.2, 0.6]
@@ -21,7 +24,7 @@ Q0 = [0.1, 0.2, 0.6]
 
 @pytest.fixture
 def rig(executor, ros_context):
-    """A simulator started at Q0 and a test node that records joint_states."""
+    """Return a simulator started at Q0 and a test node that records joint_states."""
     sim = PPRSimNode(context=ros_context,
                      parameter_overrides=[Parameter('initial_position', value=Q0)])
     probe = Node('sim_probe', context=ros_context)
@@ -97,7 +100,10 @@ def test_named_effort_command_and_bad_commands(executor, rig):
 
 
 def test_closed_loop_recovers_the_applied_effort(executor, ros_context, rig):
-    """sim -> joint_states -> ppr_dynamics -> joint_efforts equals the applied command within
+    """
+    Check the closed loop recovers the applied command.
+
+    sim -> joint_states -> ppr_dynamics -> joint_efforts equals the applied command within
     the error of the backward difference of velocities.
 
     The dynamics node estimates qdd_k = (qd_k - qd_{k-1}) / dt, the mean acceleration over the

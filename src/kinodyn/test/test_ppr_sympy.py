@@ -1,4 +1,6 @@
-"""kinodyn.ppr vs a symbolic Euler–Lagrange derivation done here with sympy.
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.ppr vs a symbolic Euler–Lagrange derivation done here with sympy.
 
 Built only from the spec's point-mass positions (not from kinodyn's K or P):
     A = (0, d1), B = (d2, d1), C = (d2 + a3 sin θ3, d1 − a3 cos θ3)   in (y, z),
@@ -8,11 +10,10 @@ Checked symbolically: Q equals the spec's printed F1, F2, τ3 (with the correcte
 det(∂²K/∂q̇²) equals the spec's printed det M. Checked numerically (lambdified, 1e-9) over
 random states and parameters: inverse dynamics, K, P, L, M, G and C q̇².
 """
+from kinodyn import ppr
 import numpy as np
 import pytest
 import sympy as sp
-
-from kinodyn import ppr
 
 t = sp.symbols('t', real=True)
 mA, mB, mC, a3, g = sp.symbols('m_A m_B m_C a_3 g', real=True)
@@ -52,7 +53,7 @@ def derivation():
     G_s = sp.Matrix([P_s.diff(qi) for qi in Q])
     qdd_vec = sp.Matrix(QDD)
     V_s = sp.Matrix(efforts) - M_s * qdd_vec - G_s   # what remains: C(q) q̇²
-    return dict(Q=efforts, K=K_s, P=P_s, M=M_s, G=G_s, V=sp.expand(V_s))
+    return {'Q': efforts, 'K': K_s, 'P': P_s, 'M': M_s, 'G': G_s, 'V': sp.expand(V_s)}
 
 
 def test_symbolic_equals_spec_printed_forms(derivation):
@@ -108,7 +109,7 @@ def test_numeric_agreement(derivation):
         def column(fs):
             return np.column_stack([f(*values) for f in fs])
 
-        tol = dict(rtol=1e-9, atol=1e-9)
+        tol = {'rtol': 1e-9, 'atol': 1e-9}
         expected_tau = column(fq)
         np.testing.assert_allclose(ppr.inverse_dynamics_batch(p, q, qd, qdd), expected_tau, **tol)
         np.testing.assert_allclose(ppr.kinetic_energy_batch(p, q, qd), fk(*values), **tol)

@@ -1,12 +1,15 @@
-"""The RRP math core against the spec (docs/robots.md, section 1), round trips and a
-numerical scan that knows nothing of the closed form."""
+# SPDX-License-Identifier: Apache-2.0
+"""
+The RRP math core against the spec (docs/robots.md, section 1).
+
+Also round trips and a numerical scan that knows nothing of the closed form.
+"""
 import math
 
+from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, solve_ik,
+                         solve_ik_batch, wrap_to_pi)
 import numpy as np
 import pytest
-
-from kinodyn.rrp import (IKStatus, RRPArm, angle_within, forward_kinematics, solve_ik,
-                         solve_ik_batch, wrap_to_pi)
 
 PI = math.pi
 rng = np.random.default_rng(20261213)
@@ -112,8 +115,12 @@ def test_two_branches_plus_root_first():
 
 @pytest.mark.parametrize('a1', [0.4, 1.0, 2.5])
 def test_branch_angles_are_the_spec_atan2_formulas(a1):
-    """theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1) and theta2 = pi/2 - (theta1
-    - phi), for each root d3 of the spec's quadratic (solve_ik gets both from one atan2)."""
+    """
+    Check the branch angles against the spec's atan2 formulas.
+
+    theta1 = atan2((Py - d3 sin phi)/a1, (Px - d3 cos phi)/a1) and theta2 = pi/2 - (theta1
+    - phi), for each root d3 of the spec's quadratic (solve_ik gets both from one atan2).
+    """
     arm = RRPArm(a1, d3_limits=(-20.0, 20.0))
     checked = 0
     for px, py, phi in rng.uniform([-4, -4, -PI], [4, 4, PI], (3000, 3)):
@@ -137,7 +144,7 @@ def test_branch_angles_are_the_spec_atan2_formulas(a1):
 @pytest.mark.parametrize('a1', [0.5, 1.0, 2.0])
 @pytest.mark.parametrize('phi', [0.0, 0.4, -2.0, PI])
 def test_pose_exactly_on_the_boundary_has_one_branch(a1, phi):
-    """h = a1 exactly: the tool-axis line is tangent to the circle of radius a1."""
+    """Check h = a1 exactly: the tool-axis line is tangent to the circle of radius a1."""
     t = 0.8                                      # any position along the tangent line
     # P = a1 * n + t * u with n = (sin phi, -cos phi): then h = P.n = a1 and D = 0.
     px = a1 * math.sin(phi) + t * math.cos(phi)
@@ -274,14 +281,14 @@ def test_extreme_finite_poses_never_raise():
 
 
 @pytest.mark.parametrize('kwargs, reason', [
-    (dict(a1=0.0), 'a1'), (dict(a1=-1.0), 'a1'), (dict(a1=math.nan), 'a1'),
-    (dict(a1=1.0, d3_limits=(2.0, 1.0)), 'd3_limits'),
-    (dict(a1=1.0, theta1_limits=(-math.inf, 0.0)), 'theta1_limits'),
-    (dict(a1=1.0, theta2_limits=(0.0,)), 'theta2_limits'),
-    (dict(a1=1.0, singularity_tolerance=-1e-9), 'singularity_tolerance'),
-    (dict(a1=1.0, singularity_tolerance=1.0), 'singularity_tolerance'),
-    (dict(a1=1.0, joint_names=('a', 'b')), 'joint_names'),
-    (dict(a1=1.0, joint_names=('a', 'a', 'b')), 'joint_names'),
+    ({'a1': 0.0}, 'a1'), ({'a1': -1.0}, 'a1'), ({'a1': math.nan}, 'a1'),
+    ({'a1': 1.0, 'd3_limits': (2.0, 1.0)}, 'd3_limits'),
+    ({'a1': 1.0, 'theta1_limits': (-math.inf, 0.0)}, 'theta1_limits'),
+    ({'a1': 1.0, 'theta2_limits': (0.0,)}, 'theta2_limits'),
+    ({'a1': 1.0, 'singularity_tolerance': -1e-9}, 'singularity_tolerance'),
+    ({'a1': 1.0, 'singularity_tolerance': 1.0}, 'singularity_tolerance'),
+    ({'a1': 1.0, 'joint_names': ('a', 'b')}, 'joint_names'),
+    ({'a1': 1.0, 'joint_names': ('a', 'a', 'b')}, 'joint_names'),
 ])
 def test_invalid_arm_is_refused_with_a_reason(kwargs, reason):
     with pytest.raises(ValueError, match=reason):
@@ -291,7 +298,8 @@ def test_invalid_arm_is_refused_with_a_reason(kwargs, reason):
 # --- an independent check that no branch is missed -------------------------------------------
 
 def test_dense_scan_finds_as_many_roots_as_the_closed_form():
-    """Sample f(d3) = |P - d3 u|^2 - a1^2 on a fine grid and count its sign changes.
+    """
+    Sample f(d3) = |P - d3 u|^2 - a1^2 on a fine grid and count its sign changes.
 
     Every root satisfies |d3| <= |P| + a1, so the scan covers all of them. Poses whose two
     roots are closer than a few grid steps cannot be resolved by a scan and are skipped.
@@ -366,8 +374,12 @@ def assert_batch_matches_scalar(arm, poses, batch, tol=1e-10):
     RRPArm(0.8, theta1_limits=(-2.0, 2.5), theta2_limits=(-1.0, 4.0), d3_limits=(0.0, 2.5)),
 ])
 def test_batch_equals_scalar_beyond_pi_and_at_extremes(arm):
-    """phi outside [-pi, pi] (the angles need more than one wrap), inf and NaN in any input,
-    huge finite values (overflowing arithmetic): the batch still answers as solve_ik does."""
+    """
+    Check the batch still answers as solve_ik does beyond pi and at extreme inputs.
+
+    phi outside [-pi, pi] (the angles need more than one wrap), inf and NaN in any input,
+    huge finite values (overflowing arithmetic): the batch still answers as solve_ik does.
+    """
     n = 4000
     poses = rng.uniform([-3, -3, -20], [3, 3, 20], (n, 3))
     special = [math.inf, -math.inf, math.nan, 1e300, -1.7e308, 5e-324]
@@ -386,8 +398,12 @@ def test_batch_equals_scalar_beyond_pi_and_at_extremes(arm):
 
 @pytest.mark.parametrize('arm', [RRPArm(1.0), RRPArm(0.7, d3_limits=(-0.5, 1.5))])
 def test_batch_decides_exactly_as_scalar_on_the_d3_limits(arm):
-    """Joint states with d3 exactly at a limit (a retracted arm, say): the batch computes d3 with
-    the scalar's operations and math's cos/sin, so both keep or drop the same branches."""
+    """
+    Check the batch keeps or drops the same branches as the scalar at the d3 limits.
+
+    Joint states with d3 exactly at a limit (a retracted arm, say): the batch computes d3 with
+    the scalar's operations and math's cos/sin, so both keep or drop the same branches.
+    """
     lower, upper = arm.d3_limits
     poses = np.array([forward_kinematics(arm, theta1, theta2, (lower, upper)[k % 2])
                       for k, (theta1, theta2) in enumerate(rng.uniform(-PI, PI, (3000, 2)))])

@@ -1,18 +1,21 @@
-"""The rrp_ik node through real ROS 2 service calls: server and client nodes in one process,
-on one executor."""
+# SPDX-License-Identifier: Apache-2.0
+"""
+The rrp_ik node through real ROS 2 service calls.
+
+Server and client nodes in one process, on one executor.
+"""
 import math
 
-import pytest
 from geometry_msgs.msg import Pose2D
-from kinodyn_interfaces.srv import ComputeFK, SolveIK
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from helpers import call, set_parameters
 from kinodyn import rrp
 from kinodyn.parameters import InvalidParameters
 from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn_interfaces.srv import ComputeFK, SolveIK
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
 PI = math.pi
 

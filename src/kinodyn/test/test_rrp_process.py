@@ -1,16 +1,14 @@
+# SPDX-License-Identifier: Apache-2.0
 """The installed rrp_ik_node as its own process, configured by config/rrp_ik.yaml."""
 import math
-from pathlib import Path
 
-import pytest
-import yaml
 from geometry_msgs.msg import Pose2D
-from kinodyn_interfaces.srv import SolveIK
-from rclpy.node import Node
-
-from helpers import IK_CONFIG, call, config_arm
+from helpers import call, config_arm, IK_CONFIG
 from kinodyn import rrp
 from kinodyn.processes import NodeProcess
+from kinodyn_interfaces.srv import SolveIK
+import pytest
+from rclpy.node import Node
 
 CONFIG = str(IK_CONFIG)
 

@@ -1,9 +1,9 @@
+# SPDX-License-Identifier: Apache-2.0
 """The PPR simulator core against analytic motions and conservation laws."""
 import math
 
-import pytest
-
 from kinodyn import ppr, simulation
+import pytest
 
 PARAMS = ppr.PPRParams(2.0, 1.5, 0.5, 0.4)
 G = 9.81
@@ -15,7 +15,7 @@ def y_com_bc(p, q):
 
 
 def z_com(p, q):
-    """z of the centre of mass of A, B and C."""
+    """Return z of the centre of mass of A, B and C."""
     m = p.mass_a + p.mass_b + p.mass_c
     return ((p.mass_a + p.mass_b) * q[0] + p.mass_c * (q[0] - p.a3 * math.cos(q[2]))) / m
 
@@ -25,8 +25,12 @@ def zero_effort(t, q, qd):
 
 
 def test_free_fall_follows_the_analytic_solution():
-    """With no effort only gravity acts on the sliders' direction y: the centre of mass of B
-    and C falls as y0 + v0 t - g t^2 / 2, and nothing acts along z: z_com moves uniformly."""
+    """
+    Check free fall: only gravity acts, along the sliders' direction y.
+
+    With no effort only gravity acts on the sliders' direction y: the centre of mass of B
+    and C falls as y0 + v0 t - g t^2 / 2, and nothing acts along z: z_com moves uniformly.
+    """
     sim = simulation.PPRSimulator(PARAMS, (0.1, 1.0, 0.3), (0.2, 0.5, 2.0), time_step=1e-3)
     trajectory = simulation.simulate(sim, 2.0, zero_effort)
     q0 = trajectory.position[0]
@@ -59,7 +63,7 @@ def test_gravity_compensation_holds_the_arm_still():
 
 
 def test_energy_drift_without_gravity_over_ten_seconds():
-    """g = 0 and no effort: K + P is conserved; RK4 at 1 ms drifts less than 1e-9 relative."""
+    """Check g = 0 and no effort: K + P is conserved; RK4 at 1 ms drifts < 1e-9 relative."""
     params = ppr.PPRParams(2.0, 1.5, 0.5, 0.4, gravity=0.0)
     sim = simulation.PPRSimulator(params, (0.0, 0.0, 0.3), (0.4, -0.2, 3.0), time_step=1e-3)
     energy0 = ppr.kinetic_energy(params, sim.q, sim.qd) + ppr.potential_energy(params, sim.q)
@@ -93,15 +97,15 @@ def test_advance_to_takes_whole_steps_and_keeps_time_exact():
 
 
 @pytest.mark.parametrize('kwargs, reason', [
-    (dict(time_step=0.0), 'time_step'), (dict(time_step=math.nan), 'time_step'),
-    (dict(time_step=0.5), 'time_step'),
-    (dict(position_limits=((0.0, -1.0),) * 3), 'lower <= upper'),
-    (dict(position_limits=((math.nan, 1.0),) * 3), 'NaN'),
-    (dict(position_limits=((0.0, 1.0),) * 2), '3 joints'),
-    (dict(q=(0.0, math.nan, 0.0)), 'finite'),
+    ({'time_step': 0.0}, 'time_step'), ({'time_step': math.nan}, 'time_step'),
+    ({'time_step': 0.5}, 'time_step'),
+    ({'position_limits': ((0.0, -1.0),) * 3}, 'lower <= upper'),
+    ({'position_limits': ((math.nan, 1.0),) * 3}, 'NaN'),
+    ({'position_limits': ((0.0, 1.0),) * 2}, '3 joints'),
+    ({'q': (0.0, math.nan, 0.0)}, 'finite'),
 ])
 def test_invalid_simulator_settings_are_refused(kwargs, reason):
-    settings = dict(params=PARAMS, q=(0.0, 0.0, 0.0), qd=(0.0, 0.0, 0.0), time_step=1e-3)
+    settings = {'params': PARAMS, 'q': (0.0, 0.0, 0.0), 'qd': (0.0, 0.0, 0.0), 'time_step': 1e-3}
     settings.update(kwargs)
     with pytest.raises(ValueError, match=reason):
         simulation.PPRSimulator(**settings)

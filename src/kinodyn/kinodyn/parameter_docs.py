@@ -1,0 +1,193 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The README's parameter tables and config/*.yaml, generated from the parameter declarations.
+
+The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`) are the one
+source of every parameter's name, default, description, range and read-only flag. Run
+``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
+test suite fails while README.md or config/ differ from what this module generates.
+"""
+import argparse
+import math
+from pathlib import Path
+import re
+import sys
+import textwrap
+from typing import Dict, NamedTuple, Sequence, Tuple
+
+from kinodyn import ppr_parameters, rrp_parameters
+from kinodyn.parameters import ParameterSpec
+
+WIDTH = 99
+
+
+class Section(NamedTuple):
+    """One section of a parameter file: its key and the parameters it sets."""
+
+    key: str
+    comment: str
+    specs: Sequence[ParameterSpec]
+
+
+class ParameterFile(NamedTuple):
+    """A file of config/: the comment lines at its top and its sections."""
+
+    name: str
+    header: str
+    sections: Sequence[Section]
+
+
+def _own(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
+    """Return the specs that are not the PPR arm's shared ones."""
+    return tuple(spec for spec in specs if spec not in ppr_parameters.ARM_PARAMETERS)
+
+
+FILES = (
+    ParameterFile('rrp_ik.yaml', (
+        'Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name '
+        'rrp_ik). SI units: metres and radians. Start with:\n'
+        '  rrp_ik_node --ros-args --params-file config/rrp_ik.yaml\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section(f'/**/{rrp_parameters.NODE_NAME}', '"/**/rrp_ik" matches the node in any '
+                'namespace.', rrp_parameters.PARAMETERS),
+    )),
+    ParameterFile('ppr_dynamics.yaml', (
+        "Parameters of the PPR arm's nodes: ppr_dynamics (executable ppr_dynamics_node) and the "
+        'simulator ppr_sim (executable ppr_sim_node). SI units: kg, m, s, rad. Start with:\n'
+        '  ppr_dynamics_node --ros-args --params-file config/ppr_dynamics.yaml\n'
+        '  ppr_sim_node --ros-args --params-file config/ppr_dynamics.yaml\n'
+        'Write floats as floats (1.0, not 1): the parameters are declared as doubles and an '
+        'integer value is refused.\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section('/**', 'The arm itself, one source of truth for both nodes ("/**" matches '
+                'every node given this file).', ppr_parameters.ARM_PARAMETERS),
+        Section(f'/**/{ppr_parameters.DYNAMICS_NODE_NAME}', '"/**/NAME" matches the node in any '
+                'namespace.', _own(ppr_parameters.DYNAMICS_PARAMETERS)),
+        Section(f'/**/{ppr_parameters.SIM_NODE_NAME}', '',
+                _own(ppr_parameters.SIM_PARAMETERS)),
+    )),
+)
+
+# README.md: each table between <!-- parameters NAME --> and <!-- end parameters NAME -->.
+TABLES: Dict[str, Sequence[ParameterSpec]] = {
+    'rrp_ik': rrp_parameters.PARAMETERS,
+    'ppr_arm': ppr_parameters.ARM_PARAMETERS,
+    'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
+    'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
+}
+
+
+def yaml_value(value) -> str:
+    """Return ``value`` as a YAML flow scalar or sequence that rcl reads back with its type."""
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(yaml_value(v) for v in value) + ']'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        if math.isinf(value):
+            return '.inf' if value > 0 else '-.inf'
+        text = repr(value)
+        mantissa, _, exponent = text.partition('e')
+        if '.' not in mantissa:                # 1e-09 would be read as a string
+            mantissa += '.0'
+        return mantissa + ('e' + exponent if exponent else '')
+    return str(value)
+
+
+def readme_value(value) -> str:
+    """Return ``value`` for a README table (±π and ±∞ spelt out)."""
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(readme_value(v) for v in value) + ']'
+    if isinstance(value, float):
+        for number, text in ((math.pi, 'π'), (math.inf, '∞')):
+            if value == number:
+                return text
+            if value == -number:
+                return '−' + text
+        return repr(value)
+    return str(value)
+
+
+def meaning(spec: ParameterSpec) -> str:
+    """Return the description of ``spec`` with its constraints and read-only flag."""
+    text = spec.description
+    if spec.constraints:
+        text += f' Valid: {spec.constraints}.'
+    if spec.read_only:
+        text += ' Read-only (start-up only).'
+    return text
+
+
+def markdown_table(specs: Sequence[ParameterSpec]) -> str:
+    """Return the README table of ``specs``: parameter, default, meaning."""
+    rows = ['| parameter | default | meaning |', '|---|---|---|']
+    rows += [f'| `{spec.name}` | {readme_value(spec.default)} | '
+             + meaning(spec).replace('|', '\\|') + ' |' for spec in specs]
+    return '\n'.join(rows)
+
+
+def _comment(text: str, indent: str = '') -> list:
+    """Return ``text`` as wrapped YAML comment lines (its own line breaks kept)."""
+    lines = []
+    for paragraph in text.split('\n'):
+        lead = len(paragraph) - len(paragraph.lstrip())
+        lines += textwrap.wrap(paragraph.lstrip(), WIDTH - len(indent) - 2,
+                               initial_indent=' ' * lead, subsequent_indent=' ' * lead,
+                               break_on_hyphens=False) or ['']
+    return [f'{indent}# {line}'.rstrip() for line in lines]
+
+
+def parameter_file(spec: ParameterFile) -> str:
+    """Return the text of a config/ file."""
+    lines = _comment(spec.header)
+    for section in spec.sections:
+        lines.append('')
+        if section.comment:
+            lines += _comment(section.comment)
+        lines += [f'{section.key}:', '  ros__parameters:']
+        for parameter in section.specs:
+            lines += _comment(meaning(parameter), '    ')
+            lines.append(f'    {parameter.name}: {yaml_value(parameter.default)}')
+    return '\n'.join(lines) + '\n'
+
+
+def readme(text: str) -> str:
+    """Return README.md ``text`` with every parameter table regenerated."""
+    for name, specs in TABLES.items():
+        pattern = re.compile(rf'(<!-- parameters {name} -->\n)(?:.*?\n)?(<!-- end parameters '
+                             rf'{name} -->)', re.DOTALL)
+        if not pattern.search(text):
+            raise ValueError(f'README.md has no <!-- parameters {name} --> block')
+        text = pattern.sub(lambda m: m.group(1) + markdown_table(specs) + '\n' + m.group(2),
+                           text)
+    return text
+
+
+def generated(root: Path) -> Dict[Path, str]:
+    """Return every generated file under the workspace ``root``, with its text."""
+    files = {root / 'config' / spec.name: parameter_file(spec) for spec in FILES}
+    files[root / 'README.md'] = readme((root / 'README.md').read_text())
+    return files
+
+
+def main(argv=None) -> int:
+    """Check (default) or --write the generated files; exit code 1 when they differ."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--root', type=Path, default=Path.cwd(), help='workspace root')
+    parser.add_argument('--write', action='store_true', help='rewrite the files')
+    options = parser.parse_args(argv)
+    stale = [path for path, text in generated(options.root).items()
+             if not path.is_file() or path.read_text() != text]
+    if options.write:
+        for path, text in generated(options.root).items():
+            path.write_text(text)
+        written = ': ' + ', '.join(map(str, stale)) if stale else ''
+        print(f'wrote {len(stale)} file(s){written}')
+        return 0
+    for path in stale:
+        print(f'{path} differs from the parameter declarations', file=sys.stderr)
+    return 1 if stale else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

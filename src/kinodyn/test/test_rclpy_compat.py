@@ -1,0 +1,78 @@
+# SPDX-License-Identifier: Apache-2.0
+"""kinodyn.rclpy_compat: what it relies on in rclpy, and its fallbacks when that is missing."""
+import time
+
+from helpers import spin_until
+from kinodyn.qos import TOPIC_QOS
+from kinodyn.rclpy_compat import is_interrupted_conversion, QueuedTaker
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+
+def test_taker_takes_every_queued_message_in_order(executor, ros_context):
+    node = Node('compat_taker', context=ros_context)
+    executor.add_node(node)
+    received, callbacks = [], []
+
+    def on_message(msg):
+        callbacks.append(msg)
+        received.append(msg.position[0])
+        while (taken := taker.take()) is not None:
+            received.append(taken.position[0])
+
+    subscription = node.create_subscription(JointState, 'compat_states', on_message, TOPIC_QOS)
+    taker = QueuedTaker(subscription)
+    assert taker.supported                     # rclpy 7.1.6, as pinned
+    publisher = node.create_publisher(JointState, 'compat_states', TOPIC_QOS)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() == 1)
+    for i in range(5):
+        publisher.publish(JointState(name=['j'], position=[float(i)]))
+    time.sleep(0.5)                            # all five are queued before the first callback
+    assert spin_until(executor, lambda: len(received) == 5, timeout=10.0)
+    assert received == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert len(callbacks) == 1                 # the other four were taken in that callback
+    assert taker.take() is None                # nothing left
+
+
+class _Handle:
+    """A subscription handle as a future rclpy might have it."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+class _ChangedHandle(_Handle):
+    def take_message(self, *args):
+        raise TypeError('take_message() takes 1 positional argument')
+
+
+class _Subscription:
+    msg_type = JointState
+    raw = False
+
+    def __init__(self, handle):
+        self.handle = handle
+
+
+def test_taker_falls_back_when_take_message_is_missing():
+    taker = QueuedTaker(_Subscription(_Handle()))
+    assert not taker.supported
+    assert taker.take() is None
+
+
+def test_taker_switches_off_when_take_message_changed():
+    taker = QueuedTaker(_Subscription(_ChangedHandle()))
+    assert taker.supported
+    assert taker.take() is None
+    assert not taker.supported
+
+
+def test_interrupted_conversion_is_recognised(ros_context):
+    conversion = RuntimeError('Unable to convert call argument to Python object')
+    assert is_interrupted_conversion(conversion, ros_context)
+    assert not is_interrupted_conversion(RuntimeError('a real fault'), ros_context)
+    ros_context.try_shutdown()
+    assert is_interrupted_conversion(RuntimeError('a real fault'), ros_context)
