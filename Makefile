@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # kinodyn workspace. `make demo` and `make test` do all the set-up on a fresh machine:
 # a .venv/ with the pinned dependencies, then `colcon build` into install/.
 SHELL := /bin/bash

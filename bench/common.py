@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared helpers of the kinodyn benchmarks: statistics, processes, isolation, memory.
 
 Nothing here asserts on speed: the runner (``bench/run.py``) turns the figures into ratios

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Sections 1 and 2: the math cores, in this process (no ROS).
 
 1. IK: kinodyn.rrp.solve_ik (scalar) and solve_ik_batch (vectorised) over 10^6 random poses
@@ -8,8 +9,8 @@
    compared with the scalar ones pose by pose.
 2. Dynamics: kinodyn.ppr.inverse_dynamics (scalar, tuples of floats) against Pinocchio's
    rnea (numpy vectors) on the same PPR model and states, and ppr.inverse_dynamics_batch
-   against a Python loop over rnea. The Pinocchio model is the one of
-   test/test_ppr_pinocchio.py (copied: the tests are not importable).
+   against a Python loop over rnea. The Pinocchio model is the test suite's oracle
+   (src/kinodyn/test/ppr_pinocchio_model.py), the parameters those of config/ppr_dynamics.yaml.
 """
 import gc
 import math
@@ -21,6 +22,9 @@ import numpy as np
 
 from common import median
 from kinodyn import ppr, rrp
+from kinodyn.parameters import read_parameter_file
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
 
 # --------------------------------------------------------------------------------------------
 # 1. IK
@@ -136,7 +140,7 @@ def bench_ik(n: int, reps: int) -> dict:
 # --------------------------------------------------------------------------------------------
 
 def build_model(p: ppr.PPRParams):
-    """The PPR arm in Pinocchio: the test suite's oracle model (test/ppr_pinocchio_model.py)."""
+    """Build the PPR arm in Pinocchio: the test suite's oracle (ppr_pinocchio_model.py)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'src' / 'kinodyn' / 'test'))
     from ppr_pinocchio_model import build_model as build
     return build(p)
@@ -152,7 +156,8 @@ def dyn_states(n: int, seed: int = 7):
 def bench_dynamics(n_scalar: int, n_batch: int, reps: int) -> dict:
     import pinocchio as pin
 
-    p = ppr.PPRParams(2.0, 1.5, 0.5, 0.4, 9.81)         # config/ppr_dynamics.yaml
+    p = ppr.PPRParams.from_parameters(read_parameter_file(CONFIG_DIR / 'ppr_dynamics.yaml',
+                                                          'ppr_dynamics'))
     model = build_model(p)
     data = model.createData()
     rnea = pin.rnea

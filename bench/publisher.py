@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """JointState publisher of the topic benchmarks, as its own process, driven over stdin.
 
 ``python bench/publisher.py`` reads commands, one a line, and answers each on stdout:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """kinodyn benchmarks: ``. tools/env.sh && timeout -s KILL 600 python bench/run.py``.
 
 Runs the five sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One node of the benchmarks, as its own process.
 
 ``python bench/serve.py KIND EXECUTOR [--ros-args ...]``

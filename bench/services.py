@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Section 3 (and the service half of 5): IK service round trip and the IK node's memory.
 
 Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml)

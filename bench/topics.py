@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Section 4 (and the topic half of 5): the PPR dynamics node's throughput, latency and memory.
 
 Processes: the installed ``ppr_dynamics_node`` (namespace /dyn, config/ppr_dynamics.yaml), the

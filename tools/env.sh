@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Source this file (bash) to use the workspace by hand:
 #   . tools/env.sh
 # It activates .venv/ (ROS 2 Jazzy from PyPI wheels), points colcon/CMake at it, and sources the

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Regenerate constraints.txt: install requirements*.txt into a scratch venv and record every
 # distribution pip installed there. (The ROS wheels also carry inner egg-info entries such as
 # rclpy==7.1.5 that are no PyPI distributions; they have no INSTALLER record and are skipped.)

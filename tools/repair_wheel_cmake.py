@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Point the ROS message wheels' CMake exports at this interpreter.
 
 The ros-jazzy-* message wheels are built in a manylinux container, and their installed

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # `make run`: the kinodyn nodes on config/*.yaml in the foreground until Ctrl-C.
 # With --sim (`make run-sim`) the PPR simulator runs too, feeding ppr_dynamics its joint_states.
 # Expects the workspace environment (. tools/env.sh). Ctrl-C reaches every node (same process
