@@ -32,6 +32,7 @@ from common import (ScriptProcess, cpu_seconds, log_path, median, percentiles, r
                     start_node, wait_until)
 from kinodyn import rrp
 from kinodyn.processes import config_file
+from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK
 
 CALL_TIMEOUT = 2.0
@@ -65,7 +66,7 @@ class Client:
         self.thread.start()
 
     def client(self, srv_type, service: str, wait: float = 20.0):
-        client = self.node.create_client(srv_type, service)
+        client = self.node.create_client(srv_type, service, qos_profile=SERVICE_CLIENT_QOS)
         if not client.wait_for_service(timeout_sec=wait):
             raise Unreliable(f'{service} did not appear within {wait:g} s')
         return client

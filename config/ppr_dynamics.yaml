@@ -54,3 +54,9 @@
     position_lower_limits: [-.inf, -.inf, -.inf]
     # Upper hard stops, as position_lower_limits. .inf: no limit. Valid: not NaN, >= lower.
     position_upper_limits: [.inf, .inf, .inf]
+    # Largest |effort| per joint [F1 N, F2 N, tau3 N.m]: a command beyond it is saturated (counted,
+    # and logged once per episode of saturated commands). Valid: 3 finite values > 0.
+    effort_limits: [10000.0, 10000.0, 1000.0]
+    # Largest |velocity| per joint [d1 m/s, d2 m/s, theta3 rad/s]: the simulated velocity stops
+    # there, as at a hard stop. Valid: 3 finite values > 0.
+    velocity_limits: [100.0, 100.0, 100.0]

@@ -46,7 +46,7 @@ from kinodyn.formatting import (dynamics_answer_dict, efforts_dict, format_dynam
                                 json_number, numbers, status_name, vector)
 from kinodyn.parameters import read_parameter_file
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
                                 solve_ik, wait_for_service)
 import rclpy
@@ -96,7 +96,7 @@ def run_ik(node, options) -> int:
 def run_fk(node, options) -> int:
     from kinodyn_interfaces.srv import ComputeFK
     from sensor_msgs.msg import JointState
-    client = node.create_client(ComputeFK, 'compute_fk')
+    client = node.create_client(ComputeFK, 'compute_fk', qos_profile=SERVICE_CLIENT_QOS)
     wait_for_service(client, options.timeout)
     if options.names:
         names = list(options.names)
@@ -125,7 +125,8 @@ def run_fk(node, options) -> int:
 
 def run_dynamics(node, options) -> int:
     from kinodyn_interfaces.srv import ComputeDynamics
-    client = node.create_client(ComputeDynamics, 'compute_dynamics')
+    client = node.create_client(ComputeDynamics, 'compute_dynamics',
+                                qos_profile=SERVICE_CLIENT_QOS)
     request = ComputeDynamics.Request(position=[options.d1, options.d2, options.th3],
                                       velocity=list(options.velocity),
                                       acceleration=list(options.acceleration))
@@ -168,7 +169,7 @@ def run_plot_ik(node, options) -> int:
     from kinodyn import plot
     from kinodyn_interfaces.srv import SolveIK
     pose = (options.x, options.y, options.phi)
-    client = node.create_client(SolveIK, 'solve_ik')
+    client = node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
     wait_for_service(client, options.timeout)      # a missing node is reported by its service name
     arm = fetch_ik_arm(node, options.ik_node, options.timeout)
     answer = solve_ik(node, pose, options.timeout, client)

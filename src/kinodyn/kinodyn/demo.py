@@ -17,7 +17,7 @@ from kinodyn.formatting import format_ik_answer, status_name
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.ppr_parameters import SIM_NODE_NAME
 from kinodyn.processes import config_file, NodeProcess
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import call_service, fetch_ik_arm, get_parameters, NoAnswer, solve_ik
 from kinodyn.rrp_parameters import NODE_NAME as IK_NODE_NAME
 from kinodyn_interfaces.msg import DynamicsTerms
@@ -42,7 +42,7 @@ def ik_demo(node: Node, plot_dir: Path) -> None:
         ('out of limits (both branches need d3 < 0)', (-2.0 * a1, 0.0, 0.0)),
         ('invalid input', (math.nan, 0.0, 0.0)),
     ]
-    client = node.create_client(SolveIK, 'solve_ik')
+    client = node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
     answers = []
     for title, pose in samples:
         started = time.perf_counter()
@@ -62,7 +62,8 @@ def ik_demo(node: Node, plot_dir: Path) -> None:
 
 def holding_effort(node: Node, q0) -> list:
     """G(q0), the effort that holds the arm at rest at q0, asked of ppr_dynamics."""
-    client = node.create_client(ComputeDynamics, 'compute_dynamics')
+    client = node.create_client(ComputeDynamics, 'compute_dynamics',
+                                qos_profile=SERVICE_CLIENT_QOS)
     answer = call_service(node, client, ComputeDynamics.Request(
         position=list(q0), velocity=[0.0] * 3, acceleration=[0.0] * 3))
     node.destroy_client(client)

@@ -77,12 +77,13 @@ class StreamEstimator:
     """
 
     __slots__ = ('_max_dt', '_max_dt_ns', '_size', '_zeros',
-                 '_t', '_q', '_qd', '_qd_known')
+                 '_t', '_q', '_qd', '_qd_known', '_before', 'streams')
 
     def __init__(self, max_dt: float, size: int = 3):
         """``max_dt`` [s]: the longest gap that still continues a stream; ``size`` joints."""
         self._size = size
         self._zeros = (0.0,) * size
+        self.streams = 0                 # streams started (the first sample, gaps, resets)
         self.max_dt = max_dt
         self.reset()
 
@@ -107,6 +108,7 @@ class StreamEstimator:
         self._q = None
         self._qd = None
         self._qd_known = False
+        self._before = None
 
     def update(self, t_ns, position: Sequence[float],
                velocity: Optional[Sequence[float]] = None) -> Estimate:
@@ -114,6 +116,7 @@ class StreamEstimator:
         if len(position) != self._size or (velocity is not None and len(velocity) != self._size):
             raise ValueError(f'expected {self._size} positions and velocities')
         position = tuple(position)
+        self._before = (self._t, self._q, self._qd, self._qd_known, self.streams)
         previous_t = self._t
         zeros = self._zeros
         if previous_t is not None:
@@ -134,6 +137,7 @@ class StreamEstimator:
                 acceleration, estimated = zeros, False
             self._qd_known = True
         else:   # first sample of a new stream
+            self.streams += 1
             if velocity is None:
                 velocity, self._qd_known = zeros, False
             else:
@@ -143,3 +147,14 @@ class StreamEstimator:
         self._q = position
         self._qd = velocity
         return Estimate(velocity, acceleration, estimated)
+
+    def undo(self) -> None:
+        """
+        Forget the last ``update``: the stream is as it was before it.
+
+        For a sample that is refused after its estimate (e.g. its dynamics are not finite): it
+        then takes no part in any difference, like a sample never passed to ``update``.
+        """
+        if self._before is not None:
+            self._t, self._q, self._qd, self._qd_known, self.streams = self._before
+            self._before = None

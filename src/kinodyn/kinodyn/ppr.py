@@ -309,6 +309,16 @@ class DynamicsTerms(NamedTuple):
     potential_energy: float
     lagrangian: float
 
+    def non_finite(self) -> Tuple[str, ...]:
+        """
+        Return the names of the terms that hold a value that is not finite (none: ()).
+
+        Finite states can overflow: a velocity of 1e200 m/s squares to inf.
+        """
+        return tuple(name for name, value in zip(self._fields, self)
+                     if not all(map(math.isfinite, value if isinstance(value, tuple)
+                                    else (value,))))
+
 
 def dynamics_terms(p: PPRParams, q: Sequence[float], qd: Sequence[float],
                    qdd: Sequence[float]) -> DynamicsTerms:

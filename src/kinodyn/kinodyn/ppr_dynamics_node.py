@@ -14,25 +14,31 @@ node's clock, the time the estimate used. q̈ (and q̇ when the velocity array i
 from backward differences over the stamps, see :mod:`kinodyn.estimation` for the stream rules
 (``max_dt``). A message that lacks a configured joint, has position/velocity/effort arrays
 whose lengths differ from ``name``, has no positions, or holds a non-finite position or
-velocity of a configured joint is rejected: nothing is published, a throttled warning says
-why, and the stream state is left as it was (the message neither restarts the stream nor takes
-part in a difference).
+velocity of a configured joint, or whose dynamics are not finite (finite values can overflow:
+a velocity of 1e200 m/s squares to inf), is rejected: nothing is published, a throttled
+warning says why, and the stream state is left as it was (the message neither restarts the
+stream nor takes part in a difference). ``counts`` holds the accepted and rejected states (by
+reason), the stream restarts and the states lost before the node could take them (gaps in the
+publishers' sequence numbers: a reliable keep-last queue drops the oldest state when the node
+falls behind; see :mod:`kinodyn.loss`), logged throttled.
 
 The service uses the given acceleration, so its ``terms.acceleration_estimated`` is false;
 ``terms.header`` is zero (the request has no time), ``terms.joint_names`` the configured names.
 
 The mathematics lives in :mod:`kinodyn.ppr`; this node only converts messages. Per message
 cost is kept low: the outgoing messages are allocated once and refilled in place (publishing
-serialises them synchronously), an output topic without subscribers is neither built nor
-published (with volatile durability nobody could receive it), and the joint states that arrive
+serialises them synchronously), an output message without subscribers is not built (with
+volatile durability nobody could receive it), and the joint states that arrive
 while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
 :mod:`kinodyn.rclpy_compat`).
 """
+from collections import Counter
 import math
 
 from kinodyn import ppr
 from kinodyn.estimation import StreamEstimator
 from kinodyn.joint_states import JointStateError, select_joints
+from kinodyn.loss import LossCounter
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
@@ -49,6 +55,8 @@ from std_msgs.msg import Header
 # taken in the same callback (BENCHMARKS.md), and the bound keeps the node's other callbacks
 # (parameter changes, compute_dynamics) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
+NON_FINITE_OUTPUT = 'non-finite output'     # a rejection reason besides JointStateError's
+LOSS_LOG_PERIOD = 5.0                       # [s] between two warnings about lost states
 
 
 def _fill_terms(out: DynamicsTerms, position, velocity, acceleration, estimated: bool,
@@ -81,6 +89,8 @@ class PPRDynamicsNode(Node):
         self._terms = DynamicsTerms()
         self._use(config)
         self._clock = self.get_clock()
+        self.counts = Counter()
+        self._loss = LossCounter()
         self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
         self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
         self._joint_states = self.create_subscription(JointState, 'joint_states',
@@ -105,13 +115,30 @@ class PPRDynamicsNode(Node):
         self._params = config.params
         self._config = config
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, msg: JointState, info) -> None:
+        self._count_lost(info)
         self._handle_joint_state(msg)
         for _ in range(MAX_TAKES_PER_CALLBACK - 1):
             taken = self._taker.take()
             if taken is None:                  # nothing more has arrived
                 return
-            self._handle_joint_state(taken)
+            msg, info = taken
+            self._count_lost(info)
+            self._handle_joint_state(msg)
+
+    def _count_lost(self, info) -> None:
+        lost = self._loss.update(info.get('publication_sequence_number'))
+        if lost:
+            self.counts['lost'] += lost
+            self.get_logger().warning(
+                f'{self.counts["lost"]} joint states lost since start: they arrived faster than '
+                'the node took them and the keep-last queue dropped the oldest',
+                throttle_duration_sec=LOSS_LOG_PERIOD)
+
+    def _reject(self, kind: str, reason: str) -> None:
+        self.counts['rejected'] += 1
+        self.counts[f'rejected: {kind}'] += 1
+        self.get_logger().warning(f'joint state rejected: {reason}', throttle_duration_sec=1.0)
 
     def _handle_joint_state(self, msg: JointState) -> None:
         config = self._validated.model
@@ -121,8 +148,7 @@ class PPRDynamicsNode(Node):
         try:
             position, velocity = select_joints(msg, names, ('position',), ('velocity',))
         except JointStateError as exc:
-            self.get_logger().warning(f'joint state rejected: {exc}',
-                                      throttle_duration_sec=1.0)
+            self._reject(exc.kind, str(exc))
             return
         header = msg.header
         stamp = header.stamp
@@ -132,26 +158,30 @@ class PPRDynamicsNode(Node):
             header = Header(stamp=now.to_msg(), frame_id=header.frame_id)
         else:
             t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        streams = self._estimator.streams
         velocity, acceleration, estimated = self._estimator.update(t_ns, position, velocity)
-        # An output without subscribers is not built (publishing it would deliver nothing:
-        # volatile durability); the estimator above has seen the state either way.
-        effort_pub, terms_pub = self._effort_pub, self._terms_pub
-        to_efforts = effort_pub.get_subscription_count()
-        to_terms = terms_pub.get_subscription_count()
-        if not (to_efforts or to_terms):
+        terms = ppr.dynamics_terms(self._params, position, velocity, acceleration)
+        non_finite = terms.non_finite()
+        if non_finite or not all(map(math.isfinite, velocity + acceleration)):
+            self._estimator.undo()
+            what = ', '.join(non_finite) or 'velocity or acceleration'
+            self._reject(NON_FINITE_OUTPUT, f'its dynamics are not finite ({what}; position '
+                         f'{list(position)}, velocity {list(velocity)}, acceleration '
+                         f'{list(acceleration)})')
             return
-        # All the terms only when someone takes them; the efforts alone are a third of the work.
-        terms = (ppr.dynamics_terms(self._params, position, velocity, acceleration) if to_terms
-                 else None)
-        if to_efforts:
+        self.counts['accepted'] += 1
+        self.counts['stream restarts'] += self._estimator.streams - streams
+        # An output without subscribers is not built (publishing it would deliver nothing:
+        # volatile durability).
+        effort_pub, terms_pub = self._effort_pub, self._terms_pub
+        if effort_pub.get_subscription_count():
             efforts = self._efforts
             efforts.header = header
             efforts.position = position
             efforts.velocity = velocity
-            efforts.effort = (terms.effort if terms is not None else
-                              ppr.inverse_dynamics(self._params, position, velocity, acceleration))
+            efforts.effort = terms.effort
             effort_pub.publish(efforts)
-        if to_terms:
+        if terms_pub.get_subscription_count():
             out = self._terms
             out.header = header
             _fill_terms(out, position, velocity, acceleration, estimated, terms)
@@ -174,6 +204,12 @@ class PPRDynamicsNode(Node):
             state.append(values)
         position, velocity, acceleration = state
         terms = ppr.dynamics_terms(config.params, position, velocity, acceleration)
+        non_finite = terms.non_finite()
+        if non_finite:
+            response.success = False
+            response.message = (f'cannot compute dynamics: {", ".join(non_finite)} not finite '
+                                'for this state (its values are too large)')
+            return response
         response.terms.joint_names = list(config.joint_names)
         _fill_terms(response.terms, position, velocity, acceleration, False, terms)
         response.success = True

@@ -65,6 +65,13 @@ SIM_PARAMETERS = ARM_PARAMETERS + (
     ParameterSpec('position_upper_limits', [INF, INF, INF],
                   'Upper hard stops, as position_lower_limits. .inf: no limit.',
                   'not NaN, >= lower'),
+    ParameterSpec('effort_limits', list(simulation.DEFAULT_EFFORT_LIMITS),
+                  'Largest |effort| per joint [F1 N, F2 N, tau3 N.m]: a command beyond it is '
+                  'saturated (counted, and logged once per episode of saturated commands).',
+                  '3 finite values > 0'),
+    ParameterSpec('velocity_limits', list(simulation.DEFAULT_VELOCITY_LIMITS),
+                  'Largest |velocity| per joint [d1 m/s, d2 m/s, theta3 rad/s]: the simulated '
+                  'velocity stops there, as at a hard stop.', '3 finite values > 0'),
 )
 
 
@@ -126,3 +133,7 @@ class SimConfig:
         if len(lower) != 3 or len(upper) != 3:
             raise ValueError('position_lower_limits and position_upper_limits need 3 values each')
         self.position_limits = simulation.check_position_limits(list(zip(lower, upper)))
+        self.effort_limits = simulation.check_magnitude_limits('effort_limits',
+                                                               values['effort_limits'])
+        self.velocity_limits = simulation.check_magnitude_limits('velocity_limits',
+                                                                 values['velocity_limits'])

@@ -11,10 +11,14 @@ Topics (relative names):
   joint_effort_commands  sensor_msgs/JointState          in: effort by joint name
 
 The latest valid command holds until the next (at start, ``initial_effort``: zero by
-default). A command of the wrong length
-or with a non-finite value is rejected with a throttled warning; the simulation keeps running.
-The integration (RK4 with a fixed ``time_step``) lives in :mod:`kinodyn.simulation`.
+default). A command of the wrong length or with a non-finite value is rejected with a
+throttled warning; the simulation keeps running. A command beyond ``effort_limits`` is
+saturated (counted; said once per episode, which ends with the first unsaturated command);
+velocities stop at ``velocity_limits``; a step that would make the state non-finite is refused
+and the state holds. ``counts`` holds what was accepted, rejected, saturated and refused. The
+integration (RK4 with a fixed ``time_step``) lives in :mod:`kinodyn.simulation`.
 """
+from collections import Counter
 import math
 
 from kinodyn import simulation
@@ -23,6 +27,7 @@ from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
 from kinodyn.qos import TOPIC_QOS
+from kinodyn.reasons import listed
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -37,10 +42,14 @@ class PPRSimNode(Node):
         config = self._config.model
         position, velocity, effort = config.initial_state
         self._sim = simulation.PPRSimulator(config.arm.params, position, velocity,
-                                            config.time_step, config.position_limits)
-        self._effort = effort
+                                            config.time_step, config.position_limits,
+                                            velocity_limits=config.velocity_limits)
         self._start, self._ticks = 0.0, 0     # simulated time [s] and timer ticks since
         self._applied = config
+        self.counts = Counter()
+        self._saturating = False              # in an episode of saturated commands
+        self._refused_reported = 0
+        self._effort = simulation.saturate(effort, config.effort_limits)[0]
         self._state = JointState(name=list(config.arm.joint_names))
         self._publisher = self.create_publisher(JointState, 'joint_states', TOPIC_QOS)
         self.create_subscription(Float64MultiArray, 'effort_commands', self._on_effort_array,
@@ -59,20 +68,41 @@ class PPRSimNode(Node):
     def _on_effort_array(self, msg: Float64MultiArray) -> None:
         data = tuple(msg.data)
         if len(data) != 3 or not all(map(math.isfinite, data)):
-            self.get_logger().warning(
-                f'effort command rejected: need 3 finite values [F1, F2, tau3], got {list(data)}',
-                throttle_duration_sec=1.0)
+            self._reject('need 3 finite values [F1, F2, tau3], got '
+                         f'{len(data)}: {listed(data)}')
             return
-        self._effort = data
+        self._command(data)
 
     def _on_joint_efforts(self, msg: JointState) -> None:
         try:
             (effort,) = select_joints(msg, self._applied.arm.joint_names, ('effort',))
         except JointStateError as exc:
-            self.get_logger().warning(f'effort command rejected: {exc}',
-                                      throttle_duration_sec=1.0)
+            self._reject(str(exc))
             return
-        self._effort = effort
+        self._command(effort)
+
+    def _reject(self, reason: str) -> None:
+        self.counts['commands rejected'] += 1
+        self.get_logger().warning(f'effort command rejected: {reason}',
+                                  throttle_duration_sec=1.0)
+
+    def _command(self, effort) -> None:
+        """Apply a valid command from the next step on, saturated to the effort limits."""
+        self.counts['commands accepted'] += 1
+        limits = self._applied.effort_limits
+        self._effort, saturated = simulation.saturate(effort, limits)
+        if saturated:
+            self.counts['saturated'] += 1
+            if not self._saturating:
+                self._saturating = True
+                self.get_logger().warning(
+                    f'effort command {list(effort)} saturated to {list(self._effort)} '
+                    f'(effort_limits {list(limits)}); further saturated commands are counted, '
+                    'not logged, until one is within the limits')
+        elif self._saturating:
+            self._saturating = False
+            self.get_logger().info(f'effort commands within effort_limits again '
+                                   f'({self.counts["saturated"]} saturated since start)')
 
     def _on_timer(self) -> None:
         config = self._config.model
@@ -81,6 +111,13 @@ class PPRSimNode(Node):
         self._ticks += 1
         sim = self._sim
         sim.advance_to(self._start + self._ticks / self._applied.publish_rate, self._effort)
+        if sim.refused_steps != self._refused_reported:
+            self.counts['refused steps'] += sim.refused_steps - self._refused_reported
+            self._refused_reported = sim.refused_steps
+            self.get_logger().warning(
+                f'{self.counts["refused steps"]} integration steps refused since start: the '
+                f'state would not be finite; holding q = {list(sim.q)}',
+                throttle_duration_sec=1.0)
         state = self._state
         seconds = math.floor(sim.time)
         state.header.stamp.sec = int(seconds)
@@ -98,8 +135,9 @@ class PPRSimNode(Node):
         """
         sim = self._sim
         self._sim = simulation.PPRSimulator(config.arm.params, sim.q, sim.qd, config.time_step,
-                                            config.position_limits, time=sim.time)
-        self._start, self._ticks = sim.time, 0
+                                            config.position_limits, time=sim.time,
+                                            velocity_limits=config.velocity_limits)
+        self._start, self._ticks, self._refused_reported = sim.time, 0, 0
         self._state.name = list(config.arm.joint_names)
         self._applied = config
 

@@ -7,3 +7,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 TOPIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+
+# Service clients: reliable, KEEP_ALL. Fast DDS has one reply writer per service and delivers
+# every response to every client's response reader, which keeps only its own; a client with
+# rclpy's default keep-last-10 history that falls ~10 responses behind other clients' traffic
+# evicts its own answer, which then never arrives (measured: 0.03-0.36 % of calls with four
+# busy clients; none with KEEP_ALL). Create your own clients with this profile too.
+SERVICE_CLIENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)

@@ -15,7 +15,7 @@ on and falls back to the public behaviour when that is missing:
   pybind11's ``Unable to convert call argument`` RuntimeError. Fallback: only a RuntimeError
   raised after the context was shut down counts as a clean stop.
 """
-from typing import Any, Optional
+from typing import Any, Optional, Tuple
 
 import rclpy
 from rclpy.exceptions import InvalidHandle
@@ -34,9 +34,12 @@ class QueuedTaker:
         self.supported = (callable(getattr(handle, 'take_message', None))
                           and hasattr(subscription, 'msg_type') and hasattr(subscription, 'raw'))
 
-    def take(self) -> Optional[Any]:
+    def take(self) -> Optional[Tuple[Any, dict]]:
         """
-        Return the next queued message, or None when none is queued (or taking is missing).
+        Return the next queued (message, message info), or None when none is queued.
+
+        None also when taking is missing. The info is rclpy's MessageInfo dict, as a callback
+        with two parameters receives it.
 
         A take that fails with TypeError (another rclpy signature) switches taking off for good.
         """
@@ -51,7 +54,7 @@ class QueuedTaker:
         except TypeError:
             self.supported = False
             return None
-        return None if taken is None else taken[0]
+        return taken
 
 
 def is_interrupted_conversion(exc: RuntimeError, context=None) -> bool:

@@ -9,6 +9,7 @@ from typing import Any, List, Sequence
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp, rrp_parameters
+from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK
 from rcl_interfaces.srv import GetParameters
 import rclpy
@@ -44,7 +45,8 @@ def call_service(node: Node, client, request, timeout: float = 5.0):
 def get_parameters(node: Node, node_name: str, names: Sequence[str],
                    timeout: float = 5.0) -> List[Any]:
     """Values of another node's parameters (as ``ros2 param get`` reads them)."""
-    client = node.create_client(GetParameters, f'{node_name}/get_parameters')
+    client = node.create_client(GetParameters, f'{node_name}/get_parameters',
+                                qos_profile=SERVICE_CLIENT_QOS)
     try:
         response = call_service(node, client, GetParameters.Request(names=list(names)), timeout)
     finally:
@@ -67,7 +69,7 @@ def fetch_ik_arm(node: Node, ik_node: str, timeout: float = 5.0) -> rrp.RRPArm:
 
 def solve_ik(node: Node, pose: Sequence[float], timeout: float = 5.0, client=None):
     """Call SolveIK on ``solve_ik`` for pose (x [m], y [m], phi [rad]); the response."""
-    client = client or node.create_client(SolveIK, 'solve_ik')
+    client = client or node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
     x, y, phi = pose
     request = SolveIK.Request(pose=Pose2D(x=float(x), y=float(y), theta=float(phi)))
     return call_service(node, client, request, timeout)

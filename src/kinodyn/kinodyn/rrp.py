@@ -35,6 +35,13 @@ PI_SQUARED = PI * PI
 
 DEFAULT_JOINT_NAMES = ('theta1', 'theta2', 'd3')
 
+# Every limit check accepts values this far outside the limit (and reports them unmoved), so
+# that rounding cannot refuse a pose exactly on a limit (d3 = -6e-17 for a retracted arm):
+# lengths by LIMIT_TOLERANCE times the arm's reach (a1 plus the largest |d3| limit) [m], angles
+# by ANGLE_TOLERANCE [rad]. The scalar and the batch paths use the same widened limits.
+LIMIT_TOLERANCE = 1e-12
+ANGLE_TOLERANCE = 1e-12
+
 
 class IKStatus(IntEnum):
     """Outcome of an IK query; the values are those of kinodyn_interfaces/srv/SolveIK."""
@@ -125,14 +132,30 @@ class RRPArm:
         return cls(**given)
 
     @cached_property
+    def checked_limits(self) -> Tuple[Tuple[float, float], ...]:
+        """
+        Return the limits of (theta1, theta2, d3) that the checks use: widened by the tolerances.
+
+        Angles by ANGLE_TOLERANCE [rad]; d3 by LIMIT_TOLERANCE times the reach, a1 plus the
+        largest |d3| limit [m].
+        """
+        reach = self.a1 + max(abs(self.d3_limits[0]), abs(self.d3_limits[1]))
+        widened = []
+        for (lower, upper), tolerance in ((self.theta1_limits, ANGLE_TOLERANCE),
+                                          (self.theta2_limits, ANGLE_TOLERANCE),
+                                          (self.d3_limits, LIMIT_TOLERANCE * reach)):
+            widened.append((lower - tolerance, upper + tolerance))
+        return tuple(widened)
+
+    @cached_property
     def angle_limits_within_pi(self) -> Tuple[float, float, float, float]:
         """
-        (theta1 lower, upper, theta2 lower, upper) [rad], each clipped to [-pi, pi].
+        (theta1 lower, upper, theta2 lower, upper) [rad], checked limits clipped to [-pi, pi].
 
         solve_ik puts its angles in [-pi, pi]; there an angle within the clipped limits is
         its own equivalent closest to 0, and any other needs :func:`angle_within`.
         """
-        (t1_lower, t1_upper), (t2_lower, t2_upper) = self.theta1_limits, self.theta2_limits
+        (t1_lower, t1_upper), (t2_lower, t2_upper), _ = self.checked_limits
         return (max(t1_lower, -math.pi), min(t1_upper, math.pi),
                 max(t2_lower, -math.pi), min(t2_upper, math.pi))
 
@@ -208,7 +231,9 @@ def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
     """
     Return the tool pose (Px [m], Py [m], phi [rad] in (-pi, pi]) of joint values.
 
-    theta1, theta2 [rad], d3 [m]; docs/robots.md, section 1.1.
+    theta1, theta2 [rad], d3 [m]; docs/robots.md, section 1.1. Never raises: joint values whose
+    arithmetic overflows (theta1 + theta2 beyond the largest float) give NaN or inf, which the
+    caller refuses.
 
     Examples
     --------
@@ -217,6 +242,8 @@ def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
 
     """
     phi = theta1 + theta2 - HALF_PI
+    if not (math.isfinite(phi) and math.isfinite(d3)):
+        return math.nan, math.nan, math.nan    # math.cos(inf) would raise
     px = arm.a1 * math.cos(theta1) + d3 * math.cos(phi)
     py = arm.a1 * math.sin(theta1) + d3 * math.sin(phi)
     return px, py, wrap_to_pi(phi)
@@ -303,14 +330,14 @@ def _within_limits(arm: RRPArm, branch):
     to 0; within the limits clipped to [-pi, pi] that is the angle itself.
     """
     theta1, theta2, d3 = branch
-    d3_lower, d3_upper = arm.d3_limits
+    theta1_limits, theta2_limits, (d3_lower, d3_upper) = arm.checked_limits
     if not d3_lower <= d3 <= d3_upper:
         return None
     t1_lower, t1_upper, t2_lower, t2_upper = arm.angle_limits_within_pi
     if t1_lower <= theta1 <= t1_upper and t2_lower <= theta2 <= t2_upper:
         return branch
-    theta1 = angle_within(theta1, *arm.theta1_limits)
-    theta2 = angle_within(theta2, *arm.theta2_limits)
+    theta1 = angle_within(theta1, *theta1_limits)
+    theta2 = angle_within(theta2, *theta2_limits)
     if theta1 is None or theta2 is None:
         return None
     return theta1, theta2, d3
@@ -341,15 +368,16 @@ def _describe(result: IKResult) -> str:
 def _describe_violation(arm: RRPArm, label: str, branch) -> str:
     """Say which joint limits the branch (theta1, theta2, d3) breaks, for a message."""
     broken = []
+    checked = arm.checked_limits
     for joint, (lower, upper) in ((0, arm.theta1_limits), (1, arm.theta2_limits)):
         angle = branch[joint]
-        if not lower <= angle <= upper and angle_within(angle, lower, upper) is None:
+        if angle_within(angle, *checked[joint]) is None:
             broken.append(f'{arm.joint_names[joint]} = {wrap_to_pi(angle):.6g} rad has no '
                           f'2*pi-equivalent within [{lower:.6g}, {upper:.6g}] rad')
-    d3, (lower, upper) = branch[2], arm.d3_limits
-    if d3 < lower:
+    d3, (lower, upper), (checked_lower, checked_upper) = branch[2], arm.d3_limits, checked[2]
+    if d3 < checked_lower:
         broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is below the lower limit {lower:.6g} m')
-    elif d3 > upper:
+    elif d3 > checked_upper:
         broken.append(f'{arm.joint_names[2]} = {d3:.6g} m is above the upper limit {upper:.6g} m')
     return f'{label} branch: ' + ', '.join(broken)
 
@@ -457,12 +485,12 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     d3 += p_dot_u
     if any_singular:
         d3[1, singular] = np.nan                        # a double root is one branch
-    d3_lower, d3_upper = arm.d3_limits
+    theta1_limits, theta2_limits, (d3_lower, d3_upper) = arm.checked_limits
     valid = d3 >= d3_lower
     valid &= d3 <= d3_upper
     base = np.subtract(phi, HALF_PI)
     slots = out.solutions[chunk].transpose(1, 2, 0)     # (2 slots, 3 joints, n)
-    if _wide(arm.theta1_limits) and _wide(arm.theta2_limits):
+    if _wide(theta1_limits) and _wide(theta2_limits):
         # Every angle has an equivalent within the limits: only d3 decides, and the equivalent
         # closest to 0 is the wrap into [-pi, pi]. Slot 0 holds the + branch when it is valid,
         # else the - branch; slot 1 the - branch when both are. The slots' values are computed
@@ -489,9 +517,9 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         if any_singular:  # as solve_ik: pi itself where alpha = 0 (alpha is alpha - pi here)
             slots[0, 1, singular & (alpha == -PI) & valid[0]] = PI
     else:
-        theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *arm.theta1_limits)
+        theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *theta1_limits)
         valid &= ok
-        theta2, ok = _angles_within(PI + _PLUS_MINUS * alpha, *arm.theta2_limits)
+        theta2, ok = _angles_within(PI + _PLUS_MINUS * alpha, *theta2_limits)
         valid &= ok
         valid_plus, valid_minus = valid
         both = valid_plus & valid_minus

@@ -8,6 +8,8 @@ Services (relative names):
 
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
+import math
+
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.joint_states import JointStateError, select_joints
@@ -75,6 +77,11 @@ class RRPIKNode(Node):
             response.message = f'cannot compute FK: {exc}'
             return response
         x, y, theta = rrp.forward_kinematics(arm, *joints)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            response.success = False
+            response.message = (f'cannot compute FK: the pose of {list(arm.joint_names)} = '
+                                f'{list(joints)} is not finite (the joint values overflow)')
+            return response
         response.success = True
         response.message = 'ok'
         response.pose = Pose2D(x=x, y=y, theta=theta)

@@ -38,6 +38,33 @@ def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
 
 
 NO_LIMITS: Limits = ((-math.inf, math.inf),) * 3
+# Generous bounds that keep RK4 finite for any command (issue of a 1e6 N command held 1.5 s:
+# without them the velocities overflow). Per joint: d1, d2 [N | m/s], theta3 [N.m | rad/s].
+DEFAULT_EFFORT_LIMITS: Vec3 = (1.0e4, 1.0e4, 1.0e3)
+DEFAULT_VELOCITY_LIMITS: Vec3 = (100.0, 100.0, 100.0)
+
+
+def check_magnitude_limits(name: str, limits: Sequence[float]) -> Vec3:
+    """Return 3 per-joint bounds on |value| as floats; ValueError unless finite and > 0."""
+    limits = tuple(limits)
+    if len(limits) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+                                   for v in limits):
+        raise ValueError(f'{name} must be 3 finite values > 0, got {list(limits)}')
+    return tuple(float(v) for v in limits)
+
+
+def saturate(values: Sequence[float], limits: Sequence[float]) -> Tuple[Vec3, bool]:
+    """
+    Return ``values`` clamped into [-limit, limit] per joint, and whether any was clamped.
+
+    Examples
+    --------
+    >>> saturate((5.0, -20.0, 0.5), (10.0, 10.0, 1.0))
+    ((5.0, -10.0, 0.5), True)
+
+    """
+    clamped = tuple(min(max(v, -limit), limit) for v, limit in zip(values, limits))
+    return clamped, clamped != tuple(values)
 
 
 MAX_TIME_STEP = 0.1   # [s]: a longer step would no longer resolve the arm's motion
@@ -93,7 +120,9 @@ class PPRSimulator:
     time_step: float
     position_limits: Limits = NO_LIMITS
     time: float = 0.0
+    velocity_limits: Vec3 = (math.inf, math.inf, math.inf)
     steps: int = field(default=0, init=False)
+    refused_steps: int = field(default=0, init=False)
 
     def __post_init__(self):
         self.q = tuple(float(v) for v in self.q)
@@ -104,15 +133,32 @@ class PPRSimulator:
         self.time_step = check_time_step(self.time_step)
         self.position_limits = check_position_limits(self.position_limits)
         self.q, self.qd = apply_hard_stops(self.q, self.qd, self.position_limits)
+        self.qd, _ = saturate(self.qd, self.velocity_limits)
         self._start_time = float(self.time)
 
-    def step(self, tau: Vec3) -> None:
-        """Advance one time_step with the effort tau (F1 [N], F2 [N], τ3 [N·m]) held."""
-        q, qd = rk4_step(self.params, self.q, self.qd, tau, self.time_step)
-        self.q, self.qd = apply_hard_stops(q, qd, self.position_limits)
+    def step(self, tau: Vec3) -> bool:
+        """
+        Advance one time_step with the effort tau (F1 [N], F2 [N], τ3 [N·m]) held.
+
+        Positions stop at the hard stops, velocities at the velocity limits. A step whose
+        state would not be finite is refused (counted in ``refused_steps``): the state holds
+        while the time advances, and a later step with another effort moves the arm again.
+        Return whether the step was taken.
+        """
+        try:
+            q, qd = rk4_step(self.params, self.q, self.qd, tau, self.time_step)
+            taken = all(map(math.isfinite, q + qd))
+        except (ValueError, OverflowError):      # math.sin of an overflowed angle
+            taken = False
+        if taken:
+            q, qd = apply_hard_stops(q, qd, self.position_limits)
+            self.q, (self.qd, _) = q, saturate(qd, self.velocity_limits)
+        else:
+            self.refused_steps += 1
         self.steps += 1
         # time from the step count: no drift from adding time_step 10^6 times
         self.time = self._start_time + self.steps * self.time_step
+        return taken
 
     def advance_to(self, time: float, tau: Vec3) -> int:
         """Step until the next step would pass ``time`` [s]; the number of steps taken."""

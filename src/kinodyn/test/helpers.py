@@ -6,6 +6,7 @@ import time
 
 from kinodyn import ppr, rrp
 from kinodyn.parameters import read_parameter_file
+from kinodyn.qos import SERVICE_CLIENT_QOS
 import numpy as np
 import rclpy
 
@@ -46,7 +47,8 @@ def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
 def set_parameters(executor, node_name: str, client_node, parameters, timeout: float = 10.0):
     """Set parameters through the node's parameter service, as ``ros2 param set`` does."""
     from rcl_interfaces.srv import SetParameters
-    client = client_node.create_client(SetParameters, f'/{node_name}/set_parameters')
+    client = client_node.create_client(SetParameters, f'/{node_name}/set_parameters',
+                                       qos_profile=SERVICE_CLIENT_QOS)
     try:
         request = SetParameters.Request(
             parameters=[rclpy.parameter.Parameter(n, value=v).to_parameter_msg()

@@ -25,7 +25,7 @@ from helpers import call, set_parameters, Sinusoid, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
 import numpy as np
@@ -75,7 +75,8 @@ class Rig:
             Log, '/rosout', self._on_log,
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self.client = self.peer.create_client(ComputeDynamics, 'compute_dynamics')
+        self.client = self.peer.create_client(ComputeDynamics, 'compute_dynamics',
+                                              qos_profile=SERVICE_CLIENT_QOS)
         executor.add_node(self.node)
         executor.add_node(self.peer)
         outputs = [p for p in self.node.publishers
@@ -213,7 +214,7 @@ def test_a_burst_is_answered_state_by_state_in_order(rig):
             for k in range(9)]
     subscription = rig.node._joint_states
     callbacks, callback = [], subscription.callback
-    subscription.callback = lambda msg: (callbacks.append(msg), callback(msg))
+    subscription.callback = lambda msg, info: (callbacks.append(msg), callback(msg, info))
     for msg in msgs:
         rig.pub.publish(msg)
     assert spin_until(rig.executor, lambda: len(rig.efforts) >= 9 and len(rig.terms) >= 9)

@@ -15,7 +15,7 @@ from kinodyn.parameters import read_parameter_file
 from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
 from kinodyn.ppr_parameters import SIM_PARAMETERS
 from kinodyn.processes import NodeProcess
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.srv import ComputeDynamics
 import pytest
 from rclpy.node import Node
@@ -56,7 +56,8 @@ def test_node_process_serves_and_publishes_and_stops_cleanly(executor, ros_conte
     try:
         peer = Node('ppr_process_test', context=ros_context)
         executor.add_node(peer)
-        client = peer.create_client(ComputeDynamics, 'compute_dynamics')
+        client = peer.create_client(ComputeDynamics, 'compute_dynamics',
+                                    qos_profile=SERVICE_CLIENT_QOS)
         q, qd, qdd = (0.3, -0.1, 0.8), (0.5, -0.2, 1.1), (1.0, 2.0, -3.0)
         response = call(executor, client, ComputeDynamics.Request(
             position=list(q), velocity=list(qd), acceleration=list(qdd)), timeout=30.0)

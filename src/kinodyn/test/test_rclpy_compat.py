@@ -12,13 +12,15 @@ from sensor_msgs.msg import JointState
 def test_taker_takes_every_queued_message_in_order(executor, ros_context):
     node = Node('compat_taker', context=ros_context)
     executor.add_node(node)
-    received, callbacks = [], []
+    received, callbacks, infos = [], [], []
 
     def on_message(msg):
         callbacks.append(msg)
         received.append(msg.position[0])
         while (taken := taker.take()) is not None:
-            received.append(taken.position[0])
+            message, info = taken
+            received.append(message.position[0])
+            infos.append(info)
 
     subscription = node.create_subscription(JointState, 'compat_states', on_message, TOPIC_QOS)
     taker = QueuedTaker(subscription)
@@ -32,6 +34,9 @@ def test_taker_takes_every_queued_message_in_order(executor, ros_context):
     assert received == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert len(callbacks) == 1                 # the other four were taken in that callback
     assert taker.take() is None                # nothing left
+    # with the info a two-argument callback gets: the publisher's numbering, one per message
+    numbers = [info['publication_sequence_number'] for info in infos]
+    assert numbers == list(range(numbers[0], numbers[0] + 4))
 
 
 class _Handle:

@@ -10,6 +10,7 @@ from geometry_msgs.msg import Pose2D
 from helpers import call, set_parameters
 from kinodyn import rrp
 from kinodyn.parameters import InvalidParameters
+from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn.rrp_ik_node import RRPIKNode
 from kinodyn_interfaces.srv import ComputeFK, SolveIK
 import pytest
@@ -27,8 +28,9 @@ def ik(executor, ros_context):
     client = Node('ik_test_client', context=ros_context)
     executor.add_node(server)
     executor.add_node(client)
-    return (server, client, client.create_client(SolveIK, 'solve_ik'),
-            client.create_client(ComputeFK, 'compute_fk'))
+    return (server, client, client.create_client(SolveIK, 'solve_ik',
+                                                 qos_profile=SERVICE_CLIENT_QOS),
+            client.create_client(ComputeFK, 'compute_fk', qos_profile=SERVICE_CLIENT_QOS))
 
 
 def solve(executor, client, x, y, theta):

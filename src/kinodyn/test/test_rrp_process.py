@@ -6,6 +6,7 @@ from geometry_msgs.msg import Pose2D
 from helpers import call, config_arm, IK_CONFIG
 from kinodyn import rrp
 from kinodyn.processes import NodeProcess
+from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK
 import pytest
 from rclpy.node import Node
@@ -19,7 +20,7 @@ def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context
     with NodeProcess(['rrp_ik_node'], params_file=CONFIG, log_path=str(log)) as node:
         client_node = Node('process_test_client', context=ros_context)
         executor.add_node(client_node)
-        client = client_node.create_client(SolveIK, 'solve_ik')
+        client = client_node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
         arm = config_arm()
         for pose in [(1.1, 0.6, 0.0), (0.5, -1.0, 0.0), (0.0, 3.0, 0.0), (-2.0, 0.0, 0.0),
                      (math.nan, 0.0, 0.0)]:
