@@ -24,6 +24,7 @@ from dataclasses import dataclass, fields
 from enum import IntEnum
 from functools import cached_property
 import math
+import sys
 from typing import Any, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -32,6 +33,9 @@ TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
 PI = math.pi
 PI_SQUARED = PI * PI
+# The discriminant of a pose far beyond reach (|h| > 1e154 m) overflows; it is reported as the
+# most negative float instead of -inf, so that every number in an answer is finite.
+MOST_NEGATIVE = -sys.float_info.max
 
 DEFAULT_JOINT_NAMES = ('theta1', 'theta2', 'd3')
 
@@ -173,7 +177,8 @@ class IKResult(NamedTuple):
 
     solutions: the valid branches as (theta1 [rad], theta2 [rad], d3 [m]) tuples, the
         d3 = P.u + sqrt(D) branch first.
-    discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input.
+    discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input,
+        MOST_NEGATIVE when it overflows (a pose more than 1e154 m from the base).
     singular: the two branches coincide (workspace boundary).
     detail: the facts behind ``message``, which is formatted only when read: the pose for
         invalid input, (h, a1) when unreachable, (arm, ((index, (theta1, theta2, d3)), ...))
@@ -285,7 +290,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
         # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf).
         if math.isfinite(px) and math.isfinite(py):
             return IKResult(status=IKStatus.UNREACHABLE, solutions=(),
-                            discriminant=4.0 * D, singular=False, detail=(h, a1))
+                            discriminant=max(4.0 * D, MOST_NEGATIVE), singular=False,
+                            detail=(h, a1))
         return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
                         discriminant=math.nan, singular=False, detail=(px, py, phi_given))
     singular = D <= tolerance                  # a double root: the branches meet
@@ -534,6 +540,7 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     np.multiply(count == 0, np.uint8(2), status)
     status -= (D < -tolerance).view(np.uint8)
     np.multiply(D, 4.0, out.discriminant[chunk])
+    np.maximum(out.discriminant[chunk], MOST_NEGATIVE, out=out.discriminant[chunk])
     out.singular[chunk] = singular
     if not all_finite:
         invalid = ~(np.isfinite(px) & np.isfinite(py) & np.isfinite(phi))

@@ -26,8 +26,8 @@ CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr'
 ROS_MODULES = ('cli', 'demo', 'joint_states', 'node_main', 'parameter_docs', 'parameters',
                'ppr_dynamics_node', 'ppr_parameters', 'ppr_sim_node', 'processes', 'qos',
                'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters')
-ALLOWED_IN_CORES = {'math', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap', 'numpy',
-                    'matplotlib', 'kinodyn'}
+ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
+                    'numpy', 'matplotlib', 'kinodyn'}
 
 
 def imported_modules(path: Path):
