@@ -38,8 +38,7 @@ def peer(executor, ros_context):
     return node
 
 
-def test_fk_of_overflowing_joints_is_refused_and_the_node_serves_on(executor, ros_context,
-                                                                     peer):
+def test_fk_of_overflowing_joints_is_refused_and_the_node_serves_on(executor, ros_context, peer):
     executor.add_node(RRPIKNode(context=ros_context))
     fk = peer.create_client(ComputeFK, 'compute_fk', qos_profile=SERVICE_CLIENT_QOS)
     for positions in ([1e308, 1e308, 0.5], [1e308, 1e308, 1e308], [-1.7e308, -1.7e308, 0.0]):
