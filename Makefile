@@ -17,7 +17,7 @@ TEST_TIMEOUT ?= 900
 # Leftover node processes of this workspace (a killed run cannot clean up after itself).
 KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinody[n]/' || true
 
-.PHONY: help venv build test demo run run-sim bench clean distclean
+.PHONY: help venv build test demo run run-sim bench soak clean distclean
 
 help:
 	@echo 'make demo   set up, build, and run the sample IK queries and dynamics trajectory'
@@ -25,6 +25,7 @@ help:
 	@echo 'make run    start rrp_ik and ppr_dynamics on config/*.yaml in the foreground (Ctrl-C stops)'
 	@echo 'make run-sim  the same plus the PPR simulator ppr_sim feeding ppr_dynamics'
 	@echo 'make bench  run the benchmarks in bench/ (see BENCHMARKS.md)'
+	@echo 'make soak   10 minutes of 1 kHz joint states and service calls (SOAK_MINUTES=N)'
 	@echo 'make clean  remove build/, install/, log/ (make distclean also removes .venv/)'
 
 venv: $(DEPS_STAMP)
@@ -58,6 +59,10 @@ run-sim: $(BUILD_STAMP)
 # (their clean-up kills this workspace's node processes).
 bench: $(BUILD_STAMP)
 	$(IN_ENV) timeout -s KILL 600 python bench/run.py $(BENCH_ARGS)
+
+SOAK_MINUTES ?= 10
+soak: $(BUILD_STAMP)
+	$(IN_ENV) timeout -s KILL $$(python -c "print(int($(SOAK_MINUTES) * 60 + 300))") python bench/soak.py --minutes $(SOAK_MINUTES)
 
 clean:
 	rm -rf build install log

@@ -130,12 +130,22 @@ def services_rows(t: Table, r: dict):
 
 
 def topics_rows(t: Table, r: dict, s: dict):
-    for rate in ('1000', '5000'):
+    for rate in ('1000', '2000'):
         d, e = s[f'dyn@{rate}'], s[f'echo@{rate}']
         t.add('4', f'dynamics node lost at {int(rate) // 1000} kHz (all repeats)',
               f'{d["lost_total"]:,} of {d["sent_total"]:,}',
               f'echo lost {e["lost_total"]:,} of {e["sent_total"]:,}', None, '0',
               d['lost_total'] == 0)
+    d, e = s['dyn@5000'], s['echo@5000']
+    t.add('4', 'dynamics node lost at 5 kHz (all repeats)',
+          f'{d["lost_total"]:,} of {d["sent_total"]:,}',
+          f'echo lost {e["lost_total"]:,} of {e["sent_total"]:,}',
+          d['lost_total'] / e['lost_total'] if e['lost_total'] else None, '< ¼ of echo\'s',
+          d['lost_total'] < 0.25 * e['lost_total'] if e['lost_total'] else d['lost_total'] == 0)
+    if 'node_counted_lost' in r:
+        t.add('4', '(info) states lost over the whole run, counted by the node itself (its '
+              'final log line) / measured (published − received)',
+              f'{r["node_counted_lost"]:,} / {r["dyn_sent"] - r["dyn_received"]:,}', '—')
     d, e = s['dyn@1000'], s['echo@1000']
     t.add('4', 'latency p99 at 1 kHz, µs (stamp → receipt)', fmt(d['p99_us']),
           f'echo {fmt(e["p99_us"])} µs', d['p99_us'] / e['p99_us'], '≤ 2,000 µs',

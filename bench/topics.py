@@ -14,6 +14,8 @@ it is publisher -> node -> receiver, two DDS hops and the node's work. Phases ar
 by header.frame_id, which both nodes copy from input to output.
 """
 import os
+from pathlib import Path
+import re
 import struct
 import threading
 import time
@@ -125,6 +127,7 @@ class TopicBench:
         self.receiver = receiver
         self.publisher = publisher
         self._tag = 0
+        self.sent_to: Dict[str, int] = {}     # states published per namespace, all phases
 
     def phase(self, ns: str, rate: float, count: int, proc=None) -> dict:
         """Publish ``count`` states to ``ns``/joint_states at ``rate`` (0: max); the figures.
@@ -145,6 +148,7 @@ class TopicBench:
                                   'concurrent `make test`/`make demo` clean-up?)'
                                   if proc is not None and proc.poll() is not None else ''))
         sent, seconds = int(answer.split()[1]), float(answer.split()[2])
+        self.sent_to[ns] = self.sent_to.get(ns, 0) + sent
         publisher_us = (cpu_seconds(self.publisher.pid) - publisher0) / sent * 1e6
         machine1 = machine_cpu()
         cores = os.cpu_count() or 1
@@ -192,8 +196,8 @@ class TopicBench:
 def run(quick: bool = False) -> dict:
     """All the figures of section 4 and the dynamics node's memory; a dict for the runner."""
     reps = 2 if quick else 3
-    plan = {1000.0: 1000 if quick else 2000, 5000.0: 4000 if quick else 10000,
-            0.0: 10000 if quick else 20000}
+    plan = {1000.0: 1000 if quick else 2000, 2000.0: 2000 if quick else 4000,
+            5000.0: 4000 if quick else 10000, 0.0: 10000 if quick else 20000}
     mem_counts = (10**3, 10**4 if quick else 10**5)
     procs = []
     out = {'rates': {}, 'terms': {}, 'memory': {}}
@@ -277,6 +281,13 @@ def close(procs, receiver, node) -> None:
     node.destroy_node()
 
 
+def node_counted_lost(log_path: str) -> int:
+    """Return the lost count the dynamics node logged when it stopped (-1 when absent)."""
+    found = re.findall(r'joint states since start: \d+ accepted, \d+ rejected, (\d+) lost',
+                       Path(log_path).read_text(errors='replace'))
+    return int(found[-1]) if found else -1
+
+
 def finish_memory(out: dict) -> None:
     """Top the dynamics node up to the last memory mark (2 kHz, about what it sustains); RSS
     of every node then (the baselines' after the traffic they had anyway)."""
@@ -295,6 +306,10 @@ def finish_memory(out: dict) -> None:
             out.setdefault('alive', {})[name] = proc.poll() is None
     finally:
         close(live['procs'], receiver, live['node'])
+        dyn = targets['dyn'][0]
+        out['node_counted_lost'] = node_counted_lost(dyn.log_path)
+        out['dyn_sent'] = bench.sent_to.get('/dyn', 0)
+        out['dyn_received'] = receiver.totals.get('/dyn/joint_efforts', 0)
 
 
 def summarise(out: dict) -> dict:

@@ -103,6 +103,14 @@ class PPRDynamicsNode(Node):
             f'a3={p.a3} m, gravity={p.gravity} m/s^2, joints {list(config.joint_names)}, '
             f'max_dt={config.max_dt} s')
 
+    def destroy_node(self):
+        """Say what the node accepted, refused and lost, then destroy it."""
+        counts = self.counts
+        self.get_logger().info(
+            f'joint states since start: {counts["accepted"]} accepted, {counts["rejected"]} '
+            f'rejected, {counts["lost"]} lost')
+        super().destroy_node()
+
     def _use(self, config: DynamicsConfig) -> None:
         """Take a new configuration (at start-up and after an accepted parameter change)."""
         if self._config is None or config.joint_names != self._config.joint_names:

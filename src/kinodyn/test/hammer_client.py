@@ -2,13 +2,15 @@
 """
 A client process for test_concurrency.py: mixed calls as fast as answers come, all checked.
 
-Usage: python hammer_client.py CALLS SEED. Calls solve_ik, compute_fk and compute_dynamics in
-turn, one call in flight, each with a bounded wait, and checks every answer against the math
-cores (the nodes run config/'s defaults). Prints one JSON line: calls, answered, wrong.
+Usage: python hammer_client.py CALLS SEED [SECONDS]. Calls solve_ik, compute_fk and
+compute_dynamics in turn, one call in flight, each with a bounded wait, until CALLS calls or
+SECONDS have passed, and checks every answer against the math cores (the nodes run config/'s
+defaults). Prints one JSON line: calls, answered, wrong.
 """
 import json
 import math
 import sys
+import time
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import ppr, rrp
@@ -40,17 +42,22 @@ def right_dynamics(state, answer) -> bool:
     return answer.success and list(answer.terms.effort) == list(expected.effort)
 
 
-def main(calls: int, seed: int) -> int:
+def main(calls: int, seed: int, seconds: float = float('inf')) -> int:
     rng = np.random.default_rng(seed)
+    end = time.monotonic() + seconds
     rclpy.init()
     node = rclpy.create_node(f'hammer_{seed}')
     clients = {kind: node.create_client(srv, name, qos_profile=SERVICE_CLIENT_QOS)
                for kind, srv, name in (('ik', SolveIK, 'solve_ik'), ('fk', ComputeFK, 'compute_fk'),
                                        ('dyn', ComputeDynamics, 'compute_dynamics'))}
-    for client in clients.values():
-        client.wait_for_service(timeout_sec=TIMEOUT)
-    answered = wrong = 0
+    if not all(client.wait_for_service(timeout_sec=TIMEOUT) for client in clients.values()):
+        print(json.dumps({'calls': 0, 'answered': 0, 'wrong': 0, 'error': 'no service'}))
+        return 1
+    answered = wrong = made = 0
     for k in range(calls):
+        if time.monotonic() > end:
+            break
+        made += 1
         kind = ('ik', 'fk', 'dyn')[k % 3]
         if kind == 'ik':
             pose = tuple(rng.uniform(-2.5, 2.5, 3))
@@ -73,11 +80,11 @@ def main(calls: int, seed: int) -> int:
             wrong += not check(future.result())
         else:
             clients[kind].remove_pending_request(future)
-    print(json.dumps({'calls': calls, 'answered': answered, 'wrong': wrong}), flush=True)
+    print(json.dumps({'calls': made, 'answered': answered, 'wrong': wrong}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
 
 
 if __name__ == '__main__':
-    sys.exit(main(int(sys.argv[1]), int(sys.argv[2])))
+    sys.exit(main(int(sys.argv[1]), int(sys.argv[2]), *map(float, sys.argv[3:4])))
