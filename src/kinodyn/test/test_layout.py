@@ -66,11 +66,12 @@ def test_only_the_compatibility_module_touches_private_rclpy():
 
 
 def test_nothing_points_outside_the_repository():
+    needle = '..' + '/shared'      # spelled in two parts, so that this file does not match itself
     tracked = subprocess.run(['git', 'ls-files'], cwd=WORKSPACE, capture_output=True,
                              text=True, check=True).stdout.split()
     outside = [name for name in tracked if Path(WORKSPACE / name).is_file()
                and not name.endswith('.png')
-               and '../shared' in Path(WORKSPACE / name).read_text(errors='replace')]
+               and needle in Path(WORKSPACE / name).read_text(errors='replace')]
     assert outside == []
 
 
