@@ -21,13 +21,13 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 
 # Pure Python over numpy (and matplotlib, imported only to draw): usable without a middleware.
 CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr', 'reasons',
-                'rrp', 'simulation')
+                'rrp', 'simulation', 'urdf')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
 ROS_MODULES = ('cli', 'demo', 'joint_states', 'node_main', 'parameter_docs', 'parameters',
                'ppr_dynamics_node', 'ppr_parameters', 'ppr_sim_node', 'processes', 'qos',
                'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters')
 ALLOWED_IN_CORES = {'math', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap', 'numpy',
-                    'matplotlib', 'kinodyn'}
+                    'matplotlib', 'xml', 'kinodyn'}
 
 
 def imported_modules(path: Path):
@@ -75,7 +75,7 @@ def test_nothing_points_outside_the_repository():
     assert outside == []
 
 
-@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons'))
+@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons', 'urdf'))
 def test_core_examples_run(core):
     result = doctest.testmod(importlib.import_module(f'kinodyn.{core}'))
     assert result.attempted > 0 and result.failed == 0
