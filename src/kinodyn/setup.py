@@ -14,6 +14,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # config/ is the workspace's config/ (a symlink), installed so `ros2 run` users find it.
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        # The robot descriptions: `kinodyn urdf rrp|ppr` for config/ (a test keeps them equal).
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
     extras_require={'test': ['pytest']},

@@ -13,6 +13,8 @@ the nodes in namespace /arm1):
   kinodyn efforts [--count N] [--json] the joint_efforts topic, printed live until Ctrl-C
   kinodyn plot ik X Y PHI -o FILE.png  the RRP arm in each branch solve_ik returns
   kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
+  kinodyn urdf rrp|ppr [--params-file FILE] [-o FILE]
+                                       the URDF of the arm a parameter file describes
 
 Common options: ``--timeout S`` (default 5 s): how long to wait for a service to appear, and
 then for its answer (for ``efforts``: for a publisher of joint_efforts to appear). Anything
@@ -20,13 +22,15 @@ after ``--ros-args`` goes to ROS (remapping, namespace, ...).
 
 Exit codes:
   0    the call succeeded: ik status SOLVED, fk / dynamics success true, efforts got
-       --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED)
+       --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED),
+       URDF written
   1    the node answered, but the call did not succeed: ik UNREACHABLE, OUT_OF_LIMITS or
        INVALID_INPUT; fk / dynamics success false (missing joint name, non-finite value)
   2    usage error: bad arguments or options (argparse), or invalid parameters for
-       plot dynamics
+       plot dynamics or urdf
   3    no node answered within --timeout
-  4    the plot could not be written (matplotlib missing, file not writable)
+  4    the plot could not be written (matplotlib missing, file not writable), or the
+       URDF (urdf -o FILE)
   130  interrupted by Ctrl-C while waiting for an answer (efforts: Ctrl-C is the normal end, 0)
 """
 import argparse
@@ -236,6 +240,39 @@ def run_plot_dynamics(node, options) -> int:
     return EXIT_OK
 
 
+def run_urdf(node, options) -> int:
+    """Write the URDF of the arm that the parameter file describes (kinodyn.urdf)."""
+    import yaml
+    from kinodyn import rrp, urdf
+    node_name, config = ((IK_NODE, 'rrp_ik.yaml') if options.arm == 'rrp'
+                         else (DYNAMICS_NODE, 'ppr_dynamics.yaml'))
+    path = options.params_file
+    if path is None:
+        from kinodyn.processes import config_file
+        path = config_file(config)
+    if not Path(path).is_file():
+        raise UsageError(f'parameter file {path} does not exist')
+    try:
+        values = read_parameter_file(path, node_name)
+        if options.arm == 'rrp':
+            text = urdf.rrp_urdf(rrp.RRPArm.from_parameters(values))
+        else:
+            text = urdf.ppr_urdf(ppr.PPRParams.from_parameters(values),
+                                 ppr_parameters.check_joint_names(
+                                     values.get('joint_names', ppr.JOINT_NAMES)))
+    except (ValueError, TypeError, yaml.YAMLError) as exc:
+        raise UsageError(f'{path}: invalid {node_name} parameters: {exc}') from exc
+    if options.output is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return EXIT_OK
+    try:
+        Path(options.output).write_text(text)
+    except OSError as exc:
+        raise NotWritten(f'cannot write {options.output}: {exc}') from exc
+    return EXIT_OK
+
+
 def _draw(draw, data, path, width, height) -> None:
     try:
         import matplotlib  # noqa: F401
@@ -396,6 +433,16 @@ def build_parser() -> argparse.ArgumentParser:
                       help='simulated time [s] (default 2.5)')
     pdyn.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
                       help='integration step [s] (default 0.001)')
+
+    urdf = add(commands, 'urdf', 'Write the URDF (robot description) of the RRP or PPR arm '
+               'that a parameter file describes: its rrp_ik or ppr_dynamics section, found as '
+               'the node finds it. Talks to no node.', [], run_urdf, needs_ros=False)
+    urdf.add_argument('arm', choices=('rrp', 'ppr'), help='which arm')
+    urdf.add_argument('--params-file', metavar='FILE',
+                      help='ROS parameter YAML (default: the installed config/rrp_ik.yaml or '
+                           'config/ppr_dynamics.yaml)')
+    urdf.add_argument('-o', '--output', metavar='FILE',
+                      help='write the URDF to FILE (default: standard output)')
     return parser
 
 

@@ -14,17 +14,27 @@ mount), which must read back as that arm; then every refusal, with the element i
 """
 import copy
 import math
+from pathlib import Path
+import subprocess
+import sys
 from xml.etree import ElementTree
 
-from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG
+from ament_index_python.packages import get_package_share_directory
+from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG, IK_CONFIG
 from kinodyn import ppr, rrp, urdf
 from kinodyn.parameters import read_parameter_file
 import numpy as np
 import pinocchio as pin
 import pytest
+import rclpy
 
 TOL = {'rtol': 1e-9, 'atol': 1e-9}
+SOURCE_URDF = Path(__file__).resolve().parents[1] / 'urdf'
 N_STATES = 100
+
+
+def shipped(name: str) -> str:
+    return (SOURCE_URDF / name).read_text()
 
 
 def config_ppr_names():
@@ -137,8 +147,48 @@ def rotation_z(angle):
 
 
 # --------------------------------------------------------------------------------------------
-# Generation
+# The shipped files
 # --------------------------------------------------------------------------------------------
+
+def test_shipped_files_are_the_generated_ones():
+    assert shipped('rrp_arm.urdf') == urdf.rrp_urdf(config_arm())
+    assert shipped('ppr_arm.urdf') == urdf.ppr_urdf(config_ppr_params(), config_ppr_names())
+
+
+@pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf'))
+def test_shipped_files_are_installed(name):
+    installed = Path(get_package_share_directory('kinodyn')) / 'urdf' / name
+    assert installed.read_text() == shipped(name)
+
+
+@pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf'))
+def test_shipped_files_pass_as_a_command_line_parameter(name):
+    # README: -p robot_description:="$(cat FILE)"; rcl reads the value as YAML.
+    text = shipped(name)
+    context = rclpy.Context()
+    rclpy.init(args=['rsp', '--ros-args', '-p', f'robot_description:={text}'], context=context)
+    try:
+        node = rclpy.create_node('rsp', context=context, start_parameter_services=False,
+                                 automatically_declare_parameters_from_overrides=True)
+        value = node.get_parameter('robot_description').value
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    read = (urdf.rrp_parameters_from_urdf if name.startswith('rrp')
+            else urdf.ppr_parameters_from_urdf)
+    assert isinstance(value, str) and read(value) == read(text)
+
+
+def test_shipped_files_read_back_as_config():
+    arm = config_arm()
+    values = urdf.rrp_parameters_from_urdf(shipped('rrp_arm.urdf'))
+    assert rrp.RRPArm.from_parameters(values) == arm
+    values = urdf.ppr_parameters_from_urdf(shipped('ppr_arm.urdf'))
+    assert ppr.PPRParams.from_parameters(values) == config_ppr_params()
+    assert values['joint_names'] == config_ppr_names()
+    assert values['position_lower_limits'] == [-10.0, -10.0, -math.inf]
+    assert values['position_upper_limits'] == [10.0, 10.0, math.inf]
+
 
 def test_generation_is_deterministic_and_full_precision():
     arm = rrp.RRPArm(a1=math.pi / 3, theta1_limits=(-0.1, 2 / 3), d3_limits=(0.1, 1 / 7))
@@ -564,3 +614,52 @@ def test_each_arm_refuses_the_other():
 
 def test_refusals_are_value_errors():
     assert issubclass(urdf.InvalidDescription, ValueError)
+
+
+# --------------------------------------------------------------------------------------------
+# kinodyn urdf
+# --------------------------------------------------------------------------------------------
+
+def kinodyn(*args, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'kinodyn.cli', *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize('arm', ('rrp', 'ppr'))
+def test_cli_writes_the_shipped_file_for_the_installed_config(arm):
+    run = kinodyn('urdf', arm)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == shipped(f'{arm}_arm.urdf')
+
+
+def test_cli_reads_the_given_parameter_file_and_writes_output(tmp_path):
+    params = tmp_path / 'arm.yaml'
+    params.write_text('/**/rrp_ik:\n  ros__parameters:\n    a1: 1.5\n'
+                      '    joint_names: [shoulder, elbow, slide]\n    d3_limits: [0.5, 3.0]\n')
+    output = tmp_path / 'arm.urdf'
+    run = kinodyn('urdf', 'rrp', '--params-file', params, '-o', output)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout == ''
+    arm = config_arm(a1=1.5, joint_names=['shoulder', 'elbow', 'slide'], d3_limits=[0.5, 3.0])
+    assert output.read_text() == urdf.rrp_urdf(arm)
+    run = kinodyn('urdf', 'ppr', '--params-file', DYNAMICS_CONFIG, '-o', output)
+    assert run.returncode == 0, run.stderr
+    assert output.read_text() == shipped('ppr_arm.urdf')
+    run = kinodyn('urdf', 'rrp', '--params-file', IK_CONFIG)
+    assert run.stdout == shipped('rrp_arm.urdf')
+
+
+def test_cli_refuses_bad_parameters_with_exit_code_2(tmp_path):
+    params = tmp_path / 'bad.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    a1: -1.0\n    a3: -1.0\n')
+    for arm, word in (('rrp', 'a1'), ('ppr', 'mass_a')):
+        run = kinodyn('urdf', arm, '--params-file', params)
+        assert run.returncode == 2, (run.stdout, run.stderr)
+        assert word in run.stderr and run.stdout == ''
+    run = kinodyn('urdf', 'rrp', '--params-file', tmp_path / 'missing.yaml')
+    assert run.returncode == 2 and 'does not exist' in run.stderr
+    run = kinodyn('urdf', 'scara')
+    assert run.returncode == 2
+    run = kinodyn('urdf', 'rrp', '-o', tmp_path)          # a directory: not writable as a file
+    assert run.returncode == 4, run.stderr
