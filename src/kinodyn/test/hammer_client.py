@@ -47,9 +47,10 @@ def main(calls: int, seed: int, seconds: float = float('inf')) -> int:
     end = time.monotonic() + seconds
     rclpy.init()
     node = rclpy.create_node(f'hammer_{seed}')
+    services = (('ik', SolveIK, 'solve_ik'), ('fk', ComputeFK, 'compute_fk'),
+                ('dyn', ComputeDynamics, 'compute_dynamics'))
     clients = {kind: node.create_client(srv, name, qos_profile=SERVICE_CLIENT_QOS)
-               for kind, srv, name in (('ik', SolveIK, 'solve_ik'), ('fk', ComputeFK, 'compute_fk'),
-                                       ('dyn', ComputeDynamics, 'compute_dynamics'))}
+               for kind, srv, name in services}
     if not all(client.wait_for_service(timeout_sec=TIMEOUT) for client in clients.values()):
         print(json.dumps({'calls': 0, 'answered': 0, 'wrong': 0, 'error': 'no service'}))
         return 1
