@@ -24,6 +24,11 @@
     # Names of the joints d1, d2 (prismatic) and theta3 (revolute), in that order, as they appear
     # in joint states and effort messages. Valid: 3 distinct non-empty names.
     joint_names: [d1, d2, theta3]
+    # The URDF of the arm, as robot_state_publisher and MoveIt take it. When not empty, the arm
+    # comes from it and mass_a, mass_b, mass_c, a3, joint_names show the values read from it (a
+    # change of them is then refused); empty: the arm comes from those parameters. Valid: empty, or
+    # a URDF of this arm (joints recognised by their place, type and axis).
+    robot_description: ''
 
 # "/**/NAME" matches the node in any namespace.
 /**/ppr_dynamics:

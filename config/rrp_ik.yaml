@@ -22,3 +22,8 @@
     # Relative tolerance: the two branches coincide (workspace boundary) when |a1^2 - h^2| <=
     # tolerance * a1^2. Valid: in [0, 1).
     singularity_tolerance: 1.0e-09
+    # The URDF of the arm, as robot_state_publisher and MoveIt take it. When not empty, the arm
+    # comes from it and a1, theta1_limits, theta2_limits, d3_limits, joint_names show the values
+    # read from it (a change of them is then refused); empty: the arm comes from those parameters.
+    # Valid: empty, or a URDF of this arm (joints recognised by their place, type and axis).
+    robot_description: ''

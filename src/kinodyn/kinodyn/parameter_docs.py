@@ -83,6 +83,8 @@ def yaml_value(value) -> str:
         return '[' + ', '.join(yaml_value(v) for v in value) + ']'
     if isinstance(value, bool):
         return 'true' if value else 'false'
+    if value == '':
+        return "''"
     if isinstance(value, float):
         if math.isinf(value):
             return '.inf' if value > 0 else '-.inf'

@@ -11,11 +11,12 @@ the comments of config/*.yaml are generated from these lists (:mod:`kinodyn.para
 """
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, Generic, Optional, Sequence, Tuple, TypeVar
+from typing import Any, Callable, Dict, Generic, NamedTuple, Optional, Sequence, Tuple, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 import yaml
 
 Model = TypeVar('Model')
@@ -52,19 +53,52 @@ class InvalidParameters(Exception):
     """The node's parameters do not describe a valid robot; the message says why."""
 
 
+ROBOT_DESCRIPTION = 'robot_description'
+
+
+def robot_description_spec(described: Sequence[str]) -> ParameterSpec:
+    """Return the ``robot_description`` parameter of a node whose ``described`` come from it."""
+    return ParameterSpec(
+        ROBOT_DESCRIPTION, '',
+        'The URDF of the arm, as robot_state_publisher and MoveIt take it. When not empty, the '
+        'arm comes from it and ' + ', '.join(described) + ' show the values read from it '
+        '(a change of them is then refused); empty: the arm comes from those parameters.',
+        'empty, or a URDF of this arm (joints recognised by their place, type and axis)')
+
+
+class Description(NamedTuple):
+    """
+    How a node reads its arm from ``robot_description``.
+
+    read: URDF text -> parameter values (raises ValueError, naming the element, for a text
+        that is not this arm). names: the parameters it sets, shown as read.
+    """
+
+    read: Callable[[str], Dict[str, Any]]
+    names: Tuple[str, ...]
+
+
 class ValidatedParameters(Generic[Model]):
     """
     Declares ``specs`` on ``node`` and keeps ``model`` built from valid values only.
 
     A run-time change that ``build`` refuses is rejected with its reason, and the old values
     and model stay. Raises InvalidParameters at construction when the start-up values are bad.
+
+    With a ``description``, a non-empty ``robot_description`` parameter (which ``specs`` must
+    declare) sets the described parameters: they show the values read from it, and a change
+    of one of them is refused while a description is set. Setting it back to empty keeps the
+    values in use and makes them writable again.
     """
 
     def __init__(self, node: Node, specs: Sequence[ParameterSpec],
-                 build: Callable[[Dict[str, Any]], Model]):
+                 build: Callable[[Dict[str, Any]], Model],
+                 description: Optional[Description] = None):
         self._node = node
         self._names = [spec.name for spec in specs]
         self._build = build
+        self._description = description
+        self._mirroring = False             # setting the described parameters ourselves
         out_of_range = None
         for spec in specs:
             try:
@@ -77,11 +111,13 @@ class ValidatedParameters(Generic[Model]):
             except ParameterException as exc:   # e.g. a wrong type
                 raise InvalidParameters(str(exc)) from exc
         try:
-            self.model: Model = build(self.values())
+            described = self._described(self.values())
+            self.model: Model = build({**self.values(), **described})
         except ValueError as exc:
             raise InvalidParameters(str(exc)) from exc
         if out_of_range is not None:
             raise InvalidParameters(out_of_range)
+        self._mirror(described)
         # Validate before the change is applied; rebuild only once it has been applied, so a
         # change refused by any other callback never reaches the model.
         node.add_on_set_parameters_callback(self._check_change)
@@ -91,21 +127,51 @@ class ValidatedParameters(Generic[Model]):
         """Return the current values of the declared parameters, by name."""
         return {name: self._node.get_parameter(name).value for name in self._names}
 
+    def _described(self, values: Dict[str, Any]) -> Dict[str, Any]:
+        """Return the values the description in ``values`` sets ({} when there is none)."""
+        if self._description is None or not values.get(ROBOT_DESCRIPTION):
+            return {}
+        read = self._description.read(values[ROBOT_DESCRIPTION])
+        return {name: read[name] for name in self._description.names}
+
+    def _mirror(self, described: Dict[str, Any]) -> None:
+        """Set the described parameters to the values read (our own change: not checked)."""
+        if described:
+            self._mirroring = True
+            try:
+                self._node.set_parameters([Parameter(name, value=value)
+                                           for name, value in described.items()])
+            finally:
+                self._mirroring = False
+
     def _check_change(self, parameters) -> SetParametersResult:
+        if self._mirroring:
+            return SetParametersResult(successful=True)
         values = self.values()
-        values.update((p.name, p.value) for p in parameters if p.name in values)
+        changes = {p.name: p.value for p in parameters if p.name in values}
+        values.update(changes)
         try:
-            self._build(values)
+            if self._description is not None and values.get(ROBOT_DESCRIPTION):
+                fixed = sorted(set(changes) & set(self._description.names))
+                if fixed:
+                    raise ValueError(
+                        f'{", ".join(fixed)} come(s) from robot_description while one is set; '
+                        'set robot_description to an empty string first')
+            self._build({**values, **self._described(values)})
         except ValueError as exc:
             self._node.get_logger().warning(f'parameter change refused: {exc}')
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply_change(self, parameters) -> None:
-        if any(p.name in self._names for p in parameters):
-            self.model = self._build(self.values())
-            self._node.get_logger().info(
-                'parameters changed: ' + ', '.join(f'{p.name}={p.value}' for p in parameters))
+        if self._mirroring or not any(p.name in self._names for p in parameters):
+            return
+        if any(p.name == ROBOT_DESCRIPTION for p in parameters):
+            self._mirror(self._described(self.values()))
+        self.model = self._build(self.values())
+        self._node.get_logger().info('parameters changed: ' + ', '.join(
+            f'{p.name}=<{len(p.value)} characters>' if p.name == ROBOT_DESCRIPTION
+            else f'{p.name}={p.value}' for p in parameters))
 
 
 def read_parameter_file(path, node_name: str) -> Dict[str, Any]:

@@ -41,8 +41,8 @@ from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.loss import LossCounter
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
-                                    DynamicsConfig)
+from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
+                                    DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.rclpy_compat import QueuedTaker
 from kinodyn_interfaces.msg import DynamicsTerms
@@ -81,7 +81,7 @@ class PPRDynamicsNode(Node):
     def __init__(self, **kwargs):
         super().__init__(DYNAMICS_NODE_NAME, **kwargs)
         self._validated = ValidatedParameters(self, DYNAMICS_PARAMETERS,
-                                              build_dynamics_config)
+                                              build_dynamics_config, DYNAMICS_DESCRIPTION)
         config = self._validated.model
         self._estimator = StreamEstimator(config.max_dt)
         self._config = None

@@ -9,9 +9,9 @@ and the generated documentation.
 import math
 from typing import NamedTuple, Tuple
 
-from kinodyn import ppr, simulation
+from kinodyn import ppr, simulation, urdf
 from kinodyn.estimation import check_max_dt
-from kinodyn.parameters import ParameterSpec
+from kinodyn.parameters import Description, ParameterSpec, robot_description_spec
 
 DYNAMICS_NODE_NAME = 'ppr_dynamics'
 SIM_NODE_NAME = 'ppr_sim'
@@ -34,6 +34,31 @@ ARM_PARAMETERS = (
                   'as they appear in joint states and effort messages.',
                   '3 distinct non-empty names'),
 )
+# What robot_description sets (gravity stays a parameter: a URDF has no gravity). ppr_sim also
+# takes its hard stops and its effort and velocity limits from the joints' <limit>.
+DYNAMICS_DESCRIPTION = Description(read=urdf.ppr_parameters_from_urdf,
+                                   names=('mass_a', 'mass_b', 'mass_c', 'a3', 'joint_names'))
+
+
+def _sim_values_from_urdf(text: str) -> dict:
+    """
+    Return what ppr_sim reads from a URDF.
+
+    A joint without an effort or velocity limit (a continuous one may have no <limit>) keeps
+    the generous default bound.
+    """
+    values = urdf.ppr_parameters_from_urdf(text)
+    for name, defaults in (('effort_limits', simulation.DEFAULT_EFFORT_LIMITS),
+                           ('velocity_limits', simulation.DEFAULT_VELOCITY_LIMITS)):
+        values[name] = [v if math.isfinite(v) else d for v, d in zip(values[name], defaults)]
+    return values
+
+
+SIM_DESCRIPTION = Description(read=_sim_values_from_urdf,
+                              names=DYNAMICS_DESCRIPTION.names + (
+                                  'position_lower_limits', 'position_upper_limits',
+                                  'effort_limits', 'velocity_limits'))
+ARM_PARAMETERS += (robot_description_spec(DYNAMICS_DESCRIPTION.names),)
 ARM_PARAMETER_NAMES = tuple(spec.name for spec in ARM_PARAMETERS)
 
 DYNAMICS_PARAMETERS = ARM_PARAMETERS + (

@@ -25,7 +25,7 @@ from kinodyn import simulation
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.ppr_parameters import SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
+from kinodyn.ppr_parameters import SIM_DESCRIPTION, SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.reasons import listed
 from rclpy.node import Node
@@ -38,7 +38,7 @@ class PPRSimNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(SIM_NODE_NAME, **kwargs)
-        self._config = ValidatedParameters(self, SIM_PARAMETERS, SimConfig)
+        self._config = ValidatedParameters(self, SIM_PARAMETERS, SimConfig, SIM_DESCRIPTION)
         config = self._config.model
         position, velocity, effort = config.initial_state
         self._sim = simulation.PPRSimulator(config.arm.params, position, velocity,

@@ -15,7 +15,7 @@ from kinodyn import rrp
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import build_arm, NODE_NAME, PARAMETERS
+from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -28,7 +28,7 @@ class RRPIKNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._config = ValidatedParameters(self, PARAMETERS, build_arm)
+        self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)

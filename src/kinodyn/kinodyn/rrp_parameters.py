@@ -7,8 +7,8 @@ and by the generated documentation.
 """
 import math
 
-from kinodyn import rrp
-from kinodyn.parameters import ParameterSpec
+from kinodyn import rrp, urdf
+from kinodyn.parameters import Description, ParameterSpec, robot_description_spec
 
 NODE_NAME = 'rrp_ik'
 
@@ -32,6 +32,11 @@ PARAMETERS = (
                   'Relative tolerance: the two branches coincide (workspace boundary) when '
                   '|a1^2 - h^2| <= tolerance * a1^2.', 'in [0, 1)', value_range=(0.0, 1.0)),
 )
+# What robot_description sets: the geometry, the limits and the joint names (the URDF's).
+DESCRIPTION = Description(read=urdf.rrp_parameters_from_urdf,
+                          names=('a1', 'theta1_limits', 'theta2_limits', 'd3_limits',
+                                 'joint_names'))
+PARAMETERS += (robot_description_spec(DESCRIPTION.names),)
 
 
 def build_arm(values) -> rrp.RRPArm:
