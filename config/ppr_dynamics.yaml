@@ -6,9 +6,12 @@
 # is refused.
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
-# The arm itself, one source of truth for both nodes ("/**" matches every node given this file).
+# One "/**" section for both nodes (each takes the parameters it declares): a node-specific section
+# ("/**/ppr_sim") would win over command-line -p values, which rcl treats as "/**" too.
 /**:
   ros__parameters:
+
+    # The arm itself (one source of truth for both nodes), its description and the diagnostics.
     # Point mass mA at A, carried by joint d1 only [kg]. Valid: >= 0, finite.
     mass_a: 2.0
     # Point mass mB at B, carried by joints d1 and d2 [kg]. Valid: > 0, finite (mB = 0 makes the
@@ -29,17 +32,20 @@
     # change of them is then refused); empty: the arm comes from those parameters. Valid: empty, or
     # a URDF of this arm (joints recognised by their place, type and axis).
     robot_description: ''
+    # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
+    # it off. Valid: >= 0, finite. Read-only (start-up only).
+    diagnostics_period: 1.0
 
-# "/**/NAME" matches the node in any namespace.
-/**/ppr_dynamics:
-  ros__parameters:
+    # ppr_dynamics only.
     # Longest gap between the stamps of two joint states that still counts as one stream [s]; after
     # a longer gap (or a stamp that does not increase) the next state starts a new stream and has
     # no acceleration estimate. Valid: > 0, finite.
     max_dt: 0.1
 
-/**/ppr_sim:
-  ros__parameters:
+    # ppr_sim only.
+    # Publish the simulation time on /clock (rosgraph_msgs/Clock), as simulators do: nodes started
+    # with use_sim_time:=true then run on it. Read-only (start-up only).
+    publish_clock: true
     # Rate of joint_states, in simulated time [Hz]. Valid: > 0, finite, at most 1 / time_step.
     # Read-only (start-up only).
     publish_rate: 500.0

@@ -3,8 +3,9 @@
 #   rrp_ik_node --ros-args --params-file config/rrp_ik.yaml
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
-# "/**/rrp_ik" matches the node in any namespace.
-/**/rrp_ik:
+# "/**" matches the node in any namespace; a node-specific section ("/**/rrp_ik") would win over
+# command-line -p values, which rcl treats as "/**" too, so there is none.
+/**:
   ros__parameters:
     # Length of link 1 [m]. Valid: > 0, finite.
     a1: 1.0
@@ -27,3 +28,6 @@
     # read from it (a change of them is then refused); empty: the arm comes from those parameters.
     # Valid: empty, or a URDF of this arm (joints recognised by their place, type and axis).
     robot_description: ''
+    # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
+    # it off. Valid: >= 0, finite. Read-only (start-up only).
+    diagnostics_period: 1.0

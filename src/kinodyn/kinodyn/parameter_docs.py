@@ -48,8 +48,9 @@ FILES = (
         'rrp_ik). SI units: metres and radians. Start with:\n'
         '  rrp_ik_node --ros-args --params-file config/rrp_ik.yaml\n'
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
-        Section(f'/**/{rrp_parameters.NODE_NAME}', '"/**/rrp_ik" matches the node in any '
-                'namespace.', rrp_parameters.PARAMETERS),
+        Section('/**', '"/**" matches the node in any namespace; a node-specific section '
+                '("/**/rrp_ik") would win over command-line -p values, which rcl treats as "/**" '
+                'too, so there is none.', rrp_parameters.PARAMETERS),
     )),
     ParameterFile('ppr_dynamics.yaml', (
         "Parameters of the PPR arm's nodes: ppr_dynamics (executable ppr_dynamics_node) and the "
@@ -59,12 +60,14 @@ FILES = (
         'Write floats as floats (1.0, not 1): the parameters are declared as doubles and an '
         'integer value is refused.\n'
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
-        Section('/**', 'The arm itself, one source of truth for both nodes ("/**" matches '
-                'every node given this file).', ppr_parameters.ARM_PARAMETERS),
-        Section(f'/**/{ppr_parameters.DYNAMICS_NODE_NAME}', '"/**/NAME" matches the node in any '
-                'namespace.', _own(ppr_parameters.DYNAMICS_PARAMETERS)),
-        Section(f'/**/{ppr_parameters.SIM_NODE_NAME}', '',
-                _own(ppr_parameters.SIM_PARAMETERS)),
+        Section('/**', 'One "/**" section for both nodes (each takes the parameters it '
+                'declares): a node-specific section ("/**/ppr_sim") would win over command-line '
+                '-p values, which rcl treats as "/**" too.', ()),
+        Section('/**', 'The arm itself (one source of truth for both nodes), its description and '
+                'the diagnostics.',
+                ppr_parameters.ARM_PARAMETERS),
+        Section('/**', 'ppr_dynamics only.', _own(ppr_parameters.DYNAMICS_PARAMETERS)),
+        Section('/**', 'ppr_sim only.', _own(ppr_parameters.SIM_PARAMETERS)),
     )),
 )
 
@@ -142,11 +145,15 @@ def _comment(text: str, indent: str = '') -> list:
 def parameter_file(spec: ParameterFile) -> str:
     """Return the text of a config/ file."""
     lines = _comment(spec.header)
+    previous = None
     for section in spec.sections:
         lines.append('')
-        if section.comment:
-            lines += _comment(section.comment)
-        lines += [f'{section.key}:', '  ros__parameters:']
+        if section.key == previous:         # the same mapping, continued under a comment
+            lines += _comment(section.comment, '    ')
+        else:
+            lines += _comment(section.comment) if section.comment else []
+            lines += [f'{section.key}:', '  ros__parameters:']
+        previous = section.key
         for parameter in section.specs:
             lines += _comment(meaning(parameter), '    ')
             lines.append(f'    {parameter.name}: {yaml_value(parameter.default)}')

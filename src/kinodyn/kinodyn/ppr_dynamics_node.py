@@ -36,14 +36,15 @@ from collections import Counter
 import math
 
 from kinodyn import ppr
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.estimation import StreamEstimator
-from kinodyn.joint_states import JointStateError, select_joints
+from kinodyn.joint_states import JointStateError, KINDS, select_joints
 from kinodyn.loss import LossCounter
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
                                     DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import OVERRIDES, TOPIC_QOS
 from kinodyn.rclpy_compat import QueuedTaker
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
@@ -91,12 +92,19 @@ class PPRDynamicsNode(Node):
         self._clock = self.get_clock()
         self.counts = Counter()
         self._loss = LossCounter()
-        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
-        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
+        self._last_rejection = ''
+        self._period_counts = PeriodCounts()
+        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS,
+                                                 qos_overriding_options=OVERRIDES)
+        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS,
+                                                qos_overriding_options=OVERRIDES)
         self._joint_states = self.create_subscription(JointState, 'joint_states',
-                                                      self._on_joint_state, TOPIC_QOS)
+                                                      self._on_joint_state, TOPIC_QOS,
+                                                      qos_overriding_options=OVERRIDES)
         self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
+        self._diagnostics = DiagnosticsUpdater(self, 'joint states', self._report,
+                                               self.get_parameter('diagnostics_period').value)
         p = config.params
         self.get_logger().info(
             f'ready: mass_a={p.mass_a} kg, mass_b={p.mass_b} kg, mass_c={p.mass_c} kg, '
@@ -146,7 +154,24 @@ class PPRDynamicsNode(Node):
     def _reject(self, kind: str, reason: str) -> None:
         self.counts['rejected'] += 1
         self.counts[f'rejected: {kind}'] += 1
+        self._last_rejection = reason
         self.get_logger().warning(f'joint state rejected: {reason}', throttle_duration_sec=1.0)
+
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the input rate, the level."""
+        counts = self.counts
+        grown = self._period_counts.since_last(counts)
+        values = {'accepted': counts['accepted'], 'rejected': counts['rejected'],
+                  **{f'rejected: {kind}': counts[f'rejected: {kind}']
+                     for kind in (*KINDS, NON_FINITE_OUTPUT)},
+                  'lost': counts['lost'], 'stream restarts': counts['stream restarts'],
+                  'input rate [Hz]': (grown.get('accepted', 0) + grown.get('rejected', 0))
+                  / period,
+                  'last rejection': self._last_rejection}
+        if grown.get('rejected', 0) or grown.get('lost', 0):
+            return (WARN, f'{grown.get("rejected", 0)} rejected, {grown.get("lost", 0)} lost '
+                    'in the last period', values)
+        return OK, 'ok', values
 
     def _handle_joint_state(self, msg: JointState) -> None:
         config = self._validated.model

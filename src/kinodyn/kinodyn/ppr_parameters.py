@@ -10,6 +10,7 @@ import math
 from typing import NamedTuple, Tuple
 
 from kinodyn import ppr, simulation, urdf
+from kinodyn.diagnostics import PERIOD_PARAMETER
 from kinodyn.estimation import check_max_dt
 from kinodyn.parameters import Description, ParameterSpec, robot_description_spec
 
@@ -58,7 +59,7 @@ SIM_DESCRIPTION = Description(read=_sim_values_from_urdf,
                               names=DYNAMICS_DESCRIPTION.names + (
                                   'position_lower_limits', 'position_upper_limits',
                                   'effort_limits', 'velocity_limits'))
-ARM_PARAMETERS += (robot_description_spec(DYNAMICS_DESCRIPTION.names),)
+ARM_PARAMETERS += (robot_description_spec(DYNAMICS_DESCRIPTION.names), PERIOD_PARAMETER)
 ARM_PARAMETER_NAMES = tuple(spec.name for spec in ARM_PARAMETERS)
 
 DYNAMICS_PARAMETERS = ARM_PARAMETERS + (
@@ -70,6 +71,10 @@ DYNAMICS_PARAMETERS = ARM_PARAMETERS + (
 )
 
 SIM_PARAMETERS = ARM_PARAMETERS + (
+    ParameterSpec('publish_clock', True,
+                  'Publish the simulation time on /clock (rosgraph_msgs/Clock), as simulators '
+                  'do: nodes started with use_sim_time:=true then run on it.', '',
+                  read_only=True),
     ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
                   '> 0, finite, at most 1 / time_step', value_range=(0.0, INF), read_only=True),
     ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]',

@@ -20,15 +20,18 @@ integration (RK4 with a fixed ``time_step``) lives in :mod:`kinodyn.simulation`.
 """
 from collections import Counter
 import math
+import time
 
 from kinodyn import simulation
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import SIM_DESCRIPTION, SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import CLOCK_QOS, OVERRIDES, TOPIC_QOS
 from kinodyn.reasons import listed
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -51,12 +54,20 @@ class PPRSimNode(Node):
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
         self._state = JointState(name=list(config.arm.joint_names))
-        self._publisher = self.create_publisher(JointState, 'joint_states', TOPIC_QOS)
+        self._publisher = self.create_publisher(JointState, 'joint_states', TOPIC_QOS,
+                                                qos_overriding_options=OVERRIDES)
         self.create_subscription(Float64MultiArray, 'effort_commands', self._on_effort_array,
-                                 TOPIC_QOS)
+                                 TOPIC_QOS, qos_overriding_options=OVERRIDES)
         self.create_subscription(JointState, 'joint_effort_commands', self._on_joint_efforts,
-                                 TOPIC_QOS)
+                                 TOPIC_QOS, qos_overriding_options=OVERRIDES)
+        self._clock_publisher = (
+            self.create_publisher(Clock, '/clock', CLOCK_QOS, qos_overriding_options=OVERRIDES)
+            if self.get_parameter('publish_clock').value else None)
         self._timer = self.create_timer(1.0 / config.publish_rate, self._on_timer)
+        self._period_counts = PeriodCounts()
+        self._rate_mark = (time.monotonic(), self._sim.time)
+        self._diagnostics = DiagnosticsUpdater(self, 'simulation', self._report,
+                                               self.get_parameter('diagnostics_period').value)
         self.get_logger().info(
             f'ready: publishing joint_states at {config.publish_rate:g} Hz, RK4 step '
             f'{config.time_step:g} s, q0 = {list(position)}, qd0 = {list(velocity)}')
@@ -126,6 +137,23 @@ class PPRSimNode(Node):
         state.velocity = sim.qd
         state.effort = self._effort
         self._publisher.publish(state)
+        if self._clock_publisher is not None:
+            self._clock_publisher.publish(Clock(clock=state.header.stamp))
+
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, real-time factor, the level."""
+        grown = self._period_counts.since_last(self.counts)
+        (wall, simulated), now = self._rate_mark, (time.monotonic(), self._sim.time)
+        self._rate_mark = now
+        values = {key: self.counts[key] for key in ('commands accepted', 'commands rejected',
+                                                    'saturated', 'refused steps')}
+        values['real-time factor'] = ((now[1] - simulated) / (now[0] - wall)
+                                      if now[0] > wall else float('nan'))
+        values['simulated time [s]'] = now[1]
+        if grown.get('commands rejected', 0) or grown.get('saturated', 0):
+            return (WARN, f'{grown.get("commands rejected", 0)} commands rejected, '
+                    f'{grown.get("saturated", 0)} saturated in the last period', values)
+        return OK, 'ok', values
 
     def _apply(self, config: SimConfig) -> None:
         """

@@ -1,10 +1,22 @@
 # SPDX-License-Identifier: Apache-2.0
 """The QoS profiles of kinodyn's topics, written once for the nodes, the CLI and the tests."""
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 # Joint states in, efforts, terms and commands out: reliable, keep last 10, volatile (the ROS
 # default profile, what joint_state_broadcaster publishes with).
 TOPIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+# Every node publisher and subscription takes these: reliability, history, depth and durability
+# can then be overridden from the parameters, as in robot_state_publisher, e.g.
+#   qos_overrides./joint_states.subscription.reliability: best_effort
+OVERRIDES = QoSOverridingOptions.with_default_policies()
+
+# /clock of the simulator: the latest time only (rclpy's time source takes it best-effort,
+# keep last 1; a reliable publisher serves both kinds of subscriber).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 

@@ -8,10 +8,12 @@ Services (relative names):
 
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
+from collections import Counter
 import math
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
@@ -21,6 +23,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 SOLVED = rrp.IKStatus.SOLVED
+# The counts of /diagnostics, by status: 'solved', 'unreachable', 'out of limits', ...
+STATUS_KEYS = {status: status.name.lower().replace('_', ' ') for status in rrp.IKStatus}
 
 
 class RRPIKNode(Node):
@@ -30,6 +34,11 @@ class RRPIKNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
+        self.counts = Counter()
+        self._period_counts = PeriodCounts()
+        self._diagnostics = DiagnosticsUpdater(
+            self, 'inverse kinematics', self._report,
+            self.get_parameter('diagnostics_period').value)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
         arm = self._config.model
@@ -55,6 +64,8 @@ class RRPIKNode(Node):
         arm = self._config.model
         pose = request.pose
         result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
+        self.counts['requests'] += 1
+        self.counts[STATUS_KEYS[result.status]] += 1
         response.status = int(result.status)
         response.success = result.status is SOLVED
         response.message = result.message
@@ -68,16 +79,31 @@ class RRPIKNode(Node):
             response.solutions = messages[:len(branches)]
         return response
 
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the request rate, the level."""
+        grown = self._period_counts.since_last(self.counts)
+        values = {'requests': self.counts['requests'],
+                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
+                  'fk requests': self.counts['fk requests'],
+                  'fk refused': self.counts['fk refused'],
+                  'request rate [Hz]': grown.get('requests', 0) / period}
+        if grown.get('invalid input', 0) or grown.get('fk refused', 0):
+            return WARN, 'invalid input in the last period', values
+        return OK, 'ok', values
+
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
+        self.counts['fk requests'] += 1
         try:
             (joints,) = select_joints(request.joint_state, arm.joint_names, ('position',))
         except JointStateError as exc:
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = f'cannot compute FK: {exc}'
             return response
         x, y, theta = rrp.forward_kinematics(arm, *joints)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = (f'cannot compute FK: the pose of {list(arm.joint_names)} = '
                                 f'{list(joints)} is not finite (the joint values overflow)')

@@ -8,6 +8,7 @@ and by the generated documentation.
 import math
 
 from kinodyn import rrp, urdf
+from kinodyn.diagnostics import PERIOD_PARAMETER
 from kinodyn.parameters import Description, ParameterSpec, robot_description_spec
 
 NODE_NAME = 'rrp_ik'
@@ -36,7 +37,7 @@ PARAMETERS = (
 DESCRIPTION = Description(read=urdf.rrp_parameters_from_urdf,
                           names=('a1', 'theta1_limits', 'theta2_limits', 'd3_limits',
                                  'joint_names'))
-PARAMETERS += (robot_description_spec(DESCRIPTION.names),)
+PARAMETERS += (robot_description_spec(DESCRIPTION.names), PERIOD_PARAMETER)
 
 
 def build_arm(values) -> rrp.RRPArm:

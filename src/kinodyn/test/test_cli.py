@@ -48,7 +48,7 @@ def wait_ready(node: NodeProcess, timeout: float = 40.0) -> None:
 def nodes(tmp_path_factory):
     folder = tmp_path_factory.mktemp('cli_nodes')
     document = yaml.safe_load(IK_CONFIG.read_text())
-    document['/**/rrp_ik']['ros__parameters']['joint_names'] = IK_JOINTS
+    document['/**']['ros__parameters']['joint_names'] = IK_JOINTS
     ik_config = folder / 'rrp_ik.yaml'
     ik_config.write_text(yaml.safe_dump(document))
     started = []

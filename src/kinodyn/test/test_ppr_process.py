@@ -41,7 +41,9 @@ def joint_state(t_ns, q, qd):
                                               ('ppr_sim', SIM_PARAMETERS)])
 def test_yaml_declares_every_parameter_with_its_type(node, parameters):
     values = yaml_parameters(node)
-    assert set(values) == {spec.name for spec in parameters}
+    # one "/**" section for both nodes: each node's parameters, and only the two nodes'
+    assert {spec.name for spec in parameters} <= set(values)
+    assert set(values) == {spec.name for spec in (*PARAMETERS, *SIM_PARAMETERS)}
     for spec in parameters:   # 1 for a double would be refused at start-up
         assert type(values[spec.name]) is type(spec.default), spec.name
     ppr.check_params(values['mass_a'], values['mass_b'], values['mass_c'], values['a3'],
