@@ -11,6 +11,8 @@ the nodes in namespace /arm1):
                                        ComputeDynamics on compute_dynamics: effort, M, C qd^2,
                                        G, K, P, L
   kinodyn efforts [--count N] [--json] the joint_efforts topic, printed live until Ctrl-C
+  kinodyn diagnostics [--count N] [--json]
+                                       the nodes' status on /diagnostics, printed live
   kinodyn plot ik X Y PHI -o FILE.png  the RRP arm in each branch solve_ik returns
   kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
   kinodyn urdf rrp|ppr [--params-file FILE] [-o FILE]
@@ -45,9 +47,10 @@ import textwrap
 from typing import List, Optional, Sequence
 
 from kinodyn import ppr, ppr_parameters, rrp_parameters
-from kinodyn.formatting import (dynamics_answer_dict, efforts_dict, format_dynamics_answer,
-                                format_efforts, format_ik_answer, ik_answer_dict, IK_UNITS,
-                                json_number, numbers, status_name, vector)
+from kinodyn.formatting import (diagnostics_dict, dynamics_answer_dict, efforts_dict,
+                                format_diagnostics, format_dynamics_answer, format_efforts,
+                                format_ik_answer, ik_answer_dict, IK_UNITS, json_number, numbers,
+                                status_name, vector)
 from kinodyn.parameters import read_parameter_file
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
@@ -142,31 +145,47 @@ def run_dynamics(node, options) -> int:
     return EXIT_OK if answer.success else EXIT_FAILED
 
 
-def run_efforts(node, options) -> int:
+def _listen(node, options, msg_type, topic: str, show, publisher: str) -> int:
+    """Print what ``show(msg)`` returns (lines or dicts) until Ctrl-C or --count of them."""
     import time
-    from sensor_msgs.msg import JointState
-    received = []
+    shown = []
 
     def on_message(msg):
-        received.append(None)
-        if options.json:
-            _print_json(efforts_dict(msg))
-        else:
-            print(format_efforts(msg), flush=True)
+        for item in show(msg):
+            shown.append(None)
+            if options.json:
+                _print_json(item)
+            else:
+                print(item, flush=True)
 
-    subscription = node.create_subscription(JointState, 'joint_efforts', on_message, TOPIC_QOS)
+    subscription = node.create_subscription(msg_type, topic, on_message, TOPIC_QOS)
     topic = subscription.topic_name
     deadline = time.monotonic() + options.timeout
     while node.count_publishers(topic) == 0:
         if time.monotonic() > deadline:
             raise NoAnswer(f'no node publishes {topic} (waited {options.timeout:g} s; is '
-                           f'{DYNAMICS_NODE} running, in this ROS_DOMAIN_ID?)')
+                           f'{publisher} running, in this ROS_DOMAIN_ID?)')
         rclpy.spin_once(node, timeout_sec=0.05)
     print(f'listening on {topic}' + (f' for {options.count} message(s)' if options.count
                                      else ' (Ctrl-C to stop)'), file=sys.stderr, flush=True)
-    while not options.count or len(received) < options.count:
+    while not options.count or len(shown) < options.count:
         rclpy.spin_once(node, timeout_sec=0.1)
     return EXIT_OK
+
+
+def run_efforts(node, options) -> int:
+    from sensor_msgs.msg import JointState
+    return _listen(node, options, JointState, 'joint_efforts',
+                   lambda msg: [efforts_dict(msg) if options.json else format_efforts(msg)],
+                   DYNAMICS_NODE)
+
+
+def run_diagnostics(node, options) -> int:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from kinodyn.diagnostics import TOPIC
+    return _listen(node, options, DiagnosticArray, TOPIC,
+                   lambda msg: [diagnostics_dict(s) if options.json else format_diagnostics(s)
+                                for s in msg.status], 'a kinodyn node')
 
 
 def run_plot_ik(node, options) -> int:
@@ -397,6 +416,12 @@ def build_parser() -> argparse.ArgumentParser:
               [common, as_json], run_efforts, interrupted=EXIT_OK)
     eff.add_argument('--count', type=_count, metavar='N',
                      help='stop after N messages (default: until Ctrl-C)')
+    diag = add(commands, 'diagnostics', "Print the kinodyn nodes' status on /diagnostics "
+               '(diagnostic_msgs/DiagnosticArray: level, name, message, values) live, one line '
+               'per status, until Ctrl-C or --count statuses.', [common, as_json],
+               run_diagnostics, interrupted=EXIT_OK)
+    diag.add_argument('--count', type=_count, metavar='N',
+                      help='stop after N statuses (default: until Ctrl-C)')
 
     plot_parser = add(commands, 'plot', 'Draw a PNG plot (matplotlib, headless).', [], None)
     plots = plot_parser.add_subparsers(dest='plot', required=True, metavar='PLOT')
@@ -494,7 +519,7 @@ def _run(options, argv: List[str]) -> int:
     except BrokenPipeError:                # e.g. kinodyn efforts | head -3: the reader is done
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())   # so that flushing at exit does not fail again
-        return EXIT_OK if options.command == 'efforts' else EXIT_FAILED
+        return EXIT_OK if options.command in ('efforts', 'diagnostics') else EXIT_FAILED
     except UsageError as exc:
         _report(str(exc))
         return EXIT_USAGE

@@ -14,7 +14,7 @@ from typing import Callable, Dict, Mapping, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from kinodyn.parameters import ParameterSpec
-from kinodyn.qos import OVERRIDES, TOPIC_QOS
+from kinodyn.qos import create_publisher
 from rclpy.node import Node
 
 TOPIC = '/diagnostics'
@@ -47,8 +47,7 @@ class DiagnosticsUpdater:
         self._period = float(period)
         self.published = 0
         if self._period > 0.0:
-            self._publisher = node.create_publisher(
-                DiagnosticArray, TOPIC, TOPIC_QOS, qos_overriding_options=OVERRIDES)
+            self._publisher = create_publisher(node, DiagnosticArray, TOPIC)
             self._timer = node.create_timer(self._period, self.update)
 
     def status(self) -> DiagnosticStatus:

@@ -137,3 +137,26 @@ def efforts_dict(msg) -> dict:
             'time': stamp.sec + 1e-9 * stamp.nanosec,
             'name': list(msg.name), 'position': numbers(msg.position),
             'velocity': numbers(msg.velocity), 'effort': numbers(msg.effort)}
+
+
+LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+
+def level_of(status) -> int:
+    """Return a DiagnosticStatus level (a byte field: bytes of length 1 in rclpy) as an int."""
+    level = status.level
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+
+
+def format_diagnostics(status) -> str:
+    """Return a DiagnosticStatus as one line: level, name, message, then key=value pairs."""
+    level = LEVELS.get(level_of(status), 'level ?')
+    values = ', '.join(f'{kv.key}={kv.value}' for kv in status.values)
+    return f'[{level}] {status.name}: {status.message}' + (f' | {values}' if values else '')
+
+
+def diagnostics_dict(status) -> dict:
+    """Return a DiagnosticStatus for JSON."""
+    level = level_of(status)
+    return {'level': level, 'level_name': LEVELS.get(level, '?'), 'name': status.name,
+            'message': status.message, 'values': {kv.key: kv.value for kv in status.values}}

@@ -35,7 +35,7 @@ while one is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK 
 from collections import Counter
 import math
 
-from kinodyn import ppr
+from kinodyn import ppr, qos
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.estimation import StreamEstimator
 from kinodyn.joint_states import JointStateError, KINDS, select_joints
@@ -44,7 +44,6 @@ from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
                                     DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
-from kinodyn.qos import OVERRIDES, TOPIC_QOS
 from kinodyn.rclpy_compat import QueuedTaker
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
@@ -94,13 +93,10 @@ class PPRDynamicsNode(Node):
         self._loss = LossCounter()
         self._last_rejection = ''
         self._period_counts = PeriodCounts()
-        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS,
-                                                 qos_overriding_options=OVERRIDES)
-        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS,
-                                                qos_overriding_options=OVERRIDES)
-        self._joint_states = self.create_subscription(JointState, 'joint_states',
-                                                      self._on_joint_state, TOPIC_QOS,
-                                                      qos_overriding_options=OVERRIDES)
+        self._effort_pub = qos.create_publisher(self, JointState, 'joint_efforts')
+        self._terms_pub = qos.create_publisher(self, DynamicsTerms, 'dynamics_terms')
+        self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
+                                                     self._on_joint_state)
         self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         self._diagnostics = DiagnosticsUpdater(self, 'joint states', self._report,

@@ -22,13 +22,12 @@ from collections import Counter
 import math
 import time
 
-from kinodyn import simulation
+from kinodyn import qos, simulation
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import SIM_DESCRIPTION, SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
-from kinodyn.qos import CLOCK_QOS, OVERRIDES, TOPIC_QOS
 from kinodyn.reasons import listed
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -54,15 +53,13 @@ class PPRSimNode(Node):
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
         self._state = JointState(name=list(config.arm.joint_names))
-        self._publisher = self.create_publisher(JointState, 'joint_states', TOPIC_QOS,
-                                                qos_overriding_options=OVERRIDES)
-        self.create_subscription(Float64MultiArray, 'effort_commands', self._on_effort_array,
-                                 TOPIC_QOS, qos_overriding_options=OVERRIDES)
-        self.create_subscription(JointState, 'joint_effort_commands', self._on_joint_efforts,
-                                 TOPIC_QOS, qos_overriding_options=OVERRIDES)
-        self._clock_publisher = (
-            self.create_publisher(Clock, '/clock', CLOCK_QOS, qos_overriding_options=OVERRIDES)
-            if self.get_parameter('publish_clock').value else None)
+        self._publisher = qos.create_publisher(self, JointState, 'joint_states')
+        qos.create_subscription(self, Float64MultiArray, 'effort_commands',
+                                self._on_effort_array)
+        qos.create_subscription(self, JointState, 'joint_effort_commands',
+                                self._on_joint_efforts)
+        self._clock_publisher = (qos.create_publisher(self, Clock, '/clock', qos.CLOCK_QOS)
+                                 if self.get_parameter('publish_clock').value else None)
         self._timer = self.create_timer(1.0 / config.publish_rate, self._on_timer)
         self._period_counts = PeriodCounts()
         self._rate_mark = (time.monotonic(), self._sim.time)

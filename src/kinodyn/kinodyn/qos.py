@@ -1,5 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The QoS profiles of kinodyn's topics, written once for the nodes, the CLI and the tests."""
+import copy
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -13,6 +15,24 @@ TOPIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 # can then be overridden from the parameters, as in robot_state_publisher, e.g.
 #   qos_overrides./joint_states.subscription.reliability: best_effort
 OVERRIDES = QoSOverridingOptions.with_default_policies()
+
+
+# A copy of the profile each time: rclpy 7.1.6 writes the overridden policies into the profile
+# object it is given, so a shared profile would carry one node's override over to every
+# endpoint created after it in the process (measured: a best-effort override leaked into the
+# next node).
+def create_publisher(node, msg_type, topic: str, profile: QoSProfile = TOPIC_QOS):
+    """Create a node's publisher with ``profile`` and the QoS overrides (OVERRIDES)."""
+    return node.create_publisher(msg_type, topic, copy.copy(profile),
+                                 qos_overriding_options=OVERRIDES)
+
+
+def create_subscription(node, msg_type, topic: str, callback,
+                        profile: QoSProfile = TOPIC_QOS):
+    """Create a node's subscription with ``profile`` and the QoS overrides (OVERRIDES)."""
+    return node.create_subscription(msg_type, topic, callback, copy.copy(profile),
+                                    qos_overriding_options=OVERRIDES)
+
 
 # /clock of the simulator: the latest time only (rclpy's time source takes it best-effort,
 # keep last 1; a reliable publisher serves both kinds of subscriber).
