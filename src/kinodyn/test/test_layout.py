@@ -68,8 +68,9 @@ def test_only_the_compatibility_module_touches_private_rclpy():
 def test_nothing_points_outside_the_repository():
     tracked = subprocess.run(['git', 'ls-files'], cwd=WORKSPACE, capture_output=True,
                              text=True, check=True).stdout.split()
+    this = Path(__file__).resolve()        # which names the pattern, to look for it
     outside = [name for name in tracked if Path(WORKSPACE / name).is_file()
-               and not name.endswith('.png')
+               and not name.endswith('.png') and (WORKSPACE / name).resolve() != this
                and '../shared' in Path(WORKSPACE / name).read_text(errors='replace')]
     assert outside == []
 
