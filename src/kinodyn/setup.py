@@ -25,9 +25,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'rrp_ik_node = kinodyn.rrp_ik_node:main',
-            'ppr_dynamics_node = kinodyn.ppr_dynamics_node:main',
-            'ppr_sim_node = kinodyn.ppr_sim_node:main',
+            # the nodes start in entry_points, which installs the stop signals before the imports
+            'rrp_ik_node = kinodyn.entry_points:rrp_ik_node',
+            'ppr_dynamics_node = kinodyn.entry_points:ppr_dynamics_node',
+            'ppr_sim_node = kinodyn.entry_points:ppr_sim_node',
             'kinodyn = kinodyn.cli:main',
             'kinodyn_demo = kinodyn.demo:main',
         ],

@@ -1,13 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The one ``main`` of every kinodyn node: init, spin until Ctrl-C, shut down."""
+"""The one ``main`` of every kinodyn node: init, spin until SIGINT or SIGTERM, shut down."""
 import sys
 from typing import Callable, List, Optional
 
+from kinodyn import stop_signals
 from kinodyn.parameters import InvalidParameters
 from kinodyn.rclpy_compat import is_interrupted_conversion
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
@@ -16,35 +18,47 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     Spin the node ``make_node()`` builds; return the process exit code.
 
     The nodes run on rclpy.spin (the default single-threaded executor); ``make_executor``
-    lets the benchmarks try others. Exit code 0 after Ctrl-C (SIGINT) or an external shutdown,
-    2 when the node refuses its parameters (the reason is printed).
+    lets the benchmarks try others. Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch
+    and systemd send) at any moment, start-up included, or after an external shutdown; 2 when
+    the node refuses its parameters (the reason is printed). The signal handlers are
+    kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during start-up stops
+    the node before it spins, one while it spins interrupts the spin.
     """
-    rclpy.init(args=args)
+    stop_signals.install()
+    try:
+        return _init_and_spin(make_node, args, make_executor)
+    finally:
+        stop_signals.stopping()
+
+
+def _init_and_spin(make_node, args, make_executor) -> int:
     node = executor = None
     try:
-        node = make_node()
-        if make_executor is None:
-            rclpy.spin(node)
-        else:
-            executor = make_executor()
-            executor.add_node(node)
-            executor.spin()
+        if stop_signals.received() is None:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        if stop_signals.received() is None:
+            node = make_node()
+            executor = rclpy.get_global_executor() if make_executor is None else make_executor()
+            with stop_signals.interruptible(executor.wake):
+                if make_executor is None:
+                    rclpy.spin(node, executor)
+                else:
+                    executor.add_node(node)
+                    executor.spin()
     except InvalidParameters as exc:
         print(f'invalid parameters: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError as exc:
-        # Ctrl-C inside rclpy's message conversion, or a take after shutdown: a clean stop.
+        # Ctrl-C inside rclpy's message conversion, or a take after shutdown: a clean stop
         if not is_interrupted_conversion(exc):
             raise
     finally:
-        try:
-            if executor is not None:
-                executor.shutdown()
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-        except KeyboardInterrupt:   # a second Ctrl-C while shutting down: we are exiting anyway
-            pass
+        stop_signals.stopping()    # from here on signals are ignored: the clean-up runs whole
+        if make_executor is not None and executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
     return 0

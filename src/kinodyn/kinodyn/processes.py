@@ -3,8 +3,8 @@
 Starting installed kinodyn nodes as processes, with a hard bound on how they stop.
 
 Used by the demo, the process-level tests and the benchmarks. A process stuck inside rclpy's
-C++ can ignore SIGTERM, so every node runs in its own session (process group) and is stopped
-with SIGINT first, then SIGKILL to the whole group.
+C++ can ignore a signal, so every node runs in its own session (process group) and is stopped
+with SIGINT (or SIGTERM) first, then SIGKILL to the whole group.
 """
 import os
 from pathlib import Path
@@ -73,20 +73,25 @@ class NodeProcess:
         except subprocess.TimeoutExpired:
             return None
 
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT (as Ctrl-C), then SIGKILL the whole group after ``timeout``; the exit code."""
+    def stop(self, timeout: float = 10.0, sig: int = signal.SIGINT) -> int:
+        """
+        Send ``sig`` (SIGINT, as Ctrl-C, or SIGTERM, as launch and systemd), then SIGKILL.
+
+        SIGKILL goes to the whole group after ``timeout`` seconds; returns the exit code.
+        """
         if self.process.poll() is None:
-            self._signal_group(signal.SIGINT)
+            self.signal_group(sig)
             if self.wait(timeout) is None:
-                self._signal_group(signal.SIGKILL)
+                self.signal_group(signal.SIGKILL)
                 self.process.wait()
-        self._signal_group(signal.SIGKILL)   # anything the node left behind in its group
+        self.signal_group(signal.SIGKILL)   # anything the node left behind in its group
         if self._log is not subprocess.DEVNULL:
             self._log.close()
             self._log = subprocess.DEVNULL
         return self.process.returncode
 
-    def _signal_group(self, sig: int) -> None:
+    def signal_group(self, sig: int) -> None:
+        """Send ``sig`` to the node's process group (nothing when the group is gone)."""
         try:
             os.killpg(self.process.pid, sig)
         except ProcessLookupError:
