@@ -14,8 +14,10 @@ SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__
 IN_ENV := . tools/env.sh &&
 # Hard bounds: a process stuck in rclpy's C++ can ignore SIGTERM.
 TEST_TIMEOUT ?= 900
-# Leftover node processes of this workspace (a killed run cannot clean up after itself).
-KILL_LEFTOVERS := pkill -KILL -f '$(CURDIR)/install/kinodyn/lib/kinody[n]/' || true
+# test, demo and bench run tagged: afterwards tools/run_tagged.py stops the processes that carry
+# this run's KINODYN_RUN_TAG in their environment (node processes it left behind, in their own
+# sessions) and nothing else, so nodes a user started with `make run` are never touched.
+RUN_TAGGED := python tools/run_tagged.py
 
 .PHONY: help venv build test demo run run-sim bench clean distclean
 
@@ -41,12 +43,10 @@ $(BUILD_STAMP): $(DEPS_STAMP) $(SOURCES)
 	touch $@
 
 test: $(BUILD_STAMP)
-	@rc=0; $(IN_ENV) timeout -s KILL $(TEST_TIMEOUT) python -m pytest || rc=$$?; \
-	$(KILL_LEFTOVERS); exit $$rc
+	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL $(TEST_TIMEOUT) python -m pytest
 
 demo: $(BUILD_STAMP)
-	@rc=0; $(IN_ENV) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml || rc=$$?; \
-	$(KILL_LEFTOVERS); exit $$rc
+	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml
 
 run: $(BUILD_STAMP)
 	$(IN_ENV) tools/run_nodes.sh
@@ -55,9 +55,9 @@ run-sim: $(BUILD_STAMP)
 	$(IN_ENV) tools/run_nodes.sh --sim
 
 # Benchmarks measure the installed package; do not run them beside make test or make demo
-# (their clean-up kills this workspace's node processes).
+# (they would measure each other's load).
 bench: $(BUILD_STAMP)
-	$(IN_ENV) timeout -s KILL 600 python bench/run.py $(BENCH_ARGS)
+	$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 600 python bench/run.py $(BENCH_ARGS)
 
 clean:
 	rm -rf build install log

@@ -141,8 +141,7 @@ class TopicBench:
         answer = self.publisher.command(f'{ns}/joint_states {rate:g} {count} {tag}', timeout)
         if not answer or not answer.startswith('sent'):
             raise RuntimeError(f'publisher did not answer ({answer!r}) for {ns} at {rate} Hz'
-                               + (f'; the node process exited with {proc.poll()} (killed by a '
-                                  'concurrent `make test`/`make demo` clean-up?)'
+                               + (f'; the node process exited with {proc.poll()}'
                                   if proc is not None and proc.poll() is not None else ''))
         sent, seconds = int(answer.split()[1]), float(answer.split()[2])
         publisher_us = (cpu_seconds(self.publisher.pid) - publisher0) / sent * 1e6
