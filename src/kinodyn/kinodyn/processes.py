@@ -37,12 +37,14 @@ class NodeProcess:
     One node process: ``with NodeProcess(['rrp_ik_node'], params_file=...) as node: ...``.
 
     stdout and stderr go to ``log_path`` (or are discarded). ``stop()`` returns the exit code.
+    ``prefix`` is a command that runs the node in turn and then becomes it (exec), such as
+    ``['ip', 'netns', 'exec', 'NS']``.
     """
 
     def __init__(self, command: Sequence[str], params_file: Optional[str] = None,
                  ros_args: Sequence[str] = (), log_path: Optional[str] = None,
-                 env: Optional[dict] = None):
-        argv: List[str] = [executable(command[0]), *command[1:]]
+                 env: Optional[dict] = None, prefix: Sequence[str] = ()):
+        argv: List[str] = [*prefix, executable(command[0]), *command[1:]]
         if params_file or ros_args:
             argv += ['--ros-args']
             if params_file:
