@@ -31,7 +31,8 @@ def read_until(path: Path, predicate, timeout: float) -> str:
 @pytest.mark.timeout(90)
 @pytest.mark.parametrize('args, nodes, sig, to_group', [
     ((), ('rrp_ik', 'ppr_dynamics'), signal.SIGINT, True),
-    (('--sim',), ('rrp_ik', 'ppr_dynamics', 'ppr_sim'), signal.SIGTERM, False)])
+    (('--sim',), ('rrp_ik', 'ppr_dynamics', 'ppr_sim'), signal.SIGTERM, False)],
+    ids=['make-run-ctrl-c', 'make-run-sim-sigterm'])
 def test_run_nodes_starts_its_nodes_and_stops_only_them(tmp_path, args, nodes, sig, to_group):
     other = NodeProcess(['rrp_ik_node'], params_file=str(IK_CONFIG),
                         log_path=str(tmp_path / 'other.log'))
