@@ -2,9 +2,10 @@
 """
 SIGINT and SIGTERM: one clean stop of a node process, at any moment, start-up included.
 
-Why not rclpy's own handlers (rclpy 7.1.6, measured): on SIGTERM they wake the executor before
-the context is shut down and nothing wakes it again, so a node with only services sometimes
-waits forever; and before ``rclpy.init`` installs them a SIGTERM kills the process (exit -15).
+Why not rclpy's own handlers (rclpy 7.1.6, as measured for this project): on SIGTERM they
+wake the executor before the context is shut down and nothing wakes it again, so a node with
+only services sometimes waits forever; and before ``rclpy.init`` installs them a SIGTERM kills
+the process (exit -15).
 The nodes therefore call ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` and
 use these handlers, installed before rclpy is even imported (:mod:`kinodyn.entry_points`).
 
@@ -17,12 +18,13 @@ Both signals mean the same, and are handled in two phases:
 - While spinning (inside :func:`interruptible`) the first signal raises KeyboardInterrupt in
   the main thread, the Ctrl-C path of rclpy programs, which run_node turns into a clean
   shutdown and exit code 0. A Python handler runs only when the main thread runs Python code,
-  and a waiting executor sits in rcl_wait, inside C: so the handlers also write to a wake-up
-  pipe (``signal.set_wakeup_fd``), and a daemon thread that reads it calls the waker
-  (``executor.wake``); rcl_wait returns and the handler runs (CPython marks the signal pending
-  before it writes the pipe). Signals that follow within ``REPEAT_AFTER`` seconds (a burst, or
-  SIGINT then SIGTERM from a launcher) are ignored; if the process is still spinning after
-  that (an interrupt that something swallowed), the thread signals it again.
+  and a waiting executor sits in rcl_wait, inside C: so CPython's C-level handler also writes
+  the signal to a wake-up pipe (``signal.set_wakeup_fd``), and a daemon thread that reads it
+  calls the waker (``executor.wake``); rcl_wait returns and the handler runs (CPython marks
+  the signal pending before it writes the pipe). Signals that follow within ``REPEAT_AFTER``
+  seconds (a burst, or SIGINT then SIGTERM from a launcher) are ignored; if the process is
+  still spinning after that (an interrupt that something swallowed), the thread signals it
+  again.
 
 Once the clean-up has begun (:func:`stopping`) the signals are ignored for good (SIG_IGN), so
 it is never cut short and the exit code stays 0.
