@@ -31,11 +31,18 @@ def ip(*args: str) -> None:
     subprocess.run(['ip', *args], check=True, capture_output=True, timeout=10)
 
 
+def cannot_run(reason: str) -> None:
+    """Skip where namespaces cannot be made; in CI (CI=true, root) that is a failure."""
+    if os.environ.get('CI') == 'true':
+        pytest.fail(f'{reason}: CI runs as root and must run this test')
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope='module')
 def hosts():
     """Yield the names of two network namespaces joined by a veth pair, then remove them."""
     if os.geteuid() != 0:
-        pytest.skip('network namespaces need root (ip netns add)')
+        cannot_run('network namespaces need root (ip netns add)')
     suffix = f'{os.getpid()}{random.randrange(16**2):02x}'
     names = (f'kinodyn-{suffix}-robot', f'kinodyn-{suffix}-desk')
     links = (f'kd{suffix}r', f'kd{suffix}d')             # interface names: at most 15 chars
@@ -45,7 +52,7 @@ def hosts():
             try:
                 ip('netns', 'add', name)
             except (OSError, subprocess.SubprocessError) as exc:
-                pytest.skip(f'cannot make a network namespace (ip netns add {name}): {exc}')
+                cannot_run(f'cannot make a network namespace (ip netns add {name}): {exc}')
             made.append(name)
         ip('link', 'add', links[0], 'type', 'veth', 'peer', 'name', links[1])
         for name, link, address in zip(names, links, (NODE_HOST, CLIENT_HOST)):
