@@ -20,6 +20,12 @@ def config_arm(**overrides) -> rrp.RRPArm:
     return rrp.RRPArm.from_parameters({**read_parameter_file(IK_CONFIG, 'rrp_ik'), **overrides})
 
 
+def declared_ppr_params() -> ppr.PPRParams:
+    """Return the PPR parameters the nodes declare as defaults."""
+    from kinodyn.ppr_parameters import ARM_PARAMETERS
+    return ppr.PPRParams.from_parameters({spec.name: spec.default for spec in ARM_PARAMETERS})
+
+
 def config_ppr_params(node: str = 'ppr_dynamics') -> ppr.PPRParams:
     """Return the PPR parameters config/ppr_dynamics.yaml gives ``node``."""
     return ppr.PPRParams.from_parameters(read_parameter_file(DYNAMICS_CONFIG, node))

@@ -21,7 +21,7 @@ import random
 import time
 
 from builtin_interfaces.msg import Time
-from helpers import call, set_parameters, Sinusoid, spin_until, stamp_ns
+from helpers import call, declared_ppr_params, set_parameters, Sinusoid, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 NAMES = ['d1', 'd2', 'theta3']
 MS = 1_000_000
 T0 = 1000 * 10**9                                  # the trajectory clock starts at 1000 s
-DEFAULT = ppr.PPRParams(2.0, 1.5, 0.5, 0.4, 9.81)  # the node's declared defaults
+DEFAULT = declared_ppr_params()
 ZERO3 = (0.0, 0.0, 0.0)
 
 

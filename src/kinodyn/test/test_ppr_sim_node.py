@@ -6,7 +6,7 @@ Physics, commands, and the closed loop sim -> ppr_dynamics that recovers the app
 """
 import math
 
-from helpers import set_parameters, spin_until, stamp_ns
+from helpers import declared_ppr_params, set_parameters, spin_until, stamp_ns
 from kinodyn import ppr
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-PARAMS = ppr.PPRParams(2.0, 1.5, 0.5, 0.4)    # the declared defaults
+PARAMS = declared_ppr_params()
 Q0 = [0.1, 0.2, 0.6]
 
 
