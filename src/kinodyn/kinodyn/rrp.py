@@ -18,6 +18,8 @@ Examples
 ('SOLVED', 2)
 >>> [round(v, 3) for v in forward_kinematics(arm, *result.solutions[0])]
 [1.1, 0.6, 0.0]
+>>> [round(v, 3) for v in solve_ik(arm, 1.1, 0.6, 0.0, seed=(0.6, 0.9, 0.3)).solutions[0]]
+[0.644, 0.927, 0.3]
 
 """
 from dataclasses import dataclass, fields
@@ -25,7 +27,7 @@ from enum import IntEnum
 from functools import cached_property
 import math
 import sys
-from typing import Any, Mapping, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Iterator, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -156,8 +158,9 @@ class RRPArm:
         """
         (theta1 lower, upper, theta2 lower, upper) [rad], checked limits clipped to [-pi, pi].
 
-        solve_ik puts its angles in [-pi, pi]; there an angle within the clipped limits is
-        its own equivalent closest to 0, and any other needs :func:`angle_within`.
+        solve_ik puts its angles in (-pi, pi]; there an angle within the clipped limits is
+        its own equivalent closest to 0 (pi included: of pi and -pi, the larger), and any
+        other needs :func:`angle_within`.
         """
         (t1_lower, t1_upper), (t2_lower, t2_upper), _ = self.checked_limits
         return (max(t1_lower, -math.pi), min(t1_upper, math.pi),
@@ -175,14 +178,15 @@ class IKResult(NamedTuple):
     """
     Answer of :func:`solve_ik`.
 
-    solutions: the valid branches as (theta1 [rad], theta2 [rad], d3 [m]) tuples, the
-        d3 = P.u + sqrt(D) branch first.
+    solutions: the valid branches as (theta1 [rad], theta2 [rad], d3 [m]) tuples: without a
+        seed the d3 = P.u + sqrt(D) branch first; with one, the branch closer to the seed
+        first (|theta1 - s1| + |theta2 - s2| + |d3 - s3|; a tie keeps the + branch first).
     discriminant: Delta = 4 (a1^2 - h^2) [m^2] of the quadratic in d3; NaN for invalid input,
         MOST_NEGATIVE when it overflows (a pose more than 1e154 m from the base).
     singular: the two branches coincide (workspace boundary).
-    detail: the facts behind ``message``, which is formatted only when read: the pose for
-        invalid input, (h, a1) when unreachable, (arm, ((index, (theta1, theta2, d3)), ...))
-        for each dropped branch (index 0: the + branch or the boundary one, 1: the - branch),
+    detail: the facts behind ``message``, which is formatted only when read: (px, py, phi,
+        seed) for invalid input, (h, a1) when unreachable,
+        (arm, ((index, (theta1, theta2, d3)), ...)) for each dropped branch (index 0: the + branch or the boundary one, 1: the - branch),
         else ().
     """
 
@@ -198,32 +202,38 @@ class IKResult(NamedTuple):
         return _describe(self)
 
 
-def angle_within(angle: float, lower: float, upper: float) -> Optional[float]:
+def angle_within(angle: float, lower: float, upper: float,
+                 target: float = 0.0) -> Optional[float]:
     """
-    Return the 2*pi-equivalent of ``angle`` in [lower, upper] closest to 0 [rad], or None.
+    Return the 2*pi-equivalent of ``angle`` in [lower, upper] closest to ``target``, or None.
 
-    With limits [-pi, pi] this is ``angle`` itself for any value atan2 returns.
+    All in rad. Of two equivalents equally close to ``target``, the larger (so with limits
+    [-pi, pi] and target 0, an angle of exactly -pi is reported as +pi). The reported value is
+    clamped into [lower, upper] against the last-ulp rounding of ``angle + 2 pi k``.
 
     Examples
     --------
     >>> angle_within(3.0, 4.0, 10.0)      # 3 + 2 pi
     9.283185307179586
+    >>> angle_within(3.0, -10.0, 10.0, target=-3.0)      # 3 - 2 pi
+    -3.2831853071795862
+    >>> angle_within(-math.pi, -math.pi, math.pi)
+    3.141592653589793
 
     """
-    # Common case first: an angle in [-pi, pi] is the equivalent closest to 0 (ties at +-pi keep
-    # the angle itself, as atan2 returned it).
-    if lower <= angle <= upper and -math.pi <= angle <= math.pi:
-        return angle
     if not math.isfinite(angle):               # overflowed arithmetic on a huge pose
         return None
     k_lower = math.ceil((lower - angle) / TWO_PI)
     k_upper = math.floor((upper - angle) / TWO_PI)
     if k_lower > k_upper:
         return None
-    # |angle + 2 pi k| is convex in k: clamp its unconstrained minimiser into the allowed range.
-    k = min(max(round(-angle / TWO_PI), k_lower), k_upper)
-    # Clamp away the last-ulp rounding of angle + 2 pi k at an inclusive limit.
-    return min(max(angle + k * TWO_PI, lower), upper)
+    # |angle + 2 pi k - target| is convex in k: the best k is one of the two next to
+    # (target - angle) / 2 pi, or the nearest end of the allowed range of k.
+    k_near = math.floor((target - angle) / TWO_PI)
+    below = angle + min(max(k_near, k_lower), k_upper) * TWO_PI
+    above = angle + min(max(k_near + 1, k_lower), k_upper) * TWO_PI
+    best = above if abs(above - target) <= abs(below - target) else below
+    return min(max(best, lower), upper)
 
 
 def wrap_to_pi(angle: float) -> float:
@@ -254,11 +264,17 @@ def forward_kinematics(arm: RRPArm, theta1: float, theta2: float, d3: float):
     return px, py, wrap_to_pi(phi)
 
 
-def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
+def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
+             seed: Optional[Sequence[float]] = None) -> IKResult:
     """
     Return every joint-limit-valid (theta1, theta2, d3) that puts the tool at (px, py, phi).
 
     px, py [m] and phi [rad] in the base frame. Never raises for a float input.
+    ``seed``: None, or joint values (s1 [rad], s2 [rad], s3 [m]) to stay close to (MoveIt's
+    ik_seed_state): each reported angle is then the 2*pi-equivalent within its limits closest
+    to the seed's angle (without a seed: closest to 0), and the branches are ordered by
+    |theta1 - s1| + |theta2 - s2| + |d3 - s3| on the reported values (a tie keeps the + branch
+    first). A seed that is not three finite values is INVALID_INPUT.
     docs/robots.md, sections 1.2-1.4: with u = (cos phi, sin phi) and n = (sin phi, -cos phi),
     d3 = P.u -+ sqrt(D), D = a1^2 - h^2, h = P.n; the end of link 1, P - d3 u = h n -+ sqrt(D) u,
     is at the polar angle phi - pi/2 -+ alpha with alpha = atan2(sqrt(D), h) in [0, pi], so
@@ -271,6 +287,9 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     ('UNREACHABLE', 'unreachable: the tool axis passes 3 m from the base, farther than a1 = 1 m')
 
     """
+    if seed is not None and not _finite_seed(seed):
+        return IKResult(status=IKStatus.INVALID_INPUT, solutions=(), discriminant=math.nan,
+                        singular=False, detail=(px, py, phi, seed))
     a1 = arm.a1
     tolerance = arm.singularity_tolerance * a1 * a1
     phi_given = phi
@@ -279,7 +298,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
         # does), so that every angle below is within [-pi, pi].
         if not math.isfinite(phi):
             return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
-                            discriminant=math.nan, singular=False, detail=(px, py, phi))
+                            discriminant=math.nan, singular=False, detail=(px, py, phi, seed))
         phi = math.remainder(phi, TWO_PI)
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
@@ -293,19 +312,21 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
                             discriminant=max(4.0 * D, MOST_NEGATIVE), singular=False,
                             detail=(h, a1))
         return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
-                        discriminant=math.nan, singular=False, detail=(px, py, phi_given))
+                        discriminant=math.nan, singular=False, detail=(px, py, phi_given, seed))
     singular = D <= tolerance                  # a double root: the branches meet
     root = 0.0 if singular else math.sqrt(D)
     alpha = math.atan2(root, h)
     base = phi - HALF_PI
-    # + branch: d3 = P.u + sqrt(D), theta1 = phi - pi/2 - alpha, theta2 = pi + alpha, wrapped
-    # into [-pi, pi] (pi itself when alpha = 0).
+    # + branch: d3 = P.u + sqrt(D), theta1 = phi - pi/2 - alpha, theta2 = pi + alpha, each
+    # wrapped into (-pi, pi], atan2's range (pi, not -pi, on the seam).
     theta1 = base - alpha
-    if theta1 < -math.pi:
+    if theta1 <= -math.pi:
         theta1 += TWO_PI
-    theta2 = alpha - math.pi if alpha else math.pi
+    theta2 = alpha - math.pi
+    if theta2 <= -math.pi:
+        theta2 += TWO_PI
     raw_plus = (theta1, theta2, p_dot_u + root)
-    plus = _within_limits(arm, raw_plus)
+    plus = _within_limits(arm, raw_plus, seed)
     if singular:
         if plus is not None:
             return IKResult(status=IKStatus.SOLVED, solutions=(plus,),
@@ -316,34 +337,65 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float) -> IKResult:
     theta1 = base + alpha
     if theta1 > math.pi:
         theta1 -= TWO_PI
-    elif theta1 < -math.pi:
+    elif theta1 <= -math.pi:
         theta1 += TWO_PI
     raw_minus = (theta1, math.pi - alpha, p_dot_u - root)
-    minus = _within_limits(arm, raw_minus)
+    minus = _within_limits(arm, raw_minus, seed)
     dropped = tuple((index, raw) for index, (raw, valid)
                     in enumerate(((raw_plus, plus), (raw_minus, minus))) if valid is None)
+    if seed is not None and plus is not None and minus is not None and (
+            seed_distance(minus, seed) < seed_distance(plus, seed)):
+        plus, minus = minus, plus              # the branch closer to the seed first
     solutions = tuple(branch for branch in (plus, minus) if branch is not None)
     return IKResult(status=IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS,
                     solutions=solutions, discriminant=4.0 * D, singular=False,
                     detail=(arm, dropped) if dropped else ())
 
 
-def _within_limits(arm: RRPArm, branch):
+def seed_distance(branch: Sequence[float], seed: Sequence[float]) -> float:
+    """
+    Return |theta1 - s1| + |theta2 - s2| + |d3 - s3| (rad and m, unweighted).
+
+    The distance by which the branches of a seeded answer are ordered.
+
+    Examples
+    --------
+    >>> seed_distance((1.0, -1.0, 0.5), (0.5, 0.0, 0.0))
+    2.0
+
+    """
+    return abs(branch[0] - seed[0]) + abs(branch[1] - seed[1]) + abs(branch[2] - seed[2])
+
+
+def _finite_seed(seed) -> bool:
+    """Tell whether ``seed`` is three finite numbers."""
+    try:
+        return len(seed) == 3 and all(math.isfinite(value) for value in seed)
+    except TypeError:
+        return False
+
+
+def _within_limits(arm: RRPArm, branch, seed=None):
     """
     Return ``branch`` (theta1, theta2, d3) as reported, or None when it breaks a limit.
 
-    Each angle (in [-pi, pi]) is replaced by its equivalent within the arm's limits closest
-    to 0; within the limits clipped to [-pi, pi] that is the angle itself.
+    Each angle (in (-pi, pi]) is replaced by its equivalent within the arm's limits closest
+    to the seed's angle, or to 0 without a seed; without a seed and within the limits
+    clipped to [-pi, pi] that is the angle itself.
     """
     theta1, theta2, d3 = branch
     theta1_limits, theta2_limits, (d3_lower, d3_upper) = arm.checked_limits
     if not d3_lower <= d3 <= d3_upper:
         return None
-    t1_lower, t1_upper, t2_lower, t2_upper = arm.angle_limits_within_pi
-    if t1_lower <= theta1 <= t1_upper and t2_lower <= theta2 <= t2_upper:
-        return branch
-    theta1 = angle_within(theta1, *theta1_limits)
-    theta2 = angle_within(theta2, *theta2_limits)
+    if seed is None:
+        t1_lower, t1_upper, t2_lower, t2_upper = arm.angle_limits_within_pi
+        if t1_lower <= theta1 <= t1_upper and t2_lower <= theta2 <= t2_upper:
+            return branch
+        theta1 = angle_within(theta1, *theta1_limits)
+        theta2 = angle_within(theta2, *theta2_limits)
+    else:
+        theta1 = angle_within(theta1, *theta1_limits, target=seed[0])
+        theta2 = angle_within(theta2, *theta2_limits, target=seed[1])
     if theta1 is None or theta2 is None:
         return None
     return theta1, theta2, d3
@@ -356,7 +408,9 @@ def _describe(result: IKResult) -> str:
         return ('1 branch (workspace boundary: the branches coincide)' if result.singular
                 else '2 branches')
     if status is IKStatus.INVALID_INPUT:
-        px, py, phi = detail
+        px, py, phi, seed = detail
+        if seed is not None and not _finite_seed(seed):
+            return f'seed must be 3 finite joint values, got {_short(seed)}'
         return f'pose must be finite, got x={px}, y={py}, theta={phi}'
     if status is IKStatus.UNREACHABLE:
         h, a1 = detail
@@ -369,6 +423,16 @@ def _describe(result: IKResult) -> str:
     if status is IKStatus.OUT_OF_LIMITS:
         return 'out of limits: ' + violations
     return '1 branch; dropped ' + violations
+
+
+def _short(values) -> str:
+    """Return ``values`` for a message: a list of at most 5 items, or its repr (bounded)."""
+    try:
+        items = list(values)
+    except TypeError:
+        return repr(values)[:80]
+    shown = ', '.join(repr(item) for item in items[:5])
+    return f'[{shown}{", ..." if len(items) > 5 else ""}]'
 
 
 def _describe_violation(arm: RRPArm, label: str, branch) -> str:
@@ -407,17 +471,38 @@ class IKBatch(NamedTuple):
 
 
 _CHUNK = 16384   # poses per pass: the temporaries stay in cache instead of streaming through RAM
+# follow_path: vectorised passes over the poses not yet settled before the rest is solved one
+# pose after the other (see _solve_path).
+_PATH_PASSES = 4
 
 
-def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> IKBatch:
+def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None, seed=None,
+                   follow_path: bool = False) -> IKBatch:
     """
     Vectorised :func:`solve_ik` over arrays of N poses (same semantics, no messages).
 
+    px, py [m], phi [rad]: N values each. ``seed``: None, one seed (s1 [rad], s2 [rad],
+    s3 [m]) for every pose, or an (N, 3) array of one seed per pose; as solve_ik's ``seed``.
+    ``follow_path``: pose i is seeded by the first solution of the last earlier pose that has
+    one; the poses before any solution by ``seed`` (None or one seed).
     ``out``: an IKBatch of arrays for N poses to write into (as returned by an earlier call),
     so that a control loop does not allocate every cycle.
+    Raises ValueError for a seed that is not finite or not of one of these shapes.
+
+    Examples
+    --------
+    >>> batch = solve_ik_batch(RRPArm(a1=1.0), [1.1, 1.1], [0.6, 0.6], [0.0, 0.0],
+    ...                        seed=[(0.0, 0.0, 0.0), (2.5, -0.9, 1.9)])
+    >>> batch.count.tolist(), batch.solutions[:, 0, 2].round(3).tolist()
+    ([2, 2], [0.3, 1.9])
+
     """
     px, py, phi = (np.asarray(v, dtype=float).reshape(-1) for v in (px, py, phi))
     n = px.size
+    if not px.size == py.size == phi.size:
+        raise ValueError(f'px, py and phi must have one value per pose, got {px.size}, '
+                         f'{py.size} and {phi.size}')
+    targets = _seed_rows(seed, n, one_only=follow_path)
     if out is None:
         # solutions is (N, 2, 3) but laid out as (2, 3, N): each joint of each slot is one
         # contiguous row, which the computation writes at full speed.
@@ -428,18 +513,177 @@ def solve_ik_batch(arm: RRPArm, px, py, phi, out: Optional[IKBatch] = None) -> I
     # NaN, inf and 0/0 are expected in the temporaries (unreachable poses, invalid input) and
     # are all accounted for in the answer.
     with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
-        for start in range(0, n, _CHUNK):
-            chunk = slice(start, start + _CHUNK)
-            _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk)
+        if follow_path:
+            _solve_path(arm, px, py, phi, out, None if targets is None else targets[:, 0])
+        else:
+            for start in range(0, n, _CHUNK):
+                chunk = slice(start, start + _CHUNK)
+                _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk,
+                             None if targets is None else (targets[:, chunk], None))
     return out
+
+
+def iter_solve_ik_batch(arm: RRPArm, px, py, phi, seed=None, follow_path: bool = False,
+                        chunk: int = 65536) -> Iterator[Tuple[int, IKBatch]]:
+    """
+    Yield (index of the first pose, IKBatch) for consecutive chunks of ``chunk`` poses.
+
+    The answers of :func:`solve_ik_batch` (same arguments), a chunk at a time, so that a caller
+    can do other work in between (the node serves its other services). With ``follow_path``
+    each chunk is seeded by the first solution of the last solved pose before it (or by
+    ``seed``), so the chunks answer as one call does.
+    """
+    px, py, phi = (np.asarray(v, dtype=float).reshape(-1) for v in (px, py, phi))
+    targets = _seed_rows(seed, px.size, one_only=follow_path)     # validated before any work
+    carried = None if targets is None or px.size == 0 else targets[:, 0]
+    for start in range(0, px.size, chunk):
+        part = slice(start, start + chunk)
+        if follow_path or targets is None:
+            part_seed = carried
+        else:
+            part_seed = targets[:, part].T
+        answer = solve_ik_batch(arm, px[part], py[part], phi[part], seed=part_seed,
+                                follow_path=follow_path)
+        if follow_path:
+            solved = np.flatnonzero(answer.count)
+            if solved.size:
+                carried = answer.solutions[solved[-1], 0].copy()
+        yield start, answer
+
+
+def _seed_rows(seed, n: int, one_only: bool = False) -> Optional[np.ndarray]:
+    """Return ``seed`` as a (3, n) array of per-pose seeds (None for None); ValueError if bad."""
+    if seed is None:
+        return None
+    seed = np.asarray(seed, dtype=float)
+    if seed.shape == (3,):
+        rows = np.broadcast_to(seed[:, np.newaxis], (3, n))
+    elif seed.shape == (n, 3) and not one_only:
+        rows = seed.T
+    else:
+        wanted = 'one seed of 3 joint values' + ('' if one_only else f' or one per pose ({n}, 3)')
+        raise ValueError(f'seed must be {wanted}, got an array of shape {seed.shape}')
+    if not np.isfinite(seed).all():
+        raise ValueError('seed must be finite joint values')
+    return rows
+
+
+def _solve_path(arm: RRPArm, px, py, phi, out: IKBatch, seed) -> None:
+    """
+    solve_ik_batch with follow_path: each pose seeded by the last earlier pose's first solution.
+
+    The seeds depend on the answers. First a guess (:func:`_guess_path_seeds`); then passes:
+    each solves every pose not yet settled with the seeds the previous answers imply. Pose 0's
+    seed is ``seed`` in every pass, so after each pass the poses up to the first one whose
+    implied seed changed are final (each was solved with the seed its final predecessor
+    implies), and so is that pose's new seed: a pass settles at least one more pose, and a
+    right guess settles all of them in one. After _PATH_PASSES passes the rest is solved one
+    pose after the other with :func:`solve_ik`.
+    """
+    n = px.size
+    targets, seeded = _guess_path_seeds(arm, px, py, phi, out, seed)
+    settled = 0
+    for _ in range(_PATH_PASSES):
+        for start in range(settled, n, _CHUNK):
+            chunk = slice(start, min(start + _CHUNK, n))
+            _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk,
+                         (targets[:, chunk], seeded[chunk]))
+        implied, implied_seeded = _path_seeds(out, seed)
+        changed = np.flatnonzero((implied_seeded != seeded) | (implied != targets).any(axis=0))
+        if changed.size == 0:
+            return
+        settled = int(changed[0])
+        targets, seeded = implied, implied_seeded
+    current = tuple(targets[:, settled].tolist()) if seeded[settled] else None
+    for i in range(settled, n):
+        result = solve_ik(arm, float(px[i]), float(py[i]), float(phi[i]), seed=current)
+        out.status[i] = result.status
+        out.count[i] = len(result.solutions)
+        out.solutions[i] = np.nan
+        for slot, branch in enumerate(result.solutions):
+            out.solutions[i, slot] = branch
+        out.discriminant[i] = result.discriminant
+        out.singular[i] = result.singular
+        if result.solutions:
+            current = result.solutions[0]
+
+
+def _guess_path_seeds(arm: RRPArm, px, py, phi, out: IKBatch, seed):
+    """
+    Return a guess of the follow_path seeds (targets (3, N), seeded (N,)), as _path_seeds does.
+
+    Every pose is solved with ``seed`` (or none). Where an angle has a single equivalent
+    within its limits, the branches' values do not depend on the seed, only which one comes
+    first: a map of the previous solved pose's first branch (slot 0 or 1 here) to this one's.
+    Those maps are composed along the solved poses by a prefix scan (doubling: log2 N
+    vectorised steps). The guess is exact unless an angle has two equivalents (limits wider
+    than 2 pi, or an angle at +-pi), or a distance is a tie; the passes of _solve_path
+    correct it.
+    """
+    n = px.size
+    rows = None if seed is None else np.broadcast_to(seed[:, np.newaxis], (3, n))
+    for start in range(0, n, _CHUNK):
+        chunk = slice(start, start + _CHUNK)
+        _solve_chunk(arm, px[chunk], py[chunk], phi[chunk], out, chunk,
+                     None if rows is None else (rows[:, chunk], None))
+    solved = np.flatnonzero(out.count > 0)
+    branches = out.solutions[solved]                    # (M, 2, 3), slot 0 first
+    one = out.count[solved] == 1
+    branches[one, 1] = branches[one, 0]
+    # step[m, x]: the slot that pose m reports first when seeded by slot x of pose m - 1
+    step = np.zeros((solved.size, 2), np.intp)
+    if solved.size > 1:
+        for x in (0, 1):
+            previous = branches[:-1, x]
+            distance = [np.abs(branches[1:, y] - previous).sum(axis=1) for y in (0, 1)]
+            step[1:, x] = distance[1] < distance[0]
+    # prefix composition: after the loop, composed[m, x] = step[m](step[m-1](...step[0](x)))
+    # (the first solved pose is seeded by ``seed`` or by nothing: step[0] = 0 either way)
+    composed = step
+    shift = 1
+    while shift < solved.size:
+        earlier = composed[:-shift]
+        later = composed[shift:]
+        composed = np.concatenate([composed[:shift],
+                                   np.take_along_axis(later, earlier, axis=1)])
+        shift *= 2
+    firsts = np.full((n, 3), np.nan)
+    firsts[solved] = branches[np.arange(solved.size), composed[:, 0]]
+    guess = out._replace(solutions=firsts[:, np.newaxis, :])
+    return _path_seeds(guess, seed)
+
+
+def _path_seeds(out: IKBatch, seed):
+    """
+    Return the seeds that follow_path gives each pose from the answers in ``out``.
+
+    (targets (3, N), seeded (N,)): the first solution of the last earlier pose that has one;
+    before any, ``seed`` (seeded) or nothing (not seeded: targets 0, as without a seed).
+    """
+    n = out.count.size
+    last_solved = np.where(out.count > 0, np.arange(n), -1)
+    np.maximum.accumulate(last_solved, out=last_solved)
+    source = np.empty(n, np.intp)
+    source[:1] = -1
+    source[1:] = last_solved[:-1]                      # the last solved pose *before* i
+    from_path = source >= 0
+    targets = np.zeros((3, n))
+    if seed is not None:
+        targets[:] = seed[:, np.newaxis]
+    targets[:, from_path] = out.solutions[source[from_path], 0].T
+    return targets, from_path | (seed is not None)
 
 
 _PLUS_MINUS = np.array([[1.0], [-1.0]])
 
 
-def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
+def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice, seeds=None) -> None:
     """
     solve_ik_batch for one chunk, written into ``out[chunk]``.
+
+    ``seeds``: None, or (targets, seeded): targets (3, n) the per-pose seeds [rad, rad, m],
+    seeded (n,) bool or None (all): the poses whose branches are ordered by their seed (the
+    others have targets 0 for their angles, as without a seed).
 
     The quantities of solve_ik, in the same operations up to D and d3 (np.cos and np.sin give
     math's values, so statuses and d3 limits are decided exactly as there), with one
@@ -452,7 +696,8 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     third of np.arctan2 and is well conditioned everywhere, but its last bits differ from
     atan2's, so an angle exactly on a narrower angle limit can be decided differently.
     Both branches are computed at once as rows of (2, n) arrays; an invalid branch is marked
-    by NaN, which the comparisons with the limits then reject.
+    by NaN, which the comparisons with the limits then reject. Angles are reported in
+    (-pi, pi] where the limits allow both ends (pi, not -pi, as solve_ik).
     """
     a1 = arm.a1
     tolerance = arm.singularity_tolerance * a1 * a1
@@ -496,7 +741,7 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
     valid &= d3 <= d3_upper
     base = np.subtract(phi, HALF_PI)
     slots = out.solutions[chunk].transpose(1, 2, 0)     # (2 slots, 3 joints, n)
-    if _wide(theta1_limits) and _wide(theta2_limits):
+    if seeds is None and _wide(theta1_limits) and _wide(theta2_limits):
         # Every angle has an equivalent within the limits: only d3 decides, and the equivalent
         # closest to 0 is the wrap into [-pi, pi]. Slot 0 holds the + branch when it is valid,
         # else the - branch; slot 1 the - branch when both are. The slots' values are computed
@@ -520,19 +765,35 @@ def _solve_chunk(arm: RRPArm, px, py, phi, out: IKBatch, chunk: slice) -> None:
         _wrap(d3, slots[:, 0])
         alpha -= PI                                     # theta2 = pi +- alpha, wrapped
         np.multiply(sign, alpha, slots[:, 1])
-        if any_singular:  # as solve_ik: pi itself where alpha = 0 (alpha is alpha - pi here)
-            slots[0, 1, singular & (alpha == -PI) & valid[0]] = PI
+        for joint in (0, 1):                            # (-pi, pi]: pi, not -pi, on the seam
+            angles = slots[:, joint]
+            angles[angles == -PI] = PI
     else:
-        theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *theta1_limits)
+        if seeds is None:
+            t1 = t2 = 0.0
+        else:
+            (t1, t2, t3), seeded = seeds
+        theta1, ok = _angles_within(base - _PLUS_MINUS * alpha, *theta1_limits, target=t1)
         valid &= ok
-        theta2, ok = _angles_within(PI + _PLUS_MINUS * alpha, *theta2_limits)
+        theta2, ok = _angles_within(PI + _PLUS_MINUS * alpha, *theta2_limits, target=t2)
         valid &= ok
         valid_plus, valid_minus = valid
         both = valid_plus & valid_minus
         count = valid_plus.view(np.uint8) + valid_minus.view(np.uint8)
+        if seeds is None:
+            swap = np.zeros_like(both)
+        else:
+            # seed_distance, in its order of operations, for both branches
+            distance = np.abs(theta1 - t1)
+            distance += np.abs(theta2 - t2)
+            distance += np.abs(d3 - t3)
+            swap = both & (distance[1] < distance[0])   # the - branch is closer: first
+            if seeded is not None:
+                swap &= seeded
+        first_plus = valid_plus & ~swap
         for j, values in enumerate((theta1, theta2, d3)):
-            slots[0, j] = np.where(valid_plus, values[0], np.where(valid_minus, values[1], np.nan))
-            slots[1, j] = np.where(both, values[1], np.nan)
+            slots[0, j] = np.where(first_plus, values[0], np.where(valid_minus, values[1], np.nan))
+            slots[1, j] = np.where(both, np.where(swap, values[0], values[1]), np.nan)
     out.count[chunk] = count
     # SOLVED 0, UNREACHABLE 1, OUT_OF_LIMITS 2, INVALID_INPUT 3; unreachable and invalid poses
     # have no branch: 2 (no branch) - 1 (unreachable).
@@ -575,11 +836,18 @@ def _wrap(angle: np.ndarray, out: np.ndarray) -> None:
     np.subtract(angle, turns, out)
 
 
-def _angles_within(angle: np.ndarray, lower: float, upper: float):
-    """Vectorised :func:`angle_within`: (angles moved into [lower, upper], mask of success)."""
+def _angles_within(angle: np.ndarray, lower: float, upper: float, target=0.0):
+    """
+    Vectorised :func:`angle_within`: (angles moved into [lower, upper], mask of success).
+
+    The same operations as angle_within, so the same equivalent for the same angle and target.
+    """
     k_lower = np.ceil((lower - angle) / TWO_PI)
     k_upper = np.floor((upper - angle) / TWO_PI)
     ok = k_lower <= k_upper
+    k_near = np.floor((target - angle) / TWO_PI)
     # np.minimum/np.maximum: np.clip does the same but costs several times more per call.
-    k = np.minimum(np.maximum(np.rint(-angle / TWO_PI), k_lower), k_upper)
-    return np.minimum(np.maximum(angle + k * TWO_PI, lower), upper), ok
+    below = angle + np.minimum(np.maximum(k_near, k_lower), k_upper) * TWO_PI
+    above = angle + np.minimum(np.maximum(k_near + 1.0, k_lower), k_upper) * TWO_PI
+    best = np.where(np.abs(above - target) <= np.abs(below - target), above, below)
+    return np.minimum(np.maximum(best, lower), upper), ok

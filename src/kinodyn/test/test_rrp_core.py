@@ -247,8 +247,11 @@ def test_angle_within_is_the_equivalent_closest_to_zero(limits):
 
 
 def test_atan2_values_are_kept_with_pi_limits():
-    for angle in np.concatenate([rng.uniform(-PI, PI, 1000), [PI, -PI]]):
+    """Within (-pi, pi] an angle is kept; -pi becomes +pi (of two equally close, the larger)."""
+    for angle in np.concatenate([rng.uniform(-PI, PI, 1000), [PI]]):
         assert angle_within(angle, -PI, PI) == angle
+    assert angle_within(-PI, -PI, PI) == PI
+    assert angle_within(-PI, -PI, 0.0) == -PI            # +pi is not within the limits
 
 
 # --- bad input and bad parameters -----------------------------------------------------------
