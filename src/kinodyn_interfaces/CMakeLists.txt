@@ -11,6 +11,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DynamicsTerms.msg"
   "srv/SolveIK.srv"
+  "srv/SolveIKBatch.srv"
   "srv/ComputeFK.srv"
   "srv/ComputeDynamics.srv"
   DEPENDENCIES geometry_msgs sensor_msgs std_msgs

@@ -186,8 +186,8 @@ class IKResult(NamedTuple):
     singular: the two branches coincide (workspace boundary).
     detail: the facts behind ``message``, which is formatted only when read: (px, py, phi,
         seed) for invalid input, (h, a1) when unreachable,
-        (arm, ((index, (theta1, theta2, d3)), ...)) for each dropped branch (index 0: the + branch or the boundary one, 1: the - branch),
-        else ().
+        (arm, ((index, (theta1, theta2, d3)), ...)) for each dropped branch (index 0: the
+        + branch or the boundary one, 1: the - branch), else ().
     """
 
     status: IKStatus

@@ -3,11 +3,13 @@
 ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
 
 Services (relative names):
-  solve_ik    kinodyn_interfaces/srv/SolveIK    every joint-limit-valid branch for a pose
-  compute_fk  kinodyn_interfaces/srv/ComputeFK  the pose of a joint state
+  solve_ik        kinodyn_interfaces/srv/SolveIK       every joint-limit-valid branch for a pose
+  solve_ik_batch  kinodyn_interfaces/srv/SolveIKBatch  the same for many poses in one call
+  compute_fk      kinodyn_interfaces/srv/ComputeFK     the pose of a joint state
 
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
+from array import array
 import math
 
 from geometry_msgs.msg import Pose2D
@@ -16,11 +18,17 @@ from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.rrp_parameters import build_arm, NODE_NAME, PARAMETERS
-from kinodyn_interfaces.srv import ComputeFK, SolveIK
+from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 SOLVED = rrp.IKStatus.SOLVED
+# Poses solved by solve_ik_batch between two turns of the executor (~10 ms of work here): a
+# solve_ik that arrives during a batch of 10^6 poses waits for one chunk, not for the batch.
+BATCH_CHUNK = 65536
+_SLOTS = np.arange(2)
 
 
 class RRPIKNode(Node):
@@ -32,6 +40,10 @@ class RRPIKNode(Node):
         self._solutions, self._solutions_for = [], None
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        # A callback group of its own: while a batch waits for its next turn, the default
+        # group (solve_ik, compute_fk, the parameter services) is free to run.
+        self.create_service(SolveIKBatch, 'solve_ik_batch', self._solve_ik_batch,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -54,7 +66,17 @@ class RRPIKNode(Node):
     def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
         arm = self._config.model
         pose = request.pose
-        result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
+        seed = None
+        if request.seed.name:
+            try:
+                seed = _seed(request.seed, arm)
+            except JointStateError as exc:
+                response.status = int(rrp.IKStatus.INVALID_INPUT)
+                response.success = False
+                response.message = f'invalid seed: {exc}'
+                response.discriminant = math.nan
+                return response
+        result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta, seed)
         response.status = int(result.status)
         response.success = result.status is SOLVED
         response.message = result.message
@@ -66,6 +88,56 @@ class RRPIKNode(Node):
             for message, branch in zip(messages, branches):
                 message.position = branch
             response.solutions = messages[:len(branches)]
+        return response
+
+    async def _solve_ik_batch(self, request: SolveIKBatch.Request,
+                              response: SolveIKBatch.Response):
+        """
+        Answer every pose as solve_ik would, BATCH_CHUNK poses at a time.
+
+        A coroutine: between chunks it hands the executor back (rclpy runs coroutine callbacks
+        as tasks), so the node's other services are answered during a long batch. The arm is
+        the one of the call's start, for every chunk.
+        """
+        arm = self._config.model
+        x, y, theta = request.x, request.y, request.theta
+        if not len(x) == len(y) == len(theta):
+            response.success = False
+            response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
+                                f'{len(y)} and {len(theta)} values')
+            return response
+        seed = None
+        if request.seed.name:
+            try:
+                seed = _seed(request.seed, arm)
+            except JointStateError as exc:
+                response.success = False
+                response.message = f'invalid seed: {exc}'
+                return response
+        # The float64[] fields are array.array('d'): numpy reads them without a copy, and
+        # the answer is built as array.array too, which rclpy converts with one memcpy (a list
+        # would be converted element by element). bool[] is a list in rclpy.
+        status, count, positions, discriminant = array('B'), array('B'), array('d'), array('d')
+        singular = []
+        for start, answer in rrp.iter_solve_ik_batch(
+                arm, np.frombuffer(x, float), np.frombuffer(y, float),
+                np.frombuffer(theta, float), seed, request.follow_path, BATCH_CHUNK):
+            if start:
+                await _ExecutorTurn(self.executor)
+            _append(status, answer.status)
+            _append(count, answer.count.astype(np.uint8))
+            # the valid slots of each pose, poses in order: (M, 3)
+            _append(positions, answer.solutions[_SLOTS < answer.count[:, np.newaxis]])
+            _append(discriminant, answer.discriminant)
+            singular += answer.singular.tolist()
+        counts = np.bincount(np.frombuffer(status, np.uint8), minlength=len(rrp.IKStatus))
+        response.success = bool(counts[SOLVED] == len(status))
+        parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
+        response.message = f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else '')
+        response.joint_names = list(arm.joint_names)
+        response.status, response.solution_count = status, count
+        response.positions, response.discriminant = positions, discriminant
+        response.singular = singular
         return response
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
@@ -86,6 +158,41 @@ class RRPIKNode(Node):
         response.message = 'ok'
         response.pose = Pose2D(x=x, y=y, theta=theta)
         return response
+
+
+def _seed(seed: JointState, arm: rrp.RRPArm):
+    """Return the (s1, s2, s3) a non-empty seed gives; JointStateError says why it gives none."""
+    (values,) = select_joints(seed, arm.joint_names, ('position',))
+    return values
+
+
+def _append(values: array, numbers: np.ndarray) -> None:
+    """Append ``numbers`` (of the array's item type) to ``values``: one copy of the bytes."""
+    values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
+
+
+def _nothing():
+    """Do nothing (a task that wakes the executor)."""
+
+
+class _ExecutorTurn:
+    """
+    Await this in a coroutine callback to let the executor run other callbacks once.
+
+    rclpy's executor resumes a pending coroutine task when its wait set next wakes up; a
+    no-op task (Executor.create_task triggers the executor's guard condition) makes that
+    immediate, after the callbacks that are ready meanwhile. Without an executor: no-op.
+    """
+
+    def __init__(self, executor):
+        """Keep the executor whose turn is given."""
+        self._executor = executor
+
+    def __await__(self):
+        """Yield once to the executor, having woken it."""
+        if self._executor is not None:
+            self._executor.create_task(_nothing)
+            yield
 
 
 def main(args=None):
