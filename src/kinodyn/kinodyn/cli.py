@@ -5,13 +5,20 @@
 Subcommands (service and topic names are relative, so ``--ros-args -r __ns:=/arm1`` talks to
 the nodes in namespace /arm1):
 
-  kinodyn ik X Y PHI [--json]          SolveIK on solve_ik: every branch (theta1, theta2, d3)
+  kinodyn ik X Y PHI [--seed T1 T2 D3] [--json]
+                                       SolveIK on solve_ik: every branch (theta1, theta2, d3),
+                                       with a seed the closest first
+  kinodyn ik-path FILE.csv [--follow-path] [--seed T1 T2 D3] [-o OUT.csv]
+                                       SolveIKBatch on solve_ik_batch: the solutions of the
+                                       x, y, theta rows of FILE.csv, as CSV
   kinodyn fk T1 T2 D3 [--names A B C]  ComputeFK on compute_fk: the tool pose of a joint state
   kinodyn dynamics D1 D2 TH3 [--velocity V V V] [--acceleration A A A] [--json]
                                        ComputeDynamics on compute_dynamics: effort, M, C qd^2,
                                        G, K, P, L
   kinodyn efforts [--count N] [--json] the joint_efforts topic, printed live until Ctrl-C
   kinodyn plot ik X Y PHI -o FILE.png  the RRP arm in each branch solve_ik returns
+  kinodyn plot ik-path FILE.csv -o FILE.png
+                                       theta1, theta2, d3 along the path, a line per branch
   kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
   kinodyn urdf rrp|ppr [--params-file FILE] [-o FILE]
                                        the URDF of the arm a parameter file describes
@@ -21,16 +28,18 @@ then for its answer (for ``efforts``: for a publisher of joint_efforts to appear
 after ``--ros-args`` goes to ROS (remapping, namespace, ...).
 
 Exit codes:
-  0    the call succeeded: ik status SOLVED, fk / dynamics success true, efforts got
+  0    the call succeeded: ik status SOLVED, ik-path every pose SOLVED, fk / dynamics
+       success true, efforts got
        --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED),
        URDF written
   1    the node answered, but the call did not succeed: ik UNREACHABLE, OUT_OF_LIMITS or
-       INVALID_INPUT; fk / dynamics success false (missing joint name, non-finite value)
-  2    usage error: bad arguments or options (argparse), or invalid parameters for
-       plot dynamics or urdf
+       INVALID_INPUT; ik-path a pose not SOLVED or the request refused; fk / dynamics
+       success false (missing joint name, non-finite value)
+  2    usage error: bad arguments or options (argparse), an unreadable path CSV, or
+       invalid parameters for plot dynamics or urdf
   3    no node answered within --timeout
   4    the plot could not be written (matplotlib missing, file not writable), or the
-       URDF (urdf -o FILE)
+       URDF (urdf -o FILE), or the solutions (ik-path -o FILE)
   130  interrupted by Ctrl-C while waiting for an answer (efforts: Ctrl-C is the normal end, 0)
 """
 import argparse
@@ -46,13 +55,14 @@ from typing import List, Optional, Sequence
 
 from kinodyn import ppr, ppr_parameters, rrp_parameters
 from kinodyn.formatting import (dynamics_answer_dict, efforts_dict, format_dynamics_answer,
-                                format_efforts, format_ik_answer, ik_answer_dict, IK_UNITS,
-                                json_number, numbers, status_name, vector)
+                                format_efforts, format_ik_answer, format_ik_path_csv,
+                                ik_answer_dict, IK_UNITS, json_number, numbers, read_poses_csv,
+                                status_name, vector)
 from kinodyn.parameters import read_parameter_file
-from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
-                                solve_ik, wait_for_service)
+                                seed_state, solve_ik, solve_ik_batch, wait_for_service)
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
@@ -87,13 +97,69 @@ def _print_json(obj) -> None:
     print(json.dumps(obj, allow_nan=False), flush=True)
 
 
+def _seed(node, options):
+    """Return the --seed as a JointState named by the IK node's joint_names; None without."""
+    if options.seed is None:
+        return None
+    (names,) = get_parameters(node, options.ik_node, ['joint_names'], options.timeout)
+    return seed_state(list(names), options.seed)
+
+
 def run_ik(node, options) -> int:
     pose = (options.x, options.y, options.phi)
-    answer = solve_ik(node, pose, options.timeout)
+    answer = solve_ik(node, pose, options.timeout, seed=_seed(node, options))
     if options.json:
         _print_json(ik_answer_dict(pose, answer))
     else:
         print(format_ik_answer(pose, answer), flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def read_path(path: str):
+    """Return the (x, y, theta) rows of a path CSV file; UsageError says why there are none."""
+    try:
+        return read_poses_csv(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f'cannot read {path}: {exc}') from exc
+    except ValueError as exc:
+        raise UsageError(f'{path}: {exc}') from exc
+
+
+def run_ik_path(node, options) -> int:
+    poses = read_path(options.file)
+    answer = solve_ik_batch(node, poses, options.timeout, _seed(node, options),
+                            options.follow_path)
+    if not answer.joint_names:                 # refused as a whole
+        _report(f'solve_ik_batch refused the request: {answer.message}')
+        return EXIT_FAILED
+    text = format_ik_path_csv(poses, answer)
+    if options.output is None:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        try:
+            Path(options.output).write_text(text)
+        except OSError as exc:
+            raise NotWritten(f'cannot write {options.output}: {exc}') from exc
+    print(f'solve_ik_batch: {answer.message}', file=sys.stderr, flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_plot_ik_path(node, options) -> int:
+    from kinodyn import plot
+    poses = read_path(options.file)
+    answer = solve_ik_batch(node, poses, options.timeout, _seed(node, options),
+                            options.follow_path)
+    if not answer.joint_names:
+        _report(f'solve_ik_batch refused the request: {answer.message}')
+        return EXIT_FAILED
+    title = (f'{options.file}{" (follow_path)" if options.follow_path else ""}: '
+             f'{answer.message}')
+    data = plot.ik_path_plot_data(answer.solution_count, answer.positions,
+                                  list(answer.joint_names), title)
+    width, height = options.size or IK_PATH_PLOT_SIZE
+    _draw(plot.draw_ik_path, data, options.output, width, height)
+    print(f'wrote {options.output} ({width}x{height} px): {title}', flush=True)
     return EXIT_OK if answer.success else EXIT_FAILED
 
 
@@ -363,12 +429,32 @@ def build_parser() -> argparse.ArgumentParser:
                          interrupted=EXIT_INTERRUPTED if interrupted is None else interrupted)
         return sub
 
+    seed = argparse.ArgumentParser(add_help=False)
+    seed.add_argument('--seed', type=float, nargs=3, metavar=('T1', 'T2', 'D3'),
+                      help="seed joint values theta1 [rad], theta2 [rad], d3 [m] (as MoveIt's "
+                           'ik_seed_state): the angles closest to them, the closest branch '
+                           "first; named by the IK node's joint_names parameter")
     ik = add(commands, 'ik', 'Solve the RRP inverse kinematics (service solve_ik, '
              'kinodyn_interfaces/srv/SolveIK) and print every branch as a table.',
-             [common, as_json], run_ik)
+             [common, as_json, seed, ik_node], run_ik)
     ik.add_argument('x', type=float, metavar='X', help='target Px [m]')
     ik.add_argument('y', type=float, metavar='Y', help='target Py [m]')
     ik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
+
+    path_options = argparse.ArgumentParser(add_help=False)
+    path_options.add_argument('file', metavar='FILE.csv',
+                              help='the poses: x [m], y [m], theta [rad] per row (a header row '
+                                   'and further columns are ignored)')
+    path_options.add_argument('--follow-path', action='store_true',
+                              help='seed each pose by the first solution of the last earlier '
+                                   'pose that has one (the first poses by --seed)')
+    ikp = add(commands, 'ik-path', 'Solve the RRP inverse kinematics of every pose of a CSV '
+              'file in one call (service solve_ik_batch, kinodyn_interfaces/srv/SolveIKBatch) '
+              'and write the solutions as CSV: one row per solution (pose, x, y, theta, '
+              'status, branch, then the joints), one row without joints for a pose without a '
+              'solution.', [common, seed, ik_node, path_options], run_ik_path)
+    ikp.add_argument('-o', '--output', metavar='OUT.csv',
+                     help='write the CSV to OUT.csv (default: standard output)')
 
     fk = add(commands, 'fk', 'Compute the RRP forward kinematics (service compute_fk, '
              'kinodyn_interfaces/srv/ComputeFK) of a joint state. The joint names are read '
@@ -405,7 +491,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='the PNG file to write')
     output.add_argument('--size', type=_size, metavar='WxH',
                         help='image size in pixels (default ik '
-                             f'{IK_PLOT_SIZE[0]}x{IK_PLOT_SIZE[1]}, dynamics '
+                             f'{IK_PLOT_SIZE[0]}x{IK_PLOT_SIZE[1]}, ik-path '
+                             f'{IK_PATH_PLOT_SIZE[0]}x{IK_PATH_PLOT_SIZE[1]}, dynamics '
                              f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]})')
     pik = add(plots, 'ik', 'Draw the RRP arm in each IK branch for a pose: links, joints, the '
               'target, the reachable band for phi and the link-1 circle. The branches are what '
@@ -418,6 +505,10 @@ def build_parser() -> argparse.ArgumentParser:
     pik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
     pik.add_argument('--json', action='store_true',
                      help='also print the drawn geometry as one JSON object')
+    add(plots, 'ik-path', 'Draw theta1, theta2 and d3 along a path (the x, y, theta rows of '
+        "a CSV file, solved in one call of the running node's solve_ik_batch): one line per "
+        'branch, gaps where a pose has no such branch. Exit code as for "kinodyn ik-path".',
+        [common, seed, ik_node, path_options, output], run_plot_ik_path)
     pdyn = add(plots, 'dynamics', 'Simulate a short PPR motion offline (RK4; gravity '
                'compensation plus PD tracking of a sinusoid in each joint) and draw q, tau and '
                'K, P, L against time. Talks to no node: the parameters come from --params-file '

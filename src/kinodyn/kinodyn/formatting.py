@@ -5,8 +5,10 @@ Answers of the kinodyn services and topics as text and as JSON-ready dicts.
 Shared by the ``kinodyn`` command and ``make demo``. Works on the response messages (any
 object with their fields); imports no ROS module.
 """
+import csv
+import io
 import math
-from typing import List, Sequence
+from typing import List, Sequence, Tuple
 
 from kinodyn.rrp import IKStatus
 
@@ -67,6 +69,66 @@ def ik_answer_dict(pose: Sequence[float], answer) -> dict:
         'solutions': [{'name': list(s.name), 'position': numbers(s.position)}
                       for s in answer.solutions],
     }
+
+
+IK_PATH_COLUMNS = ('pose', 'x', 'y', 'theta', 'status', 'branch')
+
+
+def read_poses_csv(text: str) -> List[Tuple[float, float, float]]:
+    """
+    Return the (x [m], y [m], theta [rad]) rows of a CSV text; ValueError says which row is bad.
+
+    Each row holds three numbers (further columns are ignored); a first row that is not
+    numeric is a header and skipped, and so are empty rows and rows starting with ``#``.
+
+    Examples
+    --------
+    >>> read_poses_csv(chr(10).join(['x,y,theta', '1.1,0.6,0', '', '0,3,0.5']))
+    [(1.1, 0.6, 0.0), (0.0, 3.0, 0.5)]
+
+    """
+    poses = []
+    for number, row in enumerate(csv.reader(io.StringIO(text)), 1):
+        if not row or not ''.join(row).strip() or row[0].lstrip().startswith('#'):
+            continue
+        try:
+            if len(row) < 3:
+                raise ValueError(f'{len(row)} column(s)')
+            poses.append(tuple(float(value) for value in row[:3]))
+        except ValueError as exc:
+            if number == 1:
+                continue                       # a header
+            raise ValueError(f'row {number}: expected x, y, theta as numbers, got '
+                             f'{",".join(row)!r} ({exc})') from None
+    return poses
+
+
+def ik_path_rows(poses: Sequence[Sequence[float]], answer):
+    """
+    Yield the rows of ``kinodyn ik-path``'s CSV: one per solution, one for a pose without.
+
+    ``answer``: a SolveIKBatch response for ``poses``. Columns: IK_PATH_COLUMNS, then the
+    joint names (values [rad, rad, m]; empty for a pose without a solution).
+    """
+    positions = list(answer.positions)
+    row = 0
+    for index, (pose, status, count) in enumerate(zip(poses, answer.status,
+                                                      answer.solution_count)):
+        start = [index, *(repr(float(v)) for v in pose), status_name(status)]
+        if not count:
+            yield start + ['', '', '', '']
+        for branch in range(count):
+            yield start + [branch + 1] + [repr(v) for v in positions[row:row + 3]]
+            row += 3
+
+
+def format_ik_path_csv(poses: Sequence[Sequence[float]], answer) -> str:
+    """Return the CSV text of ``kinodyn ik-path``: a header, then :func:`ik_path_rows`."""
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator='\n')
+    writer.writerow([*IK_PATH_COLUMNS, *answer.joint_names])
+    writer.writerows(ik_path_rows(poses, answer))
+    return out.getvalue()
 
 
 def vector(values, units=EFFORT_UNITS, names=None) -> str:

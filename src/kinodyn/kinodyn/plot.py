@@ -30,6 +30,7 @@ MIN_SIZE_PX = 100
 MAX_SIZE_PX = 10000
 IK_PLOT_SIZE = (1000, 900)           # default (width, height) [px] of kinodyn plot ik
 DYNAMICS_PLOT_SIZE = (1200, 900)     # and of kinodyn plot dynamics
+IK_PATH_PLOT_SIZE = (1200, 900)      # and of kinodyn plot ik-path
 
 
 # --------------------------------------------------------------------------------------------
@@ -236,6 +237,62 @@ def draw_ik(data: IKPlotData, path, width_px: int = 1000, height_px: int = 1000)
     title = data.title or 'RRP arm: inverse-kinematics branches'
     ax.set_title(textwrap.fill(title, max(40, width_px // 9)))
     figure.legend(loc='outside lower center', ncols=2, fontsize='small')
+    _write_png(figure, path)
+
+
+# --------------------------------------------------------------------------------------------
+# RRP inverse kinematics along a path
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class IKPathPlotData:
+    """
+    The IK answers of N poses along a path, as ``draw_ik_path`` draws them.
+
+    index: (N,) the poses' numbers. branches: (N, 2, 3) [theta1 rad, theta2 rad, d3 m] of
+    each pose's first and second solution, NaN where the pose has no such solution (a gap in
+    its line). joint_names: the names of theta1, theta2, d3. title: a caption.
+    """
+
+    index: np.ndarray
+    branches: np.ndarray
+    joint_names: Tuple[str, str, str] = rrp.DEFAULT_JOINT_NAMES
+    title: str = ''
+
+
+def ik_path_plot_data(solution_count: Sequence[int], positions: Sequence[float],
+                      joint_names: Sequence[str] = rrp.DEFAULT_JOINT_NAMES,
+                      title: str = '') -> IKPathPlotData:
+    """
+    Return the plot data of a SolveIKBatch answer: its solution_count and positions fields.
+
+    positions: theta1 [rad], theta2 [rad], d3 [m] of each solution, the poses in order.
+    """
+    counts = np.asarray(solution_count, dtype=np.intp).reshape(-1)
+    values = np.asarray(positions, dtype=float).reshape(-1, 3)
+    if counts.sum() != len(values) or (counts > 2).any() or (counts < 0).any():
+        raise ValueError(f'{len(values)} solutions do not match the counts (total '
+                         f'{int(counts.sum())}, each 0, 1 or 2)')
+    branches = np.full((counts.size, 2, 3), np.nan)
+    branches[np.arange(2) < counts[:, np.newaxis]] = values
+    return IKPathPlotData(np.arange(counts.size), branches, tuple(joint_names), title)
+
+
+def draw_ik_path(data: IKPathPlotData, path, width_px: int = 1200, height_px: int = 900) -> None:
+    """Three stacked axes against the pose number: theta1, theta2, d3; a line per branch."""
+    figure = _figure(width_px, height_px)
+    axes = figure.subplots(3, 1, sharex=True)
+    title = data.title or 'RRP arm: IK along a path'
+    figure.suptitle(textwrap.fill(title, max(40, width_px // 9)), fontsize='medium')
+    for joint, (ax, name, unit) in enumerate(zip(axes, data.joint_names, ('rad', 'rad', 'm'))):
+        for slot, label in enumerate(('first solution', 'second solution')):
+            ax.plot(data.index, data.branches[:, slot, joint], color=BRANCH_COLOURS[slot],
+                    linewidth=2.0 - slot, label=label, marker='.' if data.index.size < 200
+                    else None)
+        ax.set_ylabel(f'{name} [{unit}]')
+        ax.grid(True, linewidth=0.5, alpha=0.5)
+    axes[0].legend(loc='upper right', fontsize='small')
+    axes[-1].set_xlabel('pose (row of the path; gaps: no such solution)')
     _write_png(figure, path)
 
 

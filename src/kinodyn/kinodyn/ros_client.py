@@ -5,15 +5,17 @@ Calling the kinodyn nodes from a script: services and remote parameters, with ti
 Shared by the demo and the ``kinodyn`` command line. Every wait is bounded; a node that does
 not answer raises NoAnswer with a message that says which service was waited for.
 """
-from typing import Any, List, Sequence
+from array import array
+from typing import Any, List, Optional, Sequence
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp, rrp_parameters
 from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn_interfaces.srv import SolveIK
+from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 from rcl_interfaces.srv import GetParameters
 import rclpy
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 
 class NoAnswer(RuntimeError):
@@ -67,9 +69,35 @@ def fetch_ik_arm(node: Node, ik_node: str, timeout: float = 5.0) -> rrp.RRPArm:
                         f'{exc}') from exc
 
 
-def solve_ik(node: Node, pose: Sequence[float], timeout: float = 5.0, client=None):
+def seed_state(names: Sequence[str], values: Optional[Sequence[float]]) -> JointState:
+    """Return a seed JointState (names, positions); an empty one (no seed) for None."""
+    if values is None:
+        return JointState()
+    return JointState(name=list(names), position=[float(v) for v in values])
+
+
+def solve_ik(node: Node, pose: Sequence[float], timeout: float = 5.0, client=None,
+             seed: Optional[JointState] = None):
     """Call SolveIK on ``solve_ik`` for pose (x [m], y [m], phi [rad]); the response."""
     client = client or node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
     x, y, phi = pose
     request = SolveIK.Request(pose=Pose2D(x=float(x), y=float(y), theta=float(phi)))
+    if seed is not None:
+        request.seed = seed
     return call_service(node, client, request, timeout)
+
+
+def solve_ik_batch(node: Node, poses: Sequence[Sequence[float]], timeout: float = 5.0,
+                   seed: Optional[JointState] = None, follow_path: bool = False):
+    """Call SolveIKBatch on ``solve_ik_batch`` for (x, y, phi) poses; the response."""
+    client = node.create_client(SolveIKBatch, 'solve_ik_batch', qos_profile=SERVICE_CLIENT_QOS)
+    request = SolveIKBatch.Request(follow_path=follow_path)
+    request.x = array('d', [float(p[0]) for p in poses])
+    request.y = array('d', [float(p[1]) for p in poses])
+    request.theta = array('d', [float(p[2]) for p in poses])
+    if seed is not None:
+        request.seed = seed
+    try:
+        return call_service(node, client, request, timeout)
+    finally:
+        node.destroy_client(client)

@@ -405,3 +405,56 @@ def test_plot_dynamics_parameters_default_to_the_shipped_yaml(tmp_path):
     options = cli.build_parser().parse_args(['plot', 'dynamics', '-o', 'x.png', '--params-file',
                                              str(custom), '--mass-c', '4'])
     assert cli.ppr_params_from_options(options) == ppr.PPRParams(1.0, 2.0, 4.0, 0.5, 1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# ik --seed, ik-path, plot ik-path
+# --------------------------------------------------------------------------------------------
+
+def test_ik_seed_puts_the_closest_branch_first(nodes):
+    arm = ik_arm()
+    plus, minus = rrp.solve_ik(arm, 1.1, 0.6, 0.0).solutions
+    run, bad = kinodyn_all(('ik', 1.1, 0.6, 0.0, '--seed', *minus, '--json', *WAIT, *ARM1),
+                           ('ik', 1.1, 0.6, 0.0, '--seed', 0, 'nan', 0, *WAIT, *ARM1))
+    assert run.returncode == 0, run.stderr
+    answer = json.loads(run.stdout)
+    assert [s['position'] for s in answer['solutions']] == [pytest.approx(minus, abs=1e-12),
+                                                            pytest.approx(plus, abs=1e-12)]
+    assert bad.returncode == 1 and 'invalid seed' in bad.stdout, bad.stdout
+
+
+def test_ik_path_writes_the_solutions_of_every_row(nodes, tmp_path):
+    arm = ik_arm()
+    path = tmp_path / 'path.csv'
+    poses = [(1.1, 0.6, 0.0), (0.0, 3.0, 0.0), (1.0, 0.6, 0.1)]
+    path.write_text('x,y,theta\n' + ''.join(f'{x},{y},{t}\n' for x, y, t in poses))
+    out = tmp_path / 'out.csv'
+    bad_file = tmp_path / 'bad.csv'
+    bad_file.write_text('1,2,3\n1,two,3\n')
+    seed = rrp.solve_ik(arm, *poses[0]).solutions[1]
+    run, to_stdout, bad, plotted = kinodyn_all(
+        ('ik-path', path, '--follow-path', '--seed', *seed, '-o', out, *WAIT, *ARM1),
+        ('ik-path', path, *WAIT, *ARM1),
+        ('ik-path', bad_file, *WAIT, *ARM1),
+        ('plot', 'ik-path', path, '-o', tmp_path / 'path.png', '--size', '400x300', *WAIT,
+         *ARM1))
+    assert run.returncode == 1, run.stderr                   # one pose is unreachable
+    assert '3 poses: 2 SOLVED, 1 UNREACHABLE' in run.stderr
+    rows = [line.split(',') for line in out.read_text().splitlines()]
+    assert rows[0] == ['pose', 'x', 'y', 'theta', 'status', 'branch', *IK_JOINTS]
+    current, expected = seed, []
+    for index, pose in enumerate(poses):
+        result = rrp.solve_ik(arm, *pose, seed=current)
+        current = result.solutions[0] if result.solutions else current
+        expected += [(index, result.status.name, k + 1, branch)
+                     for k, branch in enumerate(result.solutions)] or [
+            (index, result.status.name, '', None)]
+    assert len(rows) - 1 == len(expected) == 5
+    for row, (index, status, branch, joints) in zip(rows[1:], expected):
+        assert row[0] == str(index) and row[4] == status and row[5] == str(branch)
+        if joints is not None:
+            assert [float(v) for v in row[6:]] == pytest.approx(joints, abs=1e-12)
+    assert to_stdout.returncode == 1 and to_stdout.stdout.splitlines()[0].startswith('pose,')
+    assert bad.returncode == 2 and 'row 2' in bad.stderr
+    assert plotted.returncode == 1, plotted.stderr
+    assert 'wrote' in plotted.stdout and (tmp_path / 'path.png').stat().st_size > 0

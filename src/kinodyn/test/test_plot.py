@@ -202,3 +202,17 @@ def test_kinodyn_plot_dynamics_writes_the_png(tmp_path):
                          '--duration', 0.1)
     assert unwritable.returncode == 4
     assert 'cannot write' in unwritable.stderr and 'Traceback' not in unwritable.stderr
+
+
+def test_ik_path_plot_data_has_a_gap_where_a_branch_is_missing(tmp_path):
+    data = plot.ik_path_plot_data([2, 0, 1], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9],
+                                  ['a', 'b', 'c'], 'path')
+    assert data.index.tolist() == [0, 1, 2]
+    assert data.branches[0].tolist() == [[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]
+    assert np.isnan(data.branches[1]).all() and np.isnan(data.branches[2, 1]).all()
+    assert data.branches[2, 0].tolist() == [0.7, 0.8, 0.9]
+    with pytest.raises(ValueError, match='do not match'):
+        plot.ik_path_plot_data([2], [0.1, 0.2, 0.3])
+    path = tmp_path / 'path.png'
+    plot.draw_ik_path(data, path, 500, 400)
+    assert png_size(path) == (500, 400)
