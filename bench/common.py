@@ -130,6 +130,15 @@ def rss_mib(pid: int) -> float:
     return float('nan')
 
 
+def peak_rss_mib(pid: int) -> float:
+    """VmHWM (the peak resident set size so far) of a process, MiB."""
+    with open(f'/proc/{pid}/status') as f:
+        for line in f:
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1]) / 1024.0
+    return float('nan')
+
+
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of ``pid`` so far [s] (all its threads)."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()

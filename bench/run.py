@@ -107,26 +107,49 @@ def services_rows(t: Table, r: dict):
                  'events': 'experimental EventsExecutor'}[executor]
         if not res.get('reliable'):
             t.add('3', f'IK round trip, {label}', 'unreliable', res.get('error', '?'), None,
-                  '—' if executor != 'single' else 'p50 ratio ≤ 1.15',
+                  '—' if executor != 'single' else 'ratio to replay ≤ 1.03',
                   None if executor != 'single' else False)
             continue
         ik, tr = res['ik'], res['trigger']
         headline = executor == 'single'
         pooled = res.get('p50_ratio_pooled', ik['p50_us'] / tr['p50_us'])
-        t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls)', fmt(ik['p50_us']),
-              f'Trigger {fmt(tr["p50_us"])} µs (ratio of these p50s {fmt(pooled)}; ratio: '
-              'median of the per-block ratios)', res['p50_ratio_median'],
-              'ratio ≤ 1.15' if headline else '(option)',
-              res['p50_ratio_median'] <= 1.15 if headline else None)
+        if headline and 'replay' in res:
+            rp = res['replay']
+            over = res['ik_over_replay_pooled']
+            t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls, interleaved '
+                  'one by one with Trigger and replay)', fmt(ik['p50_us']),
+                  f'replay (`serve.py replay_ik`) {fmt(rp["p50_us"])} µs (median of the '
+                  f'per-repeat ratios {fmt(res["ik_over_replay_median"])}); Trigger '
+                  f'{fmt(tr["p50_us"])} µs, IK / Trigger {fmt(pooled)}', over,
+                  'ratio to replay ≤ 1.03', over <= 1.03)
+            t.add('3', '(info) the contract\'s own cost: replay / Trigger, p50',
+                  f'{fmt(rp["p50_us"])} / {fmt(tr["p50_us"])}', 'Trigger',
+                  rp['p50_us'] / tr['p50_us'])
+        else:
+            t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls)',
+                  fmt(ik['p50_us']), f'Trigger {fmt(tr["p50_us"])} µs (median of the '
+                  f'per-repeat ratios {fmt(res["p50_ratio_median"])})', pooled, '(option)')
         t.add('3', f'IK round trip p99, µs — {label}', fmt(ik['p99_us']),
               f'Trigger {fmt(tr["p99_us"])} µs', res['p99_ratio'])
-        if 'replay' in res:
-            rp = res['replay']
-            t.add('3', '(info) the contract\'s own cost: the IK node answering from a table '
-                  f'(`serve.py replay_ik`), p50 µs ({rp["calls"]:,} calls)', fmt(rp['p50_us']),
-                  f'Trigger {fmt(tr["p50_us"])} µs', res['replay_ratio_median'])
-            t.add('3', '(info) what solving and filling the answer add: IK node / replay, p50',
-                  f'{fmt(ik["p50_us"])} / {fmt(rp["p50_us"])}', 'replay', res['ik_over_replay_median'])
+        batch = res.get('batch')
+        if batch is None:
+            continue
+        if 'error' in batch:
+            t.add('3', 'IK batch service', 'unreliable', batch['error'], None,
+                  '≤ 5× one solve_ik', False)
+            continue
+        b = batch['small']
+        t.add('3', f'`solve_ik_batch` round trip p50, µs, {b["poses"]:,} poses per call '
+              f'({b["calls"]} calls interleaved with solve_ik)', fmt(b['batch_p50_us']),
+              f'one solve_ik {fmt(b["ik_p50_us"])} µs ({fmt(b["ns_per_pose"])} ns per pose '
+              'end to end)', b['ratio'], '≤ 5×', b['ratio'] <= 5.0)
+        for key, label in (('large', ''), ('follow_path', ', follow_path')):
+            big = batch[key]
+            t.add('3', f'(info) `solve_ik_batch` of {big["poses"]:,} poses{label}: round trip s; '
+                  'node peak RSS MiB (before); solve_ik calls answered meanwhile, p50 / max µs',
+                  f'{big["seconds"]:.2f} s; {big["peak_rss_mib"]:.0f} ({big["peak_before_mib"]:.0f}); '
+                  f'{big["ik_calls_during"]}, {fmt(big["ik_during_p50_us"])} / '
+                  f'{fmt(big["ik_during_max_us"])}', '—')
 
 
 def topics_rows(t: Table, r: dict, s: dict):

@@ -12,12 +12,20 @@ spin_until_future_complete costs milliseconds per call here).
 With the headline executor a third server runs, ``serve.py replay_ik``: the IK node answering
 each request from a table of its own answers made at start-up. Its round trip is the interface's
 cost (Pose2D in, JointState[] out, the node's entities) without the work, so IK / replay is what
-the solving and message filling add, and replay / Trigger what the contract itself costs.
+the solving and message filling add (the bar: p50 ratio <= 1.03), and replay / Trigger what the
+contract itself costs. Calls are interleaved one by one across the servers (Trigger, IK, replay,
+Trigger, ...), not in blocks: block-wise medians moved by +-15 % between runs here.
+
+The batch figures (headline executor, the same installed node): solve_ik_batch with 10,000
+poses per call against one solve_ik call, interleaved call by call; then one call of 10^6 poses
+(follow_path off and on) with the node's peak RSS, and solve_ik calls made while it runs (the
+node must not starve them).
 
 Requests: 64 reachable poses from random joint values within the default limits, cycled
 (19 two-branch and 45 one-branch answers with the default limits, as a control loop would
 ask).
 """
+import array
 import math
 import threading
 import time
@@ -28,12 +36,12 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
-from common import (ScriptProcess, cpu_seconds, log_path, median, percentiles, rss_mib,
-                    start_node, wait_until)
+from common import (ScriptProcess, cpu_seconds, log_path, median, peak_rss_mib, percentiles,
+                    rss_mib, start_node, wait_until)
 from kinodyn import rrp
 from kinodyn.processes import config_file
 from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn_interfaces.srv import SolveIK
+from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 
 CALL_TIMEOUT = 2.0
 
@@ -91,6 +99,28 @@ def timed_calls(client, requests, n: int) -> List[float]:
             raise Unreliable(f'{client.srv_name}: no answer within {CALL_TIMEOUT:g} s '
                              f'(call {i + 1} of {n})')
         out.append(dt * 1e6)
+    return out
+
+
+def interleaved_calls(clients: Dict[str, tuple], n: int) -> Dict[str, List[float]]:
+    """Round trips [µs] of ``n`` rounds of one call to each server in turn.
+
+    ``clients``: name -> (client, requests, timeout). Interleaving call by call puts every
+    server under the same machine state: blocks of calls were each measured in a different
+    one (±15 % between runs on this VM).
+    """
+    out = {name: [] for name in clients}
+    perf = time.perf_counter
+    for i in range(n):
+        for name, (client, requests, timeout) in clients.items():
+            request = requests[i % len(requests)]
+            t = perf()
+            response = client.call(request, timeout_sec=timeout)
+            dt = perf() - t
+            if response is None:
+                raise Unreliable(f'{client.srv_name}: no answer within {timeout:g} s '
+                                 f'(round {i + 1} of {n})')
+            out[name].append(dt * 1e6)
     return out
 
 
@@ -207,23 +237,21 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
             done = rss_marks(trigger, tc, trigger_requests, mem['trigger'], memory[0], done)
             rss_marks(ik, ic, requests, mem['ik'], memory[0], done)
             done = max(done, memory[0])
-        samples = {'trigger': [], 'ik': []}
+        clients = {'trigger': (tc, trigger_requests, CALL_TIMEOUT),
+                   'ik': (ic, requests, CALL_TIMEOUT)}
         if rc is not None:
-            samples['replay'] = []
+            clients['replay'] = (rc, requests, CALL_TIMEOUT)
+        samples = {name: [] for name in clients}
         ratios, replay_ratios, ik_replay_ratios = [], [], []
-        for _ in range(reps):
-            t = timed_calls(tc, trigger_requests, block)
-            s = timed_calls(ic, requests, block)
-            samples['trigger'] += t
-            samples['ik'] += s
-            t50, s50 = percentiles(t, (50,))[0], percentiles(s, (50,))[0]
-            ratios.append(s50 / t50)
+        for _ in range(reps):                  # the per-repeat ratios show the spread
+            calls = interleaved_calls(clients, block)
+            p50 = {name: percentiles(values, (50,))[0] for name, values in calls.items()}
+            for name, values in calls.items():
+                samples[name] += values
+            ratios.append(p50['ik'] / p50['trigger'])
             if rc is not None:
-                r = timed_calls(rc, requests, block)
-                samples['replay'] += r
-                r50 = percentiles(r, (50,))[0]
-                replay_ratios.append(r50 / t50)
-                ik_replay_ratios.append(s50 / r50)
+                replay_ratios.append(p50['replay'] / p50['trigger'])
+                ik_replay_ratios.append(p50['ik'] / p50['replay'])
         done += reps * block
         for name, values in samples.items():
             p50, p99 = percentiles(values)
@@ -234,6 +262,7 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
         if rc is not None:
             result['replay_ratio_median'] = median(replay_ratios)
             result['ik_over_replay_median'] = median(ik_replay_ratios)
+            result['ik_over_replay_pooled'] = result['ik']['p50_us'] / result['replay']['p50_us']
             result['replay_ratios'], result['ik_over_replay_ratios'] = (replay_ratios,
                                                                         ik_replay_ratios)
             caller.node.destroy_client(rc)
@@ -242,6 +271,7 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
         result['p99_ratio'] = result['ik']['p99_us'] / result['trigger']['p99_us']
         result['reliable'] = True
         if memory:
+            result['batch'] = measure_batch(caller, requests)
             # The last mark comes later (finish_memory), overlapped with the topic section's.
             result['_live'] = {'procs': procs, 'ik': ik, 'trigger': trigger, 'client': ic,
                                'requests': requests, 'mem': mem, 'done': done}
@@ -256,6 +286,82 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
             for p in procs:
                 p.stop(3.0)
     return result
+
+
+def batch_poses(n: int, seed: int = 5):
+    """(x, y, theta) arrays of n reachable poses (FK of random joints within the limits)."""
+    rng = np.random.default_rng(seed)
+    theta1, theta2, d3 = rng.uniform([-math.pi, -math.pi, 0.0], [math.pi, math.pi, 2.0], (n, 3)).T
+    phi = theta1 + theta2 - 0.5 * math.pi
+    x = np.cos(theta1) + d3 * np.cos(phi)
+    y = np.sin(theta1) + d3 * np.sin(phi)
+    return x, y, np.remainder(phi + math.pi, 2 * math.pi) - math.pi
+
+
+def batch_request(n: int, follow_path: bool = False) -> SolveIKBatch.Request:
+    """A SolveIKBatch request of n poses, its float64[] fields as array.array('d')."""
+    request = SolveIKBatch.Request(follow_path=follow_path)
+    for field, values in zip(('x', 'y', 'theta'), batch_poses(n)):
+        setattr(request, field, array.array('d', values.tobytes()))
+    return request
+
+
+def measure_batch(caller: Client, requests, rounds: int = 200) -> dict:
+    """solve_ik_batch: 10^4 poses per call against one solve_ik, interleaved; then 10^6 poses.
+
+    On an installed rrp_ik_node of its own (namespace /batch), so that the 10^6-pose answers
+    (whose buffers the middleware may keep) do not count in the memory figures of section 5.
+    """
+    ik = start_node(['rrp_ik_node'], params_file=config_file('rrp_ik.yaml'),
+                    ros_args=['-r', '__ns:=/batch'], log_path=log_path('rrp_ik_batch'))
+    try:
+        return _measure_batch(caller, ik, requests, rounds)
+    except Unreliable as exc:
+        return {'error': str(exc)}
+    finally:
+        ik.stop(3.0)
+
+
+def _measure_batch(caller: Client, ik, requests, rounds: int) -> dict:
+    out = {}
+    ic = caller.client(SolveIK, '/batch/solve_ik')
+    bc = caller.client(SolveIKBatch, '/batch/solve_ik_batch')
+    first_answer(ic, requests[0])
+    small = [batch_request(10**4)]
+    first_answer(bc, small[0])
+    interleaved_calls({'batch': (bc, small, 10.0), 'ik': (ic, requests, CALL_TIMEOUT)}, 20)
+    calls = interleaved_calls({'batch': (bc, small, 10.0), 'ik': (ic, requests, CALL_TIMEOUT)},
+                              rounds)
+    b50, s50 = percentiles(calls['batch'], (50,))[0], percentiles(calls['ik'], (50,))[0]
+    out['small'] = {'poses': 10**4, 'calls': rounds, 'batch_p50_us': b50, 'ik_p50_us': s50,
+                    'ratio': b50 / s50, 'ns_per_pose': b50 * 1e3 / 10**4,
+                    'batch_p99_us': percentiles(calls['batch'], (99,))[0]}
+    for follow_path in (False, True):
+        request = batch_request(10**6, follow_path)
+        rss_before, peak_before = rss_mib(ik.pid), peak_rss_mib(ik.pid)
+        t = time.perf_counter()
+        future = bc.call_async(request)
+        during = []
+        while not future.done() and time.perf_counter() - t < 60.0:
+            t0 = time.perf_counter()
+            if ic.call(requests[len(during) % len(requests)], timeout_sec=10.0) is None:
+                raise Unreliable('solve_ik did not answer within 10 s during the 10^6 batch')
+            during.append((time.perf_counter() - t0) * 1e6)
+        if not wait_until(future.done, max(0.0, 60.0 - (time.perf_counter() - t))):
+            raise Unreliable('solve_ik_batch of 10^6 poses: no answer within 60 s')
+        seconds = time.perf_counter() - t
+        answer = future.result()
+        if len(answer.status) != 10**6:
+            raise Unreliable(f'solve_ik_batch of 10^6 poses answered {len(answer.status)}')
+        out['follow_path' if follow_path else 'large'] = {
+            'poses': 10**6, 'seconds': seconds, 'message': answer.message,
+            'rss_before_mib': rss_before, 'peak_rss_mib': peak_rss_mib(ik.pid),
+            'peak_before_mib': peak_before, 'ik_calls_during': len(during),
+            'ik_during_p50_us': percentiles(during, (50,))[0] if during else math.nan,
+            'ik_during_max_us': max(during) if during else math.nan}
+    caller.node.destroy_client(bc)
+    caller.node.destroy_client(ic)
+    return out
 
 
 def finish_memory(live: dict, count: int) -> dict:
