@@ -3,8 +3,9 @@
 #   rrp_ik_node --ros-args --params-file config/rrp_ik.yaml
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
-# "/**/rrp_ik" matches the node in any namespace.
-/**/rrp_ik:
+# "/**" matches the node in any namespace; a node-specific section ("/**/rrp_ik") would win over
+# command-line -p values, which rcl treats as "/**" too, so there is none.
+/**:
   ros__parameters:
     # Length of link 1 [m]. Valid: > 0, finite.
     a1: 1.0
@@ -22,3 +23,11 @@
     # Relative tolerance: the two branches coincide (workspace boundary) when |a1^2 - h^2| <=
     # tolerance * a1^2. Valid: in [0, 1).
     singularity_tolerance: 1.0e-09
+    # The URDF of the arm, as robot_state_publisher and MoveIt take it. When not empty, the arm
+    # comes from it and a1, theta1_limits, theta2_limits, d3_limits, joint_names show the values
+    # read from it (a change of them is then refused); empty: the arm comes from those parameters.
+    # Valid: empty, or a URDF of this arm (joints recognised by their place, type and axis).
+    robot_description: ''
+    # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
+    # it off. Valid: >= 0, finite. Read-only (start-up only).
+    diagnostics_period: 1.0

@@ -10,14 +10,16 @@ Services (relative names):
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
 from array import array
+from collections import Counter
 import math
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import build_arm, NODE_NAME, PARAMETERS
+from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -29,6 +31,8 @@ SOLVED = rrp.IKStatus.SOLVED
 # solve_ik that arrives during a batch of 10^6 poses waits for one chunk, not for the batch.
 BATCH_CHUNK = 65536
 _SLOTS = np.arange(2)
+# The counts of /diagnostics, by status: 'solved', 'unreachable', 'out of limits', ...
+STATUS_KEYS = {status: status.name.lower().replace('_', ' ') for status in rrp.IKStatus}
 
 
 class RRPIKNode(Node):
@@ -36,8 +40,13 @@ class RRPIKNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._config = ValidatedParameters(self, PARAMETERS, build_arm)
+        self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
+        self.counts = Counter()
+        self._period_counts = PeriodCounts()
+        self._diagnostics = DiagnosticsUpdater(
+            self, 'inverse kinematics', self._report,
+            self.get_parameter('diagnostics_period').value)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
         # A callback group of its own: while a batch waits for its next turn, the default
@@ -66,17 +75,20 @@ class RRPIKNode(Node):
     def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
         arm = self._config.model
         pose = request.pose
+        self.counts['requests'] += 1
         seed = None
         if request.seed.name:
             try:
                 seed = _seed(request.seed, arm)
             except JointStateError as exc:
+                self.counts[STATUS_KEYS[rrp.IKStatus.INVALID_INPUT]] += 1
                 response.status = int(rrp.IKStatus.INVALID_INPUT)
                 response.success = False
                 response.message = f'invalid seed: {exc}'
                 response.discriminant = math.nan
                 return response
         result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta, seed)
+        self.counts[STATUS_KEYS[result.status]] += 1
         response.status = int(result.status)
         response.success = result.status is SOLVED
         response.message = result.message
@@ -100,8 +112,10 @@ class RRPIKNode(Node):
         the one of the call's start, for every chunk.
         """
         arm = self._config.model
+        self.counts['batch requests'] += 1
         x, y, theta = request.x, request.y, request.theta
         if not len(x) == len(y) == len(theta):
+            self.counts['batch refused'] += 1
             response.success = False
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
@@ -111,6 +125,7 @@ class RRPIKNode(Node):
             try:
                 seed = _seed(request.seed, arm)
             except JointStateError as exc:
+                self.counts['batch refused'] += 1
                 response.success = False
                 response.message = f'invalid seed: {exc}'
                 return response
@@ -131,6 +146,7 @@ class RRPIKNode(Node):
             _append(discriminant, answer.discriminant)
             singular += answer.singular.tolist()
         counts = np.bincount(np.frombuffer(status, np.uint8), minlength=len(rrp.IKStatus))
+        self.counts['batch poses'] += len(status)
         response.success = bool(counts[SOLVED] == len(status))
         parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
         response.message = f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else '')
@@ -140,16 +156,35 @@ class RRPIKNode(Node):
         response.singular = singular
         return response
 
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the request rate, the level."""
+        grown = self._period_counts.since_last(self.counts)
+        values = {'requests': self.counts['requests'],
+                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
+                  'fk requests': self.counts['fk requests'],
+                  'fk refused': self.counts['fk refused'],
+                  'batch requests': self.counts['batch requests'],
+                  'batch refused': self.counts['batch refused'],
+                  'batch poses': self.counts['batch poses'],
+                  'request rate [Hz]': grown.get('requests', 0) / period}
+        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
+                'batch refused', 0):
+            return WARN, 'invalid input in the last period', values
+        return OK, 'ok', values
+
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
+        self.counts['fk requests'] += 1
         try:
             (joints,) = select_joints(request.joint_state, arm.joint_names, ('position',))
         except JointStateError as exc:
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = f'cannot compute FK: {exc}'
             return response
         x, y, theta = rrp.forward_kinematics(arm, *joints)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = (f'cannot compute FK: the pose of {list(arm.joint_names)} = '
                                 f'{list(joints)} is not finite (the joint values overflow)')
