@@ -28,7 +28,7 @@ ROS_MODULES = ('cli', 'demo', 'diagnostics', 'entry_points', 'joint_states', 'no
                'ppr_sim_node', 'processes', 'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node',
                'rrp_parameters', 'stop_signals')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
-                    'numpy', 'matplotlib', 'xml', 'kinodyn'}
+                    'numpy', 'matplotlib', 'xml', 'kinodyn', 'csv', 'io'}
 
 
 def imported_modules(path: Path):
