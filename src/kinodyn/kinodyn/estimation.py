@@ -23,6 +23,12 @@ first sample's placeholder q̇ = 0 would be wrong), the third and later have q̈
 general q̈ is estimated exactly when the previous sample of the stream had a known velocity
 (given, or differenced), so streams that switch between the two forms stay correct.
 
+Continuous joints (``wrap``): a JointState may report such an angle in (−π, π] (or any
+other range), so that it jumps by 2π when the joint turns past ±π. For the joints marked in
+``wrap``, a difference of positions is taken modulo 2π, into [−π, π]: the velocity across the
+jump is the joint's, not 2π/Δt. (A true turn of more than π between two samples cannot be told
+from a wrap; at 1 kHz that is 3,000 rad/s.)
+
 Accuracy on a smooth trajectory (Taylor expansion at t_k):
 - given velocities:   q̈ error = (Δt/2)·q⃛ + O(Δt²);
 - from positions:     q̇ error = (Δt/2)·q̈ + O(Δt²),  q̈ error = Δt·q⃛ + O(Δt²)
@@ -37,6 +43,8 @@ Pure Python, no ROS import, one ``update`` call per message (a few microseconds)
 """
 import math
 from typing import NamedTuple, Optional, Sequence, Tuple
+
+TAU = 2.0 * math.pi
 
 
 class Estimate(NamedTuple):
@@ -76,16 +84,20 @@ class StreamEstimator:
 
     """
 
-    __slots__ = ('_max_dt', '_max_dt_ns', '_size', '_zeros',
+    __slots__ = ('_max_dt', '_max_dt_ns', '_size', '_zeros', '_wrap',
                  '_t', '_q', '_qd', '_qd_known', '_before', 'streams')
 
-    def __init__(self, max_dt: float, size: int = 3):
-        """``max_dt`` [s]: the longest gap that still continues a stream; ``size`` joints."""
-        self._size = size
-        self._zeros = (0.0,) * size
+    def __init__(self, max_dt: float, size: int = 3, wrap: Optional[Sequence[bool]] = None):
+        """
+        Start with no stream.
+
+        ``max_dt`` [s]: the longest gap that still continues a stream; ``size`` joints;
+        ``wrap``: per joint, True for an angle whose differences are taken modulo 2π (a
+        continuous joint), None when no joint wraps.
+        """
         self.streams = 0                 # streams started (the first sample, gaps, resets)
         self.max_dt = max_dt
-        self.reset()
+        self.reset(size, wrap)
 
     @property
     def max_dt(self) -> float:
@@ -102,8 +114,20 @@ class StreamEstimator:
         self._max_dt = value
         self._max_dt_ns = value * 1e9
 
-    def reset(self) -> None:
-        """Forget the stream: the next sample starts a new one."""
+    def reset(self, size: Optional[int] = None, wrap: Optional[Sequence[bool]] = None) -> None:
+        """
+        Forget the stream: the next sample starts a new one.
+
+        With ``size``, the samples are of other joints from now on: ``size`` of them, ``wrap``
+        as for the constructor. Without, the joints stay as they were (``wrap`` is ignored).
+        """
+        if size is not None:
+            wrap = tuple(bool(w) for w in wrap) if wrap is not None else None
+            if wrap is not None and len(wrap) != size:
+                raise ValueError(f'wrap has {len(wrap)} values for {size} joints')
+            self._size = size
+            self._zeros = (0.0,) * size
+            self._wrap = wrap if wrap is not None and any(wrap) else None
         self._t = None
         self._q = None
         self._qd = None
@@ -127,7 +151,12 @@ class StreamEstimator:
         if continues:
             inv_dt = 1e9 / dt_ns
             if velocity is None:
-                velocity = tuple([(a - b) * inv_dt for a, b in zip(position, self._q)])
+                wrap = self._wrap
+                if wrap is None:
+                    velocity = tuple([(a - b) * inv_dt for a, b in zip(position, self._q)])
+                else:
+                    velocity = tuple([(math.remainder(a - b, TAU) if w else a - b) * inv_dt
+                                      for a, b, w in zip(position, self._q, wrap)])
             else:
                 velocity = tuple(velocity)
             if self._qd_known:

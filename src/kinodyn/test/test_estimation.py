@@ -187,3 +187,50 @@ def test_wrong_number_of_joints_is_an_error_and_leaves_the_stream():
         est.update(MS, _v(0.0), (1.0, 2.0, 3.0, 4.0))
     out = est.update(MS, _v(0.0), _v(2.0))
     assert out.acceleration_estimated and out.acceleration == pytest.approx(_v(1000.0))
+
+
+# --- continuous joints: position differences unwrapped across ±pi ------------------------
+
+def wrapped(angle: float) -> float:
+    """Return ``angle`` in (-pi, pi], as a JointState publisher of a continuous joint may."""
+    return angle - 2 * math.pi * math.ceil((angle - math.pi) / (2 * math.pi))
+
+
+def test_wrapped_angles_of_continuous_joints_difference_as_the_joint_turns():
+    """A joint turning at 3 rad/s through ±pi: the unwrapped joint sees 3 rad/s throughout."""
+    h_ns, w = MS, 3.0
+    wrap_joint = StreamEstimator(0.1, size=2, wrap=(True, False))
+    plain = StreamEstimator(0.1, size=2)
+    crossed = False
+    for k in range(2000):                                   # 2 s: 6 rad, across pi once
+        angle = 2.0 + w * k * h_ns * 1e-9
+        q = (wrapped(angle), wrapped(angle))
+        estimate = wrap_joint.update(EPOCH + k * h_ns, q)
+        naive = plain.update(EPOCH + k * h_ns, q)
+        if k == 0:
+            continue
+        assert estimate.velocity[0] == pytest.approx(w, rel=1e-9)
+        if k >= 2:
+            assert estimate.acceleration[0] == pytest.approx(0.0, abs=1e-6)
+        if abs(naive.velocity[1] - w) > 1.0:                # the unwrapped column jumps
+            crossed = True
+            assert naive.velocity[1] == pytest.approx(w - 2 * math.pi / (h_ns * 1e-9), rel=1e-6)
+            assert estimate.velocity[1] == naive.velocity[1]    # wrap is per joint
+    assert crossed
+
+
+def test_reset_with_other_joints_takes_their_number_and_wraps():
+    estimator = StreamEstimator(0.1, size=1, wrap=(True,))
+    estimator.update(0, [3.1])
+    estimator.reset(2, (False, True))
+    assert estimator.update(MS, [0.0, 3.1]).velocity == (0.0, 0.0)        # a new stream
+    estimate = estimator.update(2 * MS, [0.001, -3.1])
+    assert estimate.velocity == pytest.approx((1.0, (2 * math.pi - 6.2) * 1e3), rel=1e-9)
+    with pytest.raises(ValueError):
+        estimator.update(3 * MS, [0.0])
+    with pytest.raises(ValueError, match='wrap'):
+        estimator.reset(2, (True,))
+    estimator.reset()                                       # same joints, same wrap
+    estimator.update(4 * MS, [0.0, 3.1])
+    assert estimator.update(5 * MS, [0.0, -3.1]).velocity[1] == pytest.approx(
+        (2 * math.pi - 6.2) * 1e3, rel=1e-9)
