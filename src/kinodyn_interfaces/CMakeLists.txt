@@ -7,13 +7,15 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(sensor_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(trajectory_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DynamicsTerms.msg"
   "srv/SolveIK.srv"
   "srv/ComputeFK.srv"
   "srv/ComputeDynamics.srv"
-  DEPENDENCIES geometry_msgs sensor_msgs std_msgs
+  "srv/ComputeTrajectoryEfforts.srv"
+  DEPENDENCIES geometry_msgs sensor_msgs std_msgs trajectory_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -79,6 +79,7 @@ def dynamics_answer_dict(request, answer) -> dict:
     """Return a ComputeDynamics answer for JSON; the computed terms are null when it failed."""
     t = answer.terms
     m = list(t.mass_matrix)
+    n = len(t.effort)                   # the mass matrix is n x n, row-major
     state = {'position': numbers(request.position), 'velocity': numbers(request.velocity),
              'acceleration': numbers(request.acceleration)}
     if not answer.success:
@@ -92,7 +93,7 @@ def dynamics_answer_dict(request, answer) -> dict:
         'joint_names': list(t.joint_names),
         **state,
         'effort': numbers(t.effort),
-        'mass_matrix': [numbers(m[0:3]), numbers(m[3:6]), numbers(m[6:9])],
+        'mass_matrix': [numbers(m[r:r + n]) for r in range(0, n * n, n)],
         'velocity_effort': numbers(t.velocity_effort),
         'gravity_effort': numbers(t.gravity_effort),
         'kinetic_energy': json_number(t.kinetic_energy),
@@ -112,10 +113,11 @@ def format_dynamics_answer(request, answer) -> str:
     if not answer.success:
         return '\n'.join(lines)
     m = list(t.mass_matrix)
+    n = len(t.effort)
     lines += [f'effort   {vector(t.effort, names=("F1", "F2", "tau3"))}',
               'M(q)     ' + '\n         '.join(
-                  '[' + ' '.join(f'{v:+.9g}'.rjust(16) for v in m[r:r + 3]) + ' ]'
-                  for r in (0, 3, 6)),
+                  '[' + ' '.join(f'{v:+.9g}'.rjust(16) for v in m[r:r + n]) + ' ]'
+                  for r in range(0, n * n, n)),
               f'C qd^2   {vector(t.velocity_effort)}',
               f'G(q)     {vector(t.gravity_effort)}',
               f'K = {t.kinetic_energy:+.9g} J, P = {t.potential_energy:+.9g} J, '

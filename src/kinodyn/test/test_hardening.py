@@ -13,8 +13,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
 from kinodyn import ppr, rrp, simulation
+from kinodyn.dynamics_node import NON_FINITE_OUTPUT
 from kinodyn.joint_states import JointStateError, select_joints
-from kinodyn.ppr_dynamics_node import NON_FINITE_OUTPUT, PPRDynamicsNode
+from kinodyn.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.ppr_sim_node import PPRSimNode
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.reasons import MAX_LISTED
