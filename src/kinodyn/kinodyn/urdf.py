@@ -323,6 +323,7 @@ class _Joint:
     axis: np.ndarray         # unit, in the joint frame
     limit: Optional[ElementTree.Element]
     role: str = ''
+    mimic: Optional[str] = None       # the joint a <mimic> element names
 
     def label(self) -> str:
         """Return ``joint 'NAME'``, with the role in the model when it is another name."""
@@ -499,8 +500,10 @@ class _Description:
         norm = float(np.linalg.norm(axis))
         if kind != 'fixed' and norm == 0.0:
             raise InvalidDescription(f'{where}: <axis xyz="0 0 0">: no direction')
+        mimic = element.find('mimic')
         return _Joint(name, kind, ends[0], ends[1], _origin(element.find('origin'), where),
-                      axis / norm if norm else axis, element.find('limit'))
+                      axis / norm if norm else axis, element.find('limit'),
+                      mimic=None if mimic is None else (mimic.get('joint') or '?'))
 
     # Structure --------------------------------------------------------------------------
 
@@ -630,6 +633,45 @@ def _tool(description: _Description, d3: _Joint) -> _Link:
         raise InvalidDescription(f'link {TOOL_LINK!r}: not moved by {d3.label()} alone (it must '
                                  f'be its child link {d3.child!r} or fixed to it)')
     return tool
+
+
+MOVING_JOINT_TYPES = ('revolute', 'continuous', 'prismatic')
+
+
+def moving_joints(text) -> List[Tuple[str, str]]:
+    """
+    Return the moving joints of a fixed-base arm's URDF as (name, type), depth-first from the root.
+
+    For :mod:`kinodyn.rigid_body`, which models any such arm: the description is read as for
+    the two arms here (XML, one tree of existing links, finite numbers, masses >= 0, ...), and
+    besides refused with InvalidDescription, naming the joint, when a joint is floating or
+    planar (not a fixed-base arm of one-axis joints) or mimics another (Pinocchio would load
+    it as an independent joint), or when no joint moves.
+
+    Examples
+    --------
+    >>> moving_joints(ppr_urdf(ppr.PPRParams(2.0, 1.5, 0.5, 0.4)))
+    [('d1', 'prismatic'), ('d2', 'prismatic'), ('theta3', 'continuous')]
+
+    """
+    description = _Description(text)
+    moving = []
+    for link in description.order:
+        for joint in description.child_joints[link]:
+            if joint.mimic is not None:
+                raise InvalidDescription(
+                    f'joint {joint.name!r}: mimics joint {joint.mimic!r}; mimic joints are not '
+                    'modelled (their motion is not free), so the description is refused')
+            if joint.kind in ('floating', 'planar'):
+                raise InvalidDescription(
+                    f'joint {joint.name!r}: type {joint.kind}; only fixed-base arms are '
+                    f'modelled, of {", ".join(MOVING_JOINT_TYPES)} and fixed joints')
+            if joint.kind != 'fixed':
+                moving.append((joint.name, joint.kind))
+    if not moving:
+        raise InvalidDescription(f'{description.label()}: no moving joint (every joint is '
+                                 'fixed): there are no dynamics to compute')
+    return moving
 
 
 def rrp_parameters_from_urdf(text) -> dict:

@@ -8,6 +8,7 @@ from kinodyn import ppr, rrp
 from kinodyn.parameters import read_parameter_file
 from kinodyn.qos import SERVICE_CLIENT_QOS
 import numpy as np
+import pinocchio as pin
 import rclpy
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
@@ -85,3 +86,30 @@ class Sinusoid:
     def bound(cls, order):
         """Return the max over t of |d^order q / dt^order|, per joint."""
         return cls.A * cls.W**order
+
+
+# --- Pinocchio, called directly (the oracle): joint values by name <-> its vectors ----------
+
+def configuration(model, names, q):
+    """Return Pinocchio's q for joint values by name (a continuous joint: cos, sin)."""
+    config = pin.neutral(model)
+    for name, value in zip(names, q):
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 2:
+            config[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
+        else:
+            config[joint.idx_q] = value
+    return config
+
+
+def tangent(model, names, values):
+    """Return a velocity-like vector in Pinocchio's order (and the order back)."""
+    out = np.zeros(model.nv)
+    for name, value in zip(names, values):
+        out[model.joints[model.getJointId(name)].idx_v] = value
+    return out
+
+
+def in_order(model, names, vector):
+    """Return the entries of a Pinocchio velocity-like vector for the joints ``names``."""
+    return np.array([vector[model.joints[model.getJointId(n)].idx_v] for n in names])

@@ -19,15 +19,16 @@ PACKAGE = Path(kinodyn.__file__).resolve().parent
 SOURCE_PACKAGE = Path(__file__).resolve().parents[1] / 'kinodyn'
 WORKSPACE = Path(__file__).resolve().parents[3]
 
-# Pure Python over numpy (and matplotlib, imported only to draw): usable without a middleware.
+# Pure Python over numpy (matplotlib, imported only to draw; Pinocchio for rigid_body): usable
+# without a middleware.
 CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr', 'reasons',
-                'rrp', 'simulation', 'urdf')
+                'rigid_body', 'rrp', 'simulation', 'urdf')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
 ROS_MODULES = ('cli', 'demo', 'dynamics_node', 'joint_states', 'node_main', 'parameter_docs',
-               'parameters', 'ppr_dynamics_node', 'ppr_parameters', 'ppr_sim_node', 'processes', 'qos',
-               'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters')
+               'parameters', 'ppr_dynamics_node', 'ppr_parameters', 'ppr_sim_node', 'processes',
+               'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
-                    'numpy', 'matplotlib', 'xml', 'kinodyn'}
+                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn'}
 
 
 def imported_modules(path: Path):
@@ -75,7 +76,8 @@ def test_nothing_points_outside_the_repository():
     assert outside == []
 
 
-@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons', 'urdf'))
+@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons', 'rigid_body',
+                                  'urdf'))
 def test_core_examples_run(core):
     result = doctest.testmod(importlib.import_module(f'kinodyn.{core}'))
     assert result.attempted > 0 and result.failed == 0

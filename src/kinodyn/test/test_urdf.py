@@ -20,7 +20,8 @@ import sys
 from xml.etree import ElementTree
 
 from ament_index_python.packages import get_package_share_directory
-from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG, IK_CONFIG
+from helpers import (config_arm, config_ppr_params, configuration, DYNAMICS_CONFIG,
+                     IK_CONFIG, in_order, tangent)
 from kinodyn import ppr, rrp, urdf
 from kinodyn.parameters import read_parameter_file
 import numpy as np
@@ -116,30 +117,6 @@ def random_placement(rng) -> pin.SE3:
 # --------------------------------------------------------------------------------------------
 # Pinocchio
 # --------------------------------------------------------------------------------------------
-
-def configuration(model, names, q):
-    """Return Pinocchio's q for joint values by name (a continuous joint: cos, sin)."""
-    config = pin.neutral(model)
-    for name, value in zip(names, q):
-        joint = model.joints[model.getJointId(name)]
-        if joint.nq == 2:
-            config[joint.idx_q:joint.idx_q + 2] = (math.cos(value), math.sin(value))
-        else:
-            config[joint.idx_q] = value
-    return config
-
-
-def tangent(model, names, values):
-    """Return a velocity-like vector in Pinocchio's order (and the order back)."""
-    out = np.zeros(model.nv)
-    for name, value in zip(names, values):
-        out[model.joints[model.getJointId(name)].idx_v] = value
-    return out
-
-
-def in_order(model, names, vector):
-    return np.array([vector[model.joints[model.getJointId(n)].idx_v] for n in names])
-
 
 def rotation_z(angle):
     c, s = math.cos(angle), math.sin(angle)
