@@ -7,7 +7,7 @@ package_name = 'kinodyn'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -23,13 +23,15 @@ setup(
     zip_safe=True,
     maintainer='kinodyn developers',
     maintainer_email='dev@kinodyn.example.com',
-    description='Closed-form RRP inverse kinematics and PPR Lagrangian dynamics as ROS 2 nodes.',
+    description=('Closed-form RRP inverse kinematics, PPR Lagrangian dynamics and URDF inverse '
+                 'dynamics (Pinocchio) as ROS 2 nodes.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'rrp_ik_node = kinodyn.rrp_ik_node:main',
             'ppr_dynamics_node = kinodyn.ppr_dynamics_node:main',
             'ppr_sim_node = kinodyn.ppr_sim_node:main',
+            'urdf_dynamics_node = kinodyn.urdf_dynamics_node:main',
             'kinodyn = kinodyn.cli:main',
             'kinodyn_demo = kinodyn.demo:main',
         ],

@@ -60,7 +60,7 @@ from kinodyn.loss import LossCounter
 from kinodyn.parameters import ParameterSpec, ValidatedParameters
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.rclpy_compat import QueuedTaker
-from kinodyn.reasons import listed
+from kinodyn.reasons import listed, not_a_permutation
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 import numpy as np
@@ -311,17 +311,9 @@ class DynamicsNode(Node):
         given = list(trajectory.joint_names)
         names = arm.joint_names
         n = len(names)
-        repeated = sorted({name for name in given if given.count(name) > 1})
-        if repeated:
-            raise ValueError(f'joint_names lists {listed(repeated)} more than once')
-        unknown = [name for name in given if name not in names]
-        if unknown:
-            raise ValueError(f'the arm has no joint {listed(unknown)}; its joints are '
-                             f'{listed(names)}')
-        missing = [name for name in names if name not in given]
-        if missing:
-            raise ValueError(f'the trajectory lacks the joint(s) {listed(missing)}: the '
-                             'efforts need every joint of the arm')
+        refusal = not_a_permutation(given, names, 'joint_names', "the arm's joints")
+        if refusal:
+            raise ValueError(refusal)
         order = [given.index(name) for name in names]     # trajectory column of each joint
         points = trajectory.points
         states = []
@@ -345,7 +337,8 @@ class DynamicsNode(Node):
             states.append(values[:, order])
         efforts = np.empty((len(points), n))
         if len(points):
-            efforts[:, order] = arm.inverse_dynamics_batch(*states)
+            with np.errstate(all='ignore'):      # an overflow is refused below, not warned
+                efforts[:, order] = arm.inverse_dynamics_batch(*states)
         bad = np.flatnonzero(~np.isfinite(efforts).all(axis=1))
         if bad.size:
             raise ValueError(f'the efforts of point {int(bad[0])} are not finite (its values '

@@ -2,7 +2,8 @@
 """
 The README's parameter tables and config/*.yaml, generated from the parameter declarations.
 
-The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`) are the one
+The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`,
+:mod:`kinodyn.urdf_parameters`) are the one
 source of every parameter's name, default, description, range and read-only flag. Run
 ``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
 test suite fails while README.md or config/ differ from what this module generates.
@@ -15,7 +16,7 @@ import sys
 import textwrap
 from typing import Dict, NamedTuple, Sequence, Tuple
 
-from kinodyn import ppr_parameters, rrp_parameters
+from kinodyn import ppr_parameters, rrp_parameters, urdf_parameters
 from kinodyn.parameters import ParameterSpec
 
 WIDTH = 99
@@ -66,6 +67,17 @@ FILES = (
         Section(f'/**/{ppr_parameters.SIM_NODE_NAME}', '',
                 _own(ppr_parameters.SIM_PARAMETERS)),
     )),
+    ParameterFile('urdf_dynamics.yaml', (
+        'Parameters of the URDF dynamics node (executable urdf_dynamics_node, node name '
+        'urdf_dynamics). SI units. robot_description (required) and joint_names (default: the '
+        "model's order) are given on the command line or by a launch file, e.g.:\n"
+        '  urdf_dynamics_node --ros-args --params-file FILE -p robot_description:="$(cat '
+        'arm.urdf)"\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section(f'/**/{urdf_parameters.NODE_NAME}', '"/**/urdf_dynamics" matches the node in any '
+                'namespace.', tuple(spec for spec in urdf_parameters.PARAMETERS
+                                    if spec.name not in ('robot_description', 'joint_names'))),
+    )),
 )
 
 # README.md: each table between <!-- parameters NAME --> and <!-- end parameters NAME -->.
@@ -74,6 +86,7 @@ TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'ppr_arm': ppr_parameters.ARM_PARAMETERS,
     'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
     'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
+    'urdf_dynamics': urdf_parameters.PARAMETERS,
 }
 
 
@@ -121,7 +134,8 @@ def meaning(spec: ParameterSpec) -> str:
 def markdown_table(specs: Sequence[ParameterSpec]) -> str:
     """Return the README table of ``specs``: parameter, default, meaning."""
     rows = ['| parameter | default | meaning |', '|---|---|---|']
-    rows += [f'| `{spec.name}` | {readme_value(spec.default)} | '
+    rows += [f'| `{spec.name}` | '
+             + ('(required)' if spec.required else readme_value(spec.default)) + ' | '
              + meaning(spec).replace('|', '\\|') + ' |' for spec in specs]
     return '\n'.join(rows)
 

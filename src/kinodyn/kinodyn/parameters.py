@@ -14,11 +14,14 @@ from pathlib import Path
 from typing import Any, Callable, Dict, Generic, Optional, Sequence, Tuple, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.exceptions import (InvalidParameterValueException, ParameterException,
+                              ParameterUninitializedException)
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 import yaml
 
 Model = TypeVar('Model')
+MAX_SHOWN = 80      # characters of a text parameter's value that a log line shows
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,10 @@ class ParameterSpec:
     value_range: inclusive (from, to) of a double parameter, shown by ``ros2 param describe``
         and enforced by rclpy (an open bound such as "> 0" is then enforced by ``build``).
     read_only: the value matters only at start-up; rclpy refuses a run-time change.
+    value_type: the type, for a default that does not say it (rclpy reads ``[]`` as a byte
+        array): e.g. ``Parameter.Type.STRING_ARRAY``.
+    required: the default (e.g. an empty robot description) is refused by ``build``: the
+        value must be given; the README says "(required)" instead of the default.
     """
 
     name: str
@@ -37,6 +44,8 @@ class ParameterSpec:
     constraints: str = ''
     value_range: Optional[Tuple[float, float]] = None
     read_only: bool = False
+    value_type: Optional[Parameter.Type] = None
+    required: bool = False
 
     def descriptor(self, with_range: bool = True) -> ParameterDescriptor:
         """Return the ParameterDescriptor the parameter is declared with."""
@@ -68,7 +77,10 @@ class ValidatedParameters(Generic[Model]):
         out_of_range = None
         for spec in specs:
             try:
-                node.declare_parameter(spec.name, spec.default, spec.descriptor())
+                if spec.value_type is not None:
+                    self._declare_typed(spec)
+                else:
+                    node.declare_parameter(spec.name, spec.default, spec.descriptor())
             except InvalidParameterValueException as exc:
                 # A start-up value outside its range: declared without the range so that
                 # build() can say why in the robot's terms (rclpy's reason is the fallback).
@@ -86,6 +98,14 @@ class ValidatedParameters(Generic[Model]):
         # change refused by any other callback never reaches the model.
         node.add_on_set_parameters_callback(self._check_change)
         node.add_post_set_parameters_callback(self._apply_change)
+
+    def _declare_typed(self, spec: ParameterSpec) -> None:
+        """Declare a parameter of ``spec.value_type``: given a value, or else the default."""
+        self._node.declare_parameter(spec.name, spec.value_type, spec.descriptor())
+        try:
+            self._node.get_parameter(spec.name)
+        except ParameterUninitializedException:      # no value given: the default
+            self._node.set_parameters([Parameter(spec.name, spec.value_type, spec.default)])
 
     def values(self) -> Dict[str, Any]:
         """Return the current values of the declared parameters, by name."""
@@ -105,7 +125,15 @@ class ValidatedParameters(Generic[Model]):
         if any(p.name in self._names for p in parameters):
             self.model = self._build(self.values())
             self._node.get_logger().info(
-                'parameters changed: ' + ', '.join(f'{p.name}={p.value}' for p in parameters))
+                'parameters changed: ' + ', '.join(f'{p.name}={_shown(p.value)}'
+                                                   for p in parameters))
+
+
+def _shown(value) -> str:
+    """Return a parameter value for the log: a long text (a robot description) by its size."""
+    if isinstance(value, str) and len(value) > MAX_SHOWN:
+        return f'<{len(value)} characters>'
+    return str(value)
 
 
 def read_parameter_file(path, node_name: str) -> Dict[str, Any]:

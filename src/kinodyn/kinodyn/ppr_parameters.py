@@ -36,13 +36,14 @@ ARM_PARAMETERS = (
 )
 ARM_PARAMETER_NAMES = tuple(spec.name for spec in ARM_PARAMETERS)
 
-DYNAMICS_PARAMETERS = ARM_PARAMETERS + (
-    ParameterSpec('max_dt', 0.1,
-                  'Longest gap between the stamps of two joint states that still counts as one '
-                  'stream [s]; after a longer gap (or a stamp that does not increase) the next '
-                  'state starts a new stream and has no acceleration estimate.',
-                  '> 0, finite', value_range=(0.0, INF)),
-)
+# The stream's own parameter, declared once for both dynamics nodes (urdf_dynamics too).
+MAX_DT = ParameterSpec('max_dt', 0.1,
+                       'Longest gap between the stamps of two joint states that still counts as '
+                       'one stream [s]; after a longer gap (or a stamp that does not increase) '
+                       'the next state starts a new stream and has no acceleration estimate.',
+                       '> 0, finite', value_range=(0.0, INF))
+
+DYNAMICS_PARAMETERS = ARM_PARAMETERS + (MAX_DT,)
 
 SIM_PARAMETERS = ARM_PARAMETERS + (
     ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',

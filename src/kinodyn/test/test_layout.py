@@ -26,7 +26,8 @@ CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr'
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
 ROS_MODULES = ('cli', 'demo', 'dynamics_node', 'joint_states', 'node_main', 'parameter_docs',
                'parameters', 'ppr_dynamics_node', 'ppr_parameters', 'ppr_sim_node', 'processes',
-               'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters')
+               'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node', 'rrp_parameters',
+               'urdf_dynamics_node', 'urdf_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn'}
 
