@@ -3,14 +3,16 @@
 
 ``python bench/publisher.py`` reads commands, one a line, and answers each on stdout:
 
-  TOPIC RATE COUNT TAG   publish COUNT sensor_msgs/JointState on TOPIC at RATE Hz (0: as fast
+  TOPIC RATE COUNT TAG [ARM]
+                         publish COUNT sensor_msgs/JointState on TOPIC at RATE Hz (0: as fast
                          as possible), header.frame_id = TAG, header.stamp = the wall-clock time
                          (CLOCK_REALTIME) just before each publish; answers
                          ``sent COUNT SECONDS`` (SECONDS from the first to the last publish),
-                         or ``nosub TOPIC`` when no subscriber matched within 10 s.
+                         or ``nosub TOPIC`` when no subscriber matched within 10 s. ARM: the
+                         joints, ``ppr`` (default) or ``arm6`` (the 6-joint test fixture).
   quit                   exit.
 
-The messages are a smooth trajectory of the PPR joints (d1, d2, theta3) with velocities,
+The messages are a smooth trajectory of the arm's joints with velocities,
 serialised once per command; each publish patches the stamp into the CDR bytes and publishes
 them raw (``Publisher.publish(bytes)``), so that the publisher costs a few microseconds per
 message and the node under test, not the Python message conversion of the publisher, sets the
@@ -30,24 +32,34 @@ from kinodyn.qos import TOPIC_QOS
 from common import die_with_parent
 
 RING = 64          # distinct messages per command (a period of the trajectory)
-NAMES = ['d1', 'd2', 'theta3']
+ARMS = {'ppr': ['d1', 'd2', 'theta3'],
+        'arm6': ['turret', 'shoulder', 'boom', 'elbow', 'wrist', 'slide']}
 
 
-def ring(tag: str, rate: float):
-    """RING serialised states of q(t) = (0.1 sin t, 0.2 cos t, 0.5 sin 2t) with their velocities."""
+def ring(tag: str, rate: float, arm: str = 'ppr'):
+    """RING serialised states of q_j(t) = a_j sin(w_j t) with their velocities.
+
+    PPR: (0.1 sin t, 0.2 cos t, 0.5 sin 2t); arm6: 0.1 j sin((1 + j) t + j) for joint j.
+    """
     dt = 1.0 / rate if rate > 0 else 1e-4
+    names = ARMS[arm]
     out = []
     for k in range(RING):
         t = k * dt
-        msg = JointState(name=NAMES,
-                         position=[0.1 * math.sin(t), 0.2 * math.cos(t), 0.5 * math.sin(2 * t)],
-                         velocity=[0.1 * math.cos(t), -0.2 * math.sin(t), math.cos(2 * t)])
+        if arm == 'ppr':
+            position = [0.1 * math.sin(t), 0.2 * math.cos(t), 0.5 * math.sin(2 * t)]
+            velocity = [0.1 * math.cos(t), -0.2 * math.sin(t), math.cos(2 * t)]
+        else:
+            position = [0.1 * j * math.sin((1 + j) * t + j) for j in range(1, 7)]
+            velocity = [0.1 * j * (1 + j) * math.cos((1 + j) * t + j) for j in range(1, 7)]
+        msg = JointState(name=names, position=position, velocity=velocity)
         msg.header.frame_id = tag
         out.append(bytearray(serialize_message(msg)))
     return out
 
 
-def publish(node, publishers, topic: str, rate: float, count: int, tag: str) -> str:
+def publish(node, publishers, topic: str, rate: float, count: int, tag: str,
+            arm: str = 'ppr') -> str:
     pub = publishers.get(topic)
     if pub is None:
         pub = publishers[topic] = node.create_publisher(JointState, topic, TOPIC_QOS)
@@ -56,7 +68,7 @@ def publish(node, publishers, topic: str, rate: float, count: int, tag: str) -> 
         if time.monotonic() > deadline:
             return f'nosub {topic}'
         time.sleep(0.01)
-    buffers = ring(tag, rate)
+    buffers = ring(tag, rate, arm)
     pack_into, time_ns, sleep, perf = struct.pack_into, time.time_ns, time.sleep, time.perf_counter
     raw = pub.publish
     period = 1.0 / rate if rate > 0 else 0.0
@@ -87,7 +99,8 @@ def main() -> int:
             if words[0] == 'quit':
                 break
             topic, rate, count, tag = words[0], float(words[1]), int(words[2]), words[3]
-            print(publish(node, publishers, topic, rate, count, tag), flush=True)
+            arm = words[4] if len(words) > 4 else 'ppr'
+            print(publish(node, publishers, topic, rate, count, tag, arm), flush=True)
     except KeyboardInterrupt:
         pass
     finally:

@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """kinodyn benchmarks: ``. tools/env.sh && timeout -s KILL 600 python bench/run.py``.
 
-Runs the five sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
+Runs the six sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
 pass/fail) and writes it, with the machine and the raw figures, to bench/results/ (git-ignored):
 ``latest.md`` (the table), ``latest.json`` (everything), ``*.log`` (the nodes' output).
 ``--update-doc`` also replaces the results section of BENCHMARKS.md with the new table.
 
 Options: ``--quick`` (smaller counts, ~1.5 min, for trying changes; not comparable with the
-full run), ``--only cores,services,topics`` (a subset). Exit code 0 whether or not bars pass
+full run), ``--only cores,services,topics,urdf`` (a subset). Exit code 0 whether or not bars pass
 (this is a measurement, not a test); 1 when a section could not run.
 
 Isolation: a random ROS_DOMAIN_ID (or KINODYN_BENCH_DOMAIN) and
@@ -213,6 +213,41 @@ def memory_rows(t: Table, services: dict, topics: dict):
               base, None, '≤ 5 MiB', g <= 5.0 and b >= 10**5)
 
 
+def urdf_rows(t: Table, r: dict, s: dict):
+    import urdf
+    u, p, a = s['urdf'], s['ppr'], s['arm6']
+    cpu = u['cpu_us_per_msg'] / p['cpu_us_per_msg']
+    t.add('6', 'urdf_dynamics on the PPR stream at 1 kHz: node CPU per message, µs',
+          fmt(u['cpu_us_per_msg']), f'ppr_dynamics {fmt(p["cpu_us_per_msg"])} µs', cpu,
+          '≤ 1.2×', cpu <= 1.2)
+    p99 = u['p99_us'] / p['p99_us']
+    t.add('6', 'urdf_dynamics on the PPR stream at 1 kHz: latency p99, µs', fmt(u['p99_us']),
+          f'ppr_dynamics {fmt(p["p99_us"])} µs', p99, '≤ 1.2×', p99 <= 1.2)
+    t.add('6', '(info) … latency p50, µs; lost', f'{fmt(u["p50_us"])}; {u["lost_total"]:,} of '
+          f'{u["sent_total"]:,}', f'ppr_dynamics {fmt(p["p50_us"])}; {p["lost_total"]:,} of '
+          f'{p["sent_total"]:,}', u['p50_us'] / p['p50_us'])
+    t.add('6', '6-joint arm (urdf_dynamics, test fixture) at 1 kHz: lost (all repeats)',
+          f'{a["lost_total"]:,} of {a["sent_total"]:,}', '—', None, '0', a['lost_total'] == 0)
+    t.add('6', '6-joint arm at 1 kHz: latency p99, µs', fmt(a['p99_us']),
+          f'PPR arm {fmt(u["p99_us"])} µs', a['p99_us'] / u['p99_us'], '≤ 2,000 µs',
+          a['p99_us'] <= 2000.0)
+    t.add('6', '(info) 6-joint arm: node CPU per message at 1 kHz, µs; latency p50, µs',
+          f'{fmt(a["cpu_us_per_msg"])}; {fmt(a["p50_us"])}',
+          f'PPR arm {fmt(u["cpu_us_per_msg"])}; {fmt(u["p50_us"])}',
+          a['cpu_us_per_msg'] / u['cpu_us_per_msg'])
+    sv = r['services']
+    tr, dy = sv['arm6'], sv['dynamics']
+    t.add('6', f'`compute_trajectory_efforts`, {urdf.POINTS:,} points of 6 joints, round trip '
+          f'p50, µs ({tr["calls"]} calls)', fmt(tr['p50_us']),
+          f'`compute_dynamics` p50 {fmt(dy["p50_us"])} µs ({dy["calls"]:,} calls; ratio: median '
+          'of the per-block ratios)', sv['ratio_median'], '≤ 5×', sv['ratio_median'] <= 5.0)
+    pp, ec = sv['ppr'], sv['echo']
+    t.add('6', f'(info) the same {urdf.POINTS:,}-point round trip: a server answering it unchanged '
+          '(`serve.py trajectory_echo`, 6 joints) / ppr_dynamics (3 joints), p50 µs',
+          f'{fmt(ec["p50_us"])} / {fmt(pp["p50_us"])}', f'urdf_dynamics, 6 joints '
+          f'{fmt(tr["p50_us"])} µs', tr['p50_us'] / ec['p50_us'])
+
+
 def update_doc(table_md: str, header: str) -> None:
     path = common.ROOT / 'BENCHMARKS.md'
     text = path.read_text()
@@ -237,7 +272,7 @@ def watchdog(seconds: float):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--quick', action='store_true')
-    parser.add_argument('--only', default='cores,services,topics')
+    parser.add_argument('--only', default='cores,services,topics,urdf')
     parser.add_argument('--update-doc', action='store_true')
     parser.add_argument('--deadline', type=float, default=540.0)
     args = parser.parse_args()
@@ -297,6 +332,9 @@ def main() -> int:
         if worker is not None:
             worker.join(240.0)
         print(f'bench: memory done in {time.time() - t:.0f} s', flush=True)
+        if 'urdf' in sections:
+            import urdf
+            section('urdf', lambda: urdf.run(args.quick))
     finally:
         if caller is not None:
             caller.close()
@@ -316,8 +354,16 @@ def main() -> int:
     if 'services' in results and 'topics' in results and not failed:
         memory_rows(table, results['services'].get('memory', {}),
                     results['topics'].get('memory', {}))
+    if 'urdf' in results and 'urdf' not in failed:
+        try:
+            urdf_rows(table, results['urdf'], urdf.summarise(results['urdf']))
+        except Exception:      # noqa: BLE001
+            failed.append('urdf')
+            print(traceback.format_exc(), file=sys.stderr)
     if 'topics' in results and 'topics' not in failed:
         results['topics_summary'] = topics.summarise(results['topics'])
+    if 'urdf' in results and 'urdf' not in failed:
+        results['urdf_summary'] = urdf.summarise(results['urdf'])
 
     elapsed = time.time() - started
     header = (f'Run of {time.strftime("%Y-%m-%d %H:%M %Z")}{" (--quick)" if args.quick else ""}, '

@@ -18,6 +18,9 @@ KIND:
                 to the benchmark's requests, made at start-up: the interface's cost (the
                 messages, the node's entities) without the solving and the message filling
   ppr_dynamics  kinodyn's PPRDynamicsNode (idem, installed ``ppr_dynamics_node``)
+  trajectory_echo  baseline: a kinodyn_interfaces/srv/ComputeTrajectoryEfforts server
+                (``compute_trajectory_efforts``) that answers the request's trajectory
+                unchanged, success true: what the messages of 1,000 points cost without the work
 EXECUTOR:
   single        exactly kinodyn.node_main.run_node: rclpy.spin() on the default
                 SingleThreadedExecutor, as every installed kinodyn node spins
@@ -117,9 +120,23 @@ def make_ppr_dynamics() -> Node:
     return PPRDynamicsNode()
 
 
+def make_trajectory_echo() -> Node:
+    from kinodyn_interfaces.srv import ComputeTrajectoryEfforts
+
+    def answer(request, response):
+        response.trajectory = request.trajectory
+        response.success = True
+        response.message = 'echo'
+        return response
+
+    node = Node('bench_trajectory_echo')
+    node.create_service(ComputeTrajectoryEfforts, 'compute_trajectory_efforts', answer)
+    return node
+
+
 KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
          'echo3': make_echo3, 'rrp_ik': make_rrp_ik, 'replay_ik': make_replay_ik,
-         'ppr_dynamics': make_ppr_dynamics}
+         'ppr_dynamics': make_ppr_dynamics, 'trajectory_echo': make_trajectory_echo}
 
 
 def main() -> int:

@@ -129,7 +129,7 @@ class TopicBench:
         self._tag = 0
         self.sent_to: Dict[str, int] = {}     # states published per namespace, all phases
 
-    def phase(self, ns: str, rate: float, count: int, proc=None) -> dict:
+    def phase(self, ns: str, rate: float, count: int, proc=None, arm: str = 'ppr') -> dict:
         """Publish ``count`` states to ``ns``/joint_states at ``rate`` (0: max); the figures.
 
         ``proc``: the node's process, whose CPU time per output is then reported too (less
@@ -141,7 +141,8 @@ class TopicBench:
         tag = f'p{self._tag:05d}'
         stamps = self.receiver.start(tag)
         timeout = 30.0 + (count / rate if rate else count / 2000.0)
-        answer = self.publisher.command(f'{ns}/joint_states {rate:g} {count} {tag}', timeout)
+        answer = self.publisher.command(f'{ns}/joint_states {rate:g} {count} {tag} {arm}',
+                                        timeout)
         if not answer or not answer.startswith('sent'):
             raise RuntimeError(f'publisher did not answer ({answer!r}) for {ns} at {rate} Hz'
                                + (f'; the node process exited with {proc.poll()} (killed by a '
@@ -182,10 +183,10 @@ class TopicBench:
                 'p50_us': p50, 'p99_us': p99, 'max_us': float(lat.max()) if received else
                 float('nan')}
 
-    def warm_up(self, ns: str) -> dict:
+    def warm_up(self, ns: str, arm: str = 'ppr') -> dict:
         """Publish until outputs come back (discovery done both ways); the last phase's figures."""
         for _ in range(3):
-            result = self.phase(ns, 1000.0, 300)
+            result = self.phase(ns, 1000.0, 300, arm=arm)
             if result['received'] >= 290:
                 break
         if result['received'] == 0:
