@@ -174,15 +174,7 @@ def run(quick: bool = False) -> dict:
     finally:
         if caller is not None:
             caller.close()
-        for proc in reversed(procs):
-            if isinstance(proc, ScriptProcess) and proc.process.stdin:
-                try:
-                    proc.command('quit', 2.0)
-                except (BrokenPipeError, OSError):
-                    pass
-            proc.stop(3.0)
-        receiver.close()
-        node.destroy_node()
+        topics.close(procs, receiver, node)
 
 
 def summarise(out: dict) -> dict:

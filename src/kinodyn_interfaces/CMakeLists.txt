@@ -12,6 +12,7 @@ find_package(trajectory_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DynamicsTerms.msg"
   "srv/SolveIK.srv"
+  "srv/SolveIKBatch.srv"
   "srv/ComputeFK.srv"
   "srv/ComputeDynamics.srv"
   "srv/ComputeTrajectoryEfforts.srv"

@@ -37,6 +37,10 @@ trajectory (no partial answer) when its joint names are not a permutation of the
 point lacks a position, velocity or acceleration per joint, or a value or an effort is not
 finite.
 
+Every ``diagnostics_period`` the node publishes its counts on ``/diagnostics`` (a WARN level
+while states were rejected or lost in the last period; :mod:`kinodyn.diagnostics`), and its
+endpoints take QoS overrides from parameters (:mod:`kinodyn.qos`).
+
 Per message cost is kept low: the outgoing messages are allocated once and refilled in place
 (publishing serialises them synchronously), an output message without subscribers is not built
 (with volatile durability nobody could receive it), and the joint states that arrive while one
@@ -52,13 +56,14 @@ parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
 import array
 from collections import Counter
 import math
-from typing import Any, Hashable, Sequence
+from typing import Any, Hashable, Optional, Sequence
 
+from kinodyn import qos
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.estimation import StreamEstimator
-from kinodyn.joint_states import JointStateError, select_joints
+from kinodyn.joint_states import JointStateError, KINDS, select_joints
 from kinodyn.loss import LossCounter
-from kinodyn.parameters import ParameterSpec, ValidatedParameters
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.parameters import Description, ParameterSpec, ValidatedParameters
 from kinodyn.rclpy_compat import QueuedTaker
 from kinodyn.reasons import listed, not_a_permutation
 from kinodyn_interfaces.msg import DynamicsTerms
@@ -107,10 +112,17 @@ def fill_terms(out: DynamicsTerms, position, velocity, acceleration, estimated: 
 class DynamicsNode(Node):
     """Efforts of an arm for its joint states, on topics and as services (module docstring)."""
 
-    def __init__(self, node_name: str, specs: Sequence[ParameterSpec], build, **kwargs):
-        """Declare ``specs`` (``build`` makes the configuration), create the entities."""
+    def __init__(self, node_name: str, specs: Sequence[ParameterSpec], build,
+                 description: Optional[Description] = None, **kwargs):
+        """
+        Declare ``specs`` (``build`` makes the configuration), create the entities.
+
+        ``description``: how a ``robot_description`` sets other parameters (see
+        :class:`kinodyn.parameters.ValidatedParameters`); ``specs`` must include
+        ``diagnostics_period``.
+        """
         super().__init__(node_name, **kwargs)
-        self._validated = ValidatedParameters(self, specs, build)
+        self._validated = ValidatedParameters(self, specs, build, description)
         config = self._validated.model
         self._estimator = StreamEstimator(config.max_dt)
         self._config = None
@@ -121,16 +133,19 @@ class DynamicsNode(Node):
         self._clock = self.get_clock()
         self.counts = Counter()
         self._loss = LossCounter()
-        self._effort_pub = self.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
-        self._terms_pub = self.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
-        self._gravity_pub = self.create_publisher(Float64MultiArray, 'gravity_efforts',
-                                                  TOPIC_QOS)
-        self._joint_states = self.create_subscription(JointState, 'joint_states',
-                                                      self._on_joint_state, TOPIC_QOS)
+        self._last_rejection = ''
+        self._period_counts = PeriodCounts()
+        self._effort_pub = qos.create_publisher(self, JointState, 'joint_efforts')
+        self._terms_pub = qos.create_publisher(self, DynamicsTerms, 'dynamics_terms')
+        self._gravity_pub = qos.create_publisher(self, Float64MultiArray, 'gravity_efforts')
+        self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
+                                                     self._on_joint_state)
         self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         self.create_service(ComputeTrajectoryEfforts, 'compute_trajectory_efforts',
                             self._compute_trajectory_efforts)
+        self._diagnostics = DiagnosticsUpdater(self, 'joint states', self._report,
+                                               self.get_parameter('diagnostics_period').value)
 
     # What a node class says ------------------------------------------------------------------
 
@@ -199,7 +214,24 @@ class DynamicsNode(Node):
     def _reject(self, kind: str, reason: str) -> None:
         self.counts['rejected'] += 1
         self.counts[f'rejected: {kind}'] += 1
+        self._last_rejection = reason
         self.get_logger().warning(f'joint state rejected: {reason}', throttle_duration_sec=1.0)
+
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the input rate, the level."""
+        counts = self.counts
+        grown = self._period_counts.since_last(counts)
+        values = {'accepted': counts['accepted'], 'rejected': counts['rejected'],
+                  **{f'rejected: {kind}': counts[f'rejected: {kind}']
+                     for kind in (*KINDS, NON_FINITE_OUTPUT)},
+                  'lost': counts['lost'], 'stream restarts': counts['stream restarts'],
+                  'input rate [Hz]': (grown.get('accepted', 0) + grown.get('rejected', 0))
+                  / period,
+                  'last rejection': self._last_rejection}
+        if grown.get('rejected', 0) or grown.get('lost', 0):
+            return (WARN, f'{grown.get("rejected", 0)} rejected, {grown.get("lost", 0)} lost '
+                    'in the last period', values)
+        return OK, 'ok', values
 
     def _handle_joint_state(self, msg: JointState) -> None:
         arm = self._current_arm()

@@ -11,16 +11,18 @@ Topics and services (relative names), joints d1, d2, theta3 (n = 3):
   compute_trajectory_efforts  kinodyn_interfaces/srv/ComputeTrajectoryEfforts  feed-forward
 
 The stream (one output per accepted state on each topic, the input's header, q̈ by backward
-differences, the rejections, the counts) and the services are those of every kinodyn dynamics
-node: :mod:`kinodyn.dynamics_node`. The mathematics lives in :mod:`kinodyn.ppr` (scalar for
-the stream, batch for trajectories); this node only converts messages. theta3's position
-differences are not unwrapped: the model's theta3 is an angle of any value.
+differences, the rejections, the counts, /diagnostics) and the services are those of every
+kinodyn dynamics node: :mod:`kinodyn.dynamics_node`. With ``robot_description`` set, the arm's
+parameters come from the URDF (:mod:`kinodyn.ppr_parameters`). The mathematics lives in
+:mod:`kinodyn.ppr` (scalar for the stream, batch for trajectories); this node only converts
+messages. theta3's position differences are not unwrapped: the model's theta3 is an angle of
+any value.
 """
 from kinodyn import ppr
 from kinodyn.dynamics_node import DynamicsNode
 from kinodyn.node_main import run_node
-from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS,
-                                    DynamicsConfig)
+from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
+                                    DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
 
 
 class PPRArmDynamics:
@@ -47,7 +49,8 @@ class PPRDynamicsNode(DynamicsNode):
     """Publishes the PPR arm's efforts for its joint states; answers the dynamics services."""
 
     def __init__(self, **kwargs):
-        super().__init__(DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, build_dynamics_config, **kwargs)
+        super().__init__(DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, build_dynamics_config,
+                         DYNAMICS_DESCRIPTION, **kwargs)
         config = self._validated.model
         p = config.params
         self.get_logger().info(

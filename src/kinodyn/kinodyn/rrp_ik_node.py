@@ -3,24 +3,36 @@
 ROS 2 node ``rrp_ik``: inverse and forward kinematics of the planar RRP arm as services.
 
 Services (relative names):
-  solve_ik    kinodyn_interfaces/srv/SolveIK    every joint-limit-valid branch for a pose
-  compute_fk  kinodyn_interfaces/srv/ComputeFK  the pose of a joint state
+  solve_ik        kinodyn_interfaces/srv/SolveIK       every joint-limit-valid branch for a pose
+  solve_ik_batch  kinodyn_interfaces/srv/SolveIKBatch  the same for many poses in one call
+  compute_fk      kinodyn_interfaces/srv/ComputeFK     the pose of a joint state
 
 The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 """
+from array import array
+from collections import Counter
 import math
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
+from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import build_arm, NODE_NAME, PARAMETERS
-from kinodyn_interfaces.srv import ComputeFK, SolveIK
+from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
+from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
+import numpy as np
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 SOLVED = rrp.IKStatus.SOLVED
+# Poses solved by solve_ik_batch between two turns of the executor (~10 ms of work here): a
+# solve_ik that arrives during a batch of 10^6 poses waits for one chunk, not for the batch.
+BATCH_CHUNK = 65536
+_SLOTS = np.arange(2)
+# The counts of /diagnostics, by status: 'solved', 'unreachable', 'out of limits', ...
+STATUS_KEYS = {status: status.name.lower().replace('_', ' ') for status in rrp.IKStatus}
 
 
 class RRPIKNode(Node):
@@ -28,10 +40,19 @@ class RRPIKNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._config = ValidatedParameters(self, PARAMETERS, build_arm)
+        self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
+        self.counts = Counter()
+        self._period_counts = PeriodCounts()
+        self._diagnostics = DiagnosticsUpdater(
+            self, 'inverse kinematics', self._report,
+            self.get_parameter('diagnostics_period').value)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        # A callback group of its own: while a batch waits for its next turn, the default
+        # group (solve_ik, compute_fk, the parameter services) is free to run.
+        self.create_service(SolveIKBatch, 'solve_ik_batch', self._solve_ik_batch,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -54,7 +75,20 @@ class RRPIKNode(Node):
     def _solve_ik(self, request: SolveIK.Request, response: SolveIK.Response):
         arm = self._config.model
         pose = request.pose
-        result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta)
+        self.counts['requests'] += 1
+        seed = None
+        if request.seed.name:
+            try:
+                seed = _seed(request.seed, arm)
+            except JointStateError as exc:
+                self.counts[STATUS_KEYS[rrp.IKStatus.INVALID_INPUT]] += 1
+                response.status = int(rrp.IKStatus.INVALID_INPUT)
+                response.success = False
+                response.message = f'invalid seed: {exc}'
+                response.discriminant = math.nan
+                return response
+        result = rrp.solve_ik(arm, pose.x, pose.y, pose.theta, seed)
+        self.counts[STATUS_KEYS[result.status]] += 1
         response.status = int(result.status)
         response.success = result.status is SOLVED
         response.message = result.message
@@ -68,16 +102,89 @@ class RRPIKNode(Node):
             response.solutions = messages[:len(branches)]
         return response
 
+    async def _solve_ik_batch(self, request: SolveIKBatch.Request,
+                              response: SolveIKBatch.Response):
+        """
+        Answer every pose as solve_ik would, BATCH_CHUNK poses at a time.
+
+        A coroutine: between chunks it hands the executor back (rclpy runs coroutine callbacks
+        as tasks), so the node's other services are answered during a long batch. The arm is
+        the one of the call's start, for every chunk.
+        """
+        arm = self._config.model
+        self.counts['batch requests'] += 1
+        x, y, theta = request.x, request.y, request.theta
+        if not len(x) == len(y) == len(theta):
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
+                                f'{len(y)} and {len(theta)} values')
+            return response
+        seed = None
+        if request.seed.name:
+            try:
+                seed = _seed(request.seed, arm)
+            except JointStateError as exc:
+                self.counts['batch refused'] += 1
+                response.success = False
+                response.message = f'invalid seed: {exc}'
+                return response
+        # The float64[] fields are array.array('d'): numpy reads them without a copy, and
+        # the answer is built as array.array too, which rclpy converts with one memcpy (a list
+        # would be converted element by element). bool[] is a list in rclpy.
+        status, count, positions, discriminant = array('B'), array('B'), array('d'), array('d')
+        singular = []
+        for start, answer in rrp.iter_solve_ik_batch(
+                arm, np.frombuffer(x, float), np.frombuffer(y, float),
+                np.frombuffer(theta, float), seed, request.follow_path, BATCH_CHUNK):
+            if start:
+                await _ExecutorTurn(self.executor)
+            _append(status, answer.status)
+            _append(count, answer.count.astype(np.uint8))
+            # the valid slots of each pose, poses in order: (M, 3)
+            _append(positions, answer.solutions[_SLOTS < answer.count[:, np.newaxis]])
+            _append(discriminant, answer.discriminant)
+            singular += answer.singular.tolist()
+        counts = np.bincount(np.frombuffer(status, np.uint8), minlength=len(rrp.IKStatus))
+        self.counts['batch poses'] += len(status)
+        response.success = bool(counts[SOLVED] == len(status))
+        parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
+        response.message = f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else '')
+        response.joint_names = list(arm.joint_names)
+        response.status, response.solution_count = status, count
+        response.positions, response.discriminant = positions, discriminant
+        response.singular = singular
+        return response
+
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the request rate, the level."""
+        grown = self._period_counts.since_last(self.counts)
+        values = {'requests': self.counts['requests'],
+                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
+                  'fk requests': self.counts['fk requests'],
+                  'fk refused': self.counts['fk refused'],
+                  'batch requests': self.counts['batch requests'],
+                  'batch refused': self.counts['batch refused'],
+                  'batch poses': self.counts['batch poses'],
+                  'request rate [Hz]': grown.get('requests', 0) / period}
+        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
+                'batch refused', 0):
+            return WARN, 'invalid input in the last period', values
+        return OK, 'ok', values
+
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
+        self.counts['fk requests'] += 1
         try:
             (joints,) = select_joints(request.joint_state, arm.joint_names, ('position',))
         except JointStateError as exc:
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = f'cannot compute FK: {exc}'
             return response
         x, y, theta = rrp.forward_kinematics(arm, *joints)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+            self.counts['fk refused'] += 1
             response.success = False
             response.message = (f'cannot compute FK: the pose of {list(arm.joint_names)} = '
                                 f'{list(joints)} is not finite (the joint values overflow)')
@@ -86,6 +193,41 @@ class RRPIKNode(Node):
         response.message = 'ok'
         response.pose = Pose2D(x=x, y=y, theta=theta)
         return response
+
+
+def _seed(seed: JointState, arm: rrp.RRPArm):
+    """Return the (s1, s2, s3) a non-empty seed gives; JointStateError says why it gives none."""
+    (values,) = select_joints(seed, arm.joint_names, ('position',))
+    return values
+
+
+def _append(values: array, numbers: np.ndarray) -> None:
+    """Append ``numbers`` (of the array's item type) to ``values``: one copy of the bytes."""
+    values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
+
+
+def _nothing():
+    """Do nothing (a task that wakes the executor)."""
+
+
+class _ExecutorTurn:
+    """
+    Await this in a coroutine callback to let the executor run other callbacks once.
+
+    rclpy's executor resumes a pending coroutine task when its wait set next wakes up; a
+    no-op task (Executor.create_task triggers the executor's guard condition) makes that
+    immediate, after the callbacks that are ready meanwhile. Without an executor: no-op.
+    """
+
+    def __init__(self, executor):
+        """Keep the executor whose turn is given."""
+        self._executor = executor
+
+    def __await__(self):
+        """Yield once to the executor, having woken it."""
+        if self._executor is not None:
+            self._executor.create_task(_nothing)
+            yield
 
 
 def main(args=None):

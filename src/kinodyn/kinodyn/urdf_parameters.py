@@ -7,15 +7,16 @@ Read by the node and the generated documentation (README table, config/urdf_dyna
 from typing import NamedTuple
 
 from kinodyn import rigid_body, urdf
+from kinodyn.diagnostics import PERIOD_PARAMETER
 from kinodyn.estimation import check_max_dt
-from kinodyn.parameters import ParameterSpec
+from kinodyn.parameters import ParameterSpec, ROBOT_DESCRIPTION
 from kinodyn.ppr_parameters import MAX_DT
 from rclpy.parameter import Parameter
 
 NODE_NAME = 'urdf_dynamics'
 
 PARAMETERS = (
-    ParameterSpec('robot_description', '',
+    ParameterSpec(ROBOT_DESCRIPTION, '',
                   'The URDF of the arm, as text (what robot_state_publisher takes): its moving '
                   "joints, their axes and limits, and the links' inertias. A change at run "
                   'time restarts the stream.',
@@ -31,6 +32,7 @@ PARAMETERS = (
                   "Gravitational acceleration in the root link's frame [m/s^2] (REP 103: z up).",
                   '3 finite values'),
     MAX_DT,
+    PERIOD_PARAMETER,
 )
 
 
@@ -44,7 +46,7 @@ class URDFDynamicsConfig(NamedTuple):
 
 def build_config(values) -> URDFDynamicsConfig:
     """Return the configuration of urdf_dynamics; ValueError says why the values give none."""
-    description = values['robot_description']
+    description = values[ROBOT_DESCRIPTION]
     try:
         arm = rigid_body.RigidBodyArm(description, values['joint_names'], values['gravity'])
     except urdf.InvalidDescription as exc:
