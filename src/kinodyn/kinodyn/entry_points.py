@@ -2,13 +2,13 @@
 """
 The nodes' executables: the stop signals first, then the (slow) imports of the node.
 
-``rrp_ik_node``, ``ppr_dynamics_node`` and ``ppr_sim_node`` start here rather than in the node
-modules, because importing a node module (rclpy, the message types, numpy) takes a few hundred
-milliseconds: installing the handlers of :mod:`kinodyn.stop_signals` before that makes a
-SIGINT or SIGTERM during those imports a clean exit 0 too (the node stops right after them),
-instead of the kernel's default action (exit -15). What remains is the interpreter's own
-start-up and the console script's entry-point lookup: some 50 ms after exec in which no
-program has its handlers yet. This module imports nothing slow.
+``rrp_ik_node``, ``ppr_dynamics_node``, ``urdf_dynamics_node`` and ``ppr_sim_node`` start here
+rather than in the node modules, because importing a node module (rclpy, the message types,
+numpy) takes a few hundred milliseconds: installing the handlers of :mod:`kinodyn.stop_signals`
+before that makes a SIGINT or SIGTERM during those imports a clean exit 0 too (the node stops
+right after them), instead of the kernel's default action (exit -15). What remains is the
+interpreter's own start-up and the console script's entry-point lookup: some 50 ms after exec
+in which no program has its handlers yet. This module imports nothing slow.
 """
 import importlib
 
@@ -40,3 +40,8 @@ def ppr_dynamics_node() -> int:
 def ppr_sim_node() -> int:
     """Run the ``ppr_sim`` node (see :mod:`kinodyn.ppr_sim_node`)."""
     return run('ppr_sim_node')
+
+
+def urdf_dynamics_node() -> int:
+    """Run the ``urdf_dynamics`` node (see :mod:`kinodyn.urdf_dynamics_node`)."""
+    return run('urdf_dynamics_node')

@@ -62,13 +62,14 @@ SIM_DESCRIPTION = Description(read=_sim_values_from_urdf,
 ARM_PARAMETERS += (robot_description_spec(DYNAMICS_DESCRIPTION.names), PERIOD_PARAMETER)
 ARM_PARAMETER_NAMES = tuple(spec.name for spec in ARM_PARAMETERS)
 
-DYNAMICS_PARAMETERS = ARM_PARAMETERS + (
-    ParameterSpec('max_dt', 0.1,
-                  'Longest gap between the stamps of two joint states that still counts as one '
-                  'stream [s]; after a longer gap (or a stamp that does not increase) the next '
-                  'state starts a new stream and has no acceleration estimate.',
-                  '> 0, finite', value_range=(0.0, INF)),
-)
+# The stream's own parameter, declared once for both dynamics nodes (urdf_dynamics too).
+MAX_DT = ParameterSpec('max_dt', 0.1,
+                       'Longest gap between the stamps of two joint states that still counts as '
+                       'one stream [s]; after a longer gap (or a stamp that does not increase) '
+                       'the next state starts a new stream and has no acceleration estimate.',
+                       '> 0, finite', value_range=(0.0, INF))
+
+DYNAMICS_PARAMETERS = ARM_PARAMETERS + (MAX_DT,)
 
 SIM_PARAMETERS = ARM_PARAMETERS + (
     ParameterSpec('publish_clock', True,

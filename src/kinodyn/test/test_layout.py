@@ -19,16 +19,17 @@ PACKAGE = Path(kinodyn.__file__).resolve().parent
 SOURCE_PACKAGE = Path(__file__).resolve().parents[1] / 'kinodyn'
 WORKSPACE = Path(__file__).resolve().parents[3]
 
-# Pure Python over numpy (and matplotlib, imported only to draw): usable without a middleware.
+# Pure Python over numpy (matplotlib, imported only to draw; Pinocchio for rigid_body): usable
+# without a middleware.
 CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr', 'reasons',
-                'rrp', 'simulation', 'urdf')
+                'rigid_body', 'rrp', 'simulation', 'urdf')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
-ROS_MODULES = ('cli', 'demo', 'diagnostics', 'entry_points', 'joint_states', 'node_main',
-               'parameter_docs', 'parameters', 'ppr_dynamics_node', 'ppr_parameters',
+ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'joint_states',
+               'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node', 'ppr_parameters',
                'ppr_sim_node', 'processes', 'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node',
-               'rrp_parameters', 'stop_signals')
+               'rrp_parameters', 'stop_signals', 'urdf_dynamics_node', 'urdf_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
-                    'numpy', 'matplotlib', 'xml', 'kinodyn', 'csv', 'io'}
+                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io'}
 
 
 def imported_modules(path: Path):
@@ -76,7 +77,8 @@ def test_nothing_points_outside_the_repository():
     assert outside == []
 
 
-@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons', 'urdf'))
+@pytest.mark.parametrize('core', ('rrp', 'ppr', 'estimation', 'loss', 'reasons', 'rigid_body',
+                                  'urdf'))
 def test_core_examples_run(core):
     result = doctest.testmod(importlib.import_module(f'kinodyn.{core}'))
     assert result.attempted > 0 and result.failed == 0
