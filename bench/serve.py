@@ -23,6 +23,8 @@ EXECUTOR:
                 SingleThreadedExecutor, as every installed kinodyn node spins
   multi         rclpy.executors.MultiThreadedExecutor() (default thread count)
   events        rclpy.experimental.EventsExecutor()
+  node          the executor the installed node's main spins on (rrp_ik and replay_ik:
+                kinodyn.rrp_ik_node.make_executor, a two-thread MultiThreadedExecutor)
 
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
@@ -132,6 +134,11 @@ def main() -> int:
     if executor == 'multi':
         from rclpy.executors import MultiThreadedExecutor
         return run_node(make_node, make_executor=MultiThreadedExecutor)
+    if executor == 'node':
+        if kind in ('rrp_ik', 'replay_ik'):
+            from kinodyn.rrp_ik_node import make_executor
+            return run_node(make_node, make_executor=make_executor)
+        return run_node(make_node)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
         return run_node(make_node, make_executor=EventsExecutor)

@@ -23,6 +23,7 @@ from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -42,15 +43,18 @@ class RRPIKNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
-        self.counts = Counter()
+        # The batch keys exist from the start: the batch group writes them from its own
+        # thread, and /diagnostics iterates the counts (a new key would change its size).
+        self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
         self._period_counts = PeriodCounts()
         self._diagnostics = DiagnosticsUpdater(
             self, 'inverse kinematics', self._report,
             self.get_parameter('diagnostics_period').value)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
-        # A callback group of its own: while a batch waits for its next turn, the default
-        # group (solve_ik, compute_fk, the parameter services) is free to run.
+        # A callback group of its own: while a batch runs (its steps, and rclpy converting and
+        # sending its answer), the default group (solve_ik, compute_fk, the parameter
+        # services, /diagnostics) runs on the executor's other thread (make_executor).
         self.create_service(SolveIKBatch, 'solve_ik_batch', self._solve_ik_batch,
                             callback_group=MutuallyExclusiveCallbackGroup())
         arm = self._config.model
@@ -64,8 +68,10 @@ class RRPIKNode(Node):
         Two JointStates named for ``arm``, made once and refilled for every answer.
 
         Reuse (measured in BENCHMARKS.md) is safe: both services are in the node's default,
-        mutually exclusive callback group (even under a multi-threaded executor no two of its
-        callbacks run at once), and a response is serialised before the next callback starts.
+        mutually exclusive callback group (on the node's multi-threaded executor no two of its
+        callbacks run at once), and rclpy sends a response before it releases the group for
+        the next callback (Executor._make_handler); solve_ik_batch, in a group of its own,
+        never touches these messages.
         """
         if self._solutions_for != arm.joint_names:
             self._solutions = [JointState(name=list(arm.joint_names)) for _ in range(2)]
@@ -230,8 +236,19 @@ class _ExecutorTurn:
             yield
 
 
+def make_executor() -> MultiThreadedExecutor:
+    """
+    Return the node's executor: two threads, one per callback group that can run at once.
+
+    On rclpy's single-threaded executor, solve_ik calls made while a batch of 10^6 poses was
+    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); on two threads
+    the default group is served meanwhile.
+    """
+    return MultiThreadedExecutor(num_threads=2)
+
+
 def main(args=None):
-    return run_node(RRPIKNode, args)
+    return run_node(RRPIKNode, args, make_executor)
 
 
 if __name__ == '__main__':
