@@ -102,7 +102,8 @@ def services_rows(t: Table, r: dict):
         res = r['rtt'].get(executor)
         if res is None:
             continue
-        label = {'single': 'SingleThreadedExecutor (run_node, installed node)',
+        label = {'single': 'installed node (its two-thread MultiThreadedExecutor; Trigger on '
+                           'rclpy.spin)',
                  'multi': 'MultiThreadedExecutor',
                  'events': 'experimental EventsExecutor'}[executor]
         if not res.get('reliable'):
@@ -118,7 +119,7 @@ def services_rows(t: Table, r: dict):
             over = res['ik_over_replay_pooled']
             t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls, interleaved '
                   'one by one with Trigger and replay)', fmt(ik['p50_us']),
-                  f'replay (`serve.py replay_ik`) {fmt(rp["p50_us"])} µs (median of the '
+                  f'replay (`serve.py replay_ik node`) {fmt(rp["p50_us"])} µs (median of the '
                   f'per-repeat ratios {fmt(res["ik_over_replay_median"])}); Trigger '
                   f'{fmt(tr["p50_us"])} µs, IK / Trigger {fmt(pooled)}', over,
                   'ratio to replay ≤ 1.03', over <= 1.03)
@@ -146,10 +147,39 @@ def services_rows(t: Table, r: dict):
         for key, label in (('large', ''), ('follow_path', ', follow_path')):
             big = batch[key]
             t.add('3', f'(info) `solve_ik_batch` of {big["poses"]:,} poses{label}: round trip s; '
-                  'node peak RSS MiB (before); solve_ik calls answered meanwhile, p50 / max µs',
+                  'node peak RSS MiB (before); solve_ik calls from the same client node '
+                  'meanwhile, p50 / max µs',
                   f'{big["seconds"]:.2f} s; {big["peak_rss_mib"]:.0f} ({big["peak_before_mib"]:.0f}); '
                   f'{big["ik_calls_during"]}, {fmt(big["ik_during_p50_us"])} / '
                   f'{fmt(big["ik_during_max_us"])}', '—')
+        probe_rows(t, batch, 'installed node (two-thread MultiThreadedExecutor)', True)
+        single = batch.get('single', {})
+        if 'error' in single:
+            t.add('3', '(info) 10⁶ batch, RRPIKNode on rclpy.spin (before)', 'unreliable',
+                  single['error'])
+        elif single:
+            probe_rows(t, single, 'RRPIKNode on rclpy.spin\'s SingleThreadedExecutor (before)',
+                       False)
+
+
+def probe_rows(t: Table, batch: dict, label: str, bar: bool):
+    """Rows of the separate solve_ik caller (bench/ik_probe.py) idle and during 10^6 batches."""
+    probe = batch['probe']
+    idle = probe['idle']
+    worst = max(probe[key]['max_us'] for key in ('large', 'follow_path'))
+    for key, name in (('large', ''), ('follow_path', ', follow_path')):
+        p = probe[key]
+        t.add('3', f'(info) {label}: solve_ik round trip from another client process during a '
+              f'10⁶ batch{name} ({batch[key]["seconds"]:.2f} s), p50 / p99 / max µs '
+              f'({p["calls"]} calls)',
+              f'{fmt(p["p50_us"])} / {fmt(p["p99_us"])} / {fmt(p["max_us"])}',
+              f'idle {fmt(idle["p50_us"])} / {fmt(idle["p99_us"])} / {fmt(idle["max_us"])} '
+              f'({idle["calls"]} calls); {probe["missing"]} unanswered',
+              p['p99_us'] / idle['p99_us'])
+    if bar:
+        t.add('3', f'solve_ik max wait during a 10⁶ batch, ms — {label}, another client process',
+              fmt(worst / 1e3), f'idle max {fmt(idle["max_us"] / 1e3)} ms', None, '≤ 50 ms',
+              worst <= 50e3 and probe['missing'] == 0)
 
 
 def topics_rows(t: Table, r: dict, s: dict):

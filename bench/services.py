@@ -26,6 +26,7 @@ Requests: 64 reachable poses from random joint values within the default limits,
 ask).
 """
 import array
+import json
 import math
 import threading
 import time
@@ -44,6 +45,8 @@ from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 
 CALL_TIMEOUT = 2.0
+# Seconds of probe calls alone before the first 10^6-pose batch: the idle figures.
+IDLE_PROBE = 1.0
 
 
 def ik_requests(n: int = 64, seed: int = 4) -> List[SolveIK.Request]:
@@ -203,7 +206,8 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
     procs = (trigger, ik)
     replay = replay_name = None
     if memory:                                  # the headline option: with the replay baseline
-        replay, replay_name = start_replay(executor)
+        # on the executor the installed node spins on (serve.py ... node)
+        replay, replay_name = start_replay('node')
         procs = (trigger, ik, replay)
     try:
         time.sleep(1.0)
@@ -311,54 +315,110 @@ def measure_batch(caller: Client, requests, rounds: int = 200) -> dict:
 
     On an installed rrp_ik_node of its own (namespace /batch), so that the 10^6-pose answers
     (whose buffers the middleware may keep) do not count in the memory figures of section 5.
+    Then the 10^6-pose figures again on RRPIKNode under rclpy.spin's SingleThreadedExecutor
+    (``serve.py rrp_ik single``, key 'single'): the executor the node spun on before.
     """
     ik = start_node(['rrp_ik_node'], params_file=config_file('rrp_ik.yaml'),
                     ros_args=['-r', '__ns:=/batch'], log_path=log_path('rrp_ik_batch'))
     try:
-        return _measure_batch(caller, ik, requests, rounds)
+        out = _measure_batch(caller, ik, requests, rounds)
     except Unreliable as exc:
         return {'error': str(exc)}
     finally:
         ik.stop(3.0)
+    single = ScriptProcess('serve.py', ['rrp_ik', 'single', '--ros-args', '--params-file',
+                                        config_file('rrp_ik.yaml'), '-r', '__ns:=/batch_single'],
+                           log_path=log_path('rrp_ik_batch_single'))
+    try:
+        out['single'] = _measure_batch(caller, single, requests, 0, '/batch_single', '_single')
+    except Unreliable as exc:
+        out['single'] = {'error': str(exc)}
+    finally:
+        single.stop(3.0)
+    return out
 
 
-def _measure_batch(caller: Client, ik, requests, rounds: int) -> dict:
+def _probe_figures(seconds: List[float]) -> dict:
+    """Calls, p50, p99 and max [µs] of the probe's round trips in one time window."""
+    us = [v * 1e6 for v in seconds]
+    p50, p99 = percentiles(us)
+    return {'calls': len(us), 'p50_us': p50, 'p99_us': p99,
+            'max_us': max(us) if us else math.nan}
+
+
+def _large_batch(ik, ic, bc, requests, follow_path: bool):
+    """One call of 10^6 poses; its figures and its [sent, answered] window (time.monotonic).
+
+    Meanwhile this client also calls solve_ik, one call in flight (the same client node and
+    executor as the batch: the figure that shows client-side waiting too).
+    """
+    request = batch_request(10**6, follow_path)
+    rss_before, peak_before = rss_mib(ik.pid), peak_rss_mib(ik.pid)
+    start = time.monotonic()
+    future = bc.call_async(request)
+    during, unanswered = [], 0
+    while not future.done() and time.monotonic() - start < 60.0:
+        t0 = time.perf_counter()
+        answered = ic.call(requests[len(during) % len(requests)], timeout_sec=5.0) is not None
+        during.append((time.perf_counter() - t0) * 1e6)
+        if not answered:                    # counted, and the figure's max is then >= 5 s
+            unanswered += 1
+            break
+    if not wait_until(future.done, max(0.0, 60.0 - (time.monotonic() - start)), 0.001):
+        raise Unreliable('solve_ik_batch of 10^6 poses: no answer within 60 s')
+    end = time.monotonic()
+    answer = future.result()
+    if len(answer.status) != 10**6:
+        raise Unreliable(f'solve_ik_batch of 10^6 poses answered {len(answer.status)}')
+    return {'poses': 10**6, 'seconds': end - start, 'message': answer.message,
+            'rss_before_mib': rss_before, 'peak_rss_mib': peak_rss_mib(ik.pid),
+            'peak_before_mib': peak_before, 'ik_calls_during': len(during),
+            'ik_unanswered_during': unanswered,
+            'ik_during_p50_us': percentiles(during, (50,))[0] if during else math.nan,
+            'ik_during_max_us': max(during) if during else math.nan}, (start, end)
+
+
+def _measure_batch(caller: Client, ik, requests, rounds: int, ns: str = '/batch',
+                   tag: str = '') -> dict:
     out = {}
-    ic = caller.client(SolveIK, '/batch/solve_ik')
-    bc = caller.client(SolveIKBatch, '/batch/solve_ik_batch')
+    ik_service = f'{ns}/solve_ik'
+    ic = caller.client(SolveIK, ik_service)
+    bc = caller.client(SolveIKBatch, f'{ns}/solve_ik_batch')
     first_answer(ic, requests[0])
     small = [batch_request(10**4)]
     first_answer(bc, small[0])
     interleaved_calls({'batch': (bc, small, 10.0), 'ik': (ic, requests, CALL_TIMEOUT)}, 20)
-    calls = interleaved_calls({'batch': (bc, small, 10.0), 'ik': (ic, requests, CALL_TIMEOUT)},
-                              rounds)
-    b50, s50 = percentiles(calls['batch'], (50,))[0], percentiles(calls['ik'], (50,))[0]
-    out['small'] = {'poses': 10**4, 'calls': rounds, 'batch_p50_us': b50, 'ik_p50_us': s50,
-                    'ratio': b50 / s50, 'ns_per_pose': b50 * 1e3 / 10**4,
-                    'batch_p99_us': percentiles(calls['batch'], (99,))[0]}
-    for follow_path in (False, True):
-        request = batch_request(10**6, follow_path)
-        rss_before, peak_before = rss_mib(ik.pid), peak_rss_mib(ik.pid)
-        t = time.perf_counter()
-        future = bc.call_async(request)
-        during = []
-        while not future.done() and time.perf_counter() - t < 60.0:
-            t0 = time.perf_counter()
-            if ic.call(requests[len(during) % len(requests)], timeout_sec=10.0) is None:
-                raise Unreliable('solve_ik did not answer within 10 s during the 10^6 batch')
-            during.append((time.perf_counter() - t0) * 1e6)
-        if not wait_until(future.done, max(0.0, 60.0 - (time.perf_counter() - t))):
-            raise Unreliable('solve_ik_batch of 10^6 poses: no answer within 60 s')
-        seconds = time.perf_counter() - t
-        answer = future.result()
-        if len(answer.status) != 10**6:
-            raise Unreliable(f'solve_ik_batch of 10^6 poses answered {len(answer.status)}')
-        out['follow_path' if follow_path else 'large'] = {
-            'poses': 10**6, 'seconds': seconds, 'message': answer.message,
-            'rss_before_mib': rss_before, 'peak_rss_mib': peak_rss_mib(ik.pid),
-            'peak_before_mib': peak_before, 'ik_calls_during': len(during),
-            'ik_during_p50_us': percentiles(during, (50,))[0] if during else math.nan,
-            'ik_during_max_us': max(during) if during else math.nan}
+    if rounds:
+        calls = interleaved_calls(
+            {'batch': (bc, small, 10.0), 'ik': (ic, requests, CALL_TIMEOUT)}, rounds)
+        b50, s50 = percentiles(calls['batch'], (50,))[0], percentiles(calls['ik'], (50,))[0]
+        out['small'] = {'poses': 10**4, 'calls': rounds, 'batch_p50_us': b50,
+                        'ik_p50_us': s50, 'ratio': b50 / s50, 'ns_per_pose': b50 * 1e3 / 10**4,
+                        'batch_p99_us': percentiles(calls['batch'], (99,))[0]}
+    probe = ScriptProcess('ik_probe.py', [ik_service], log_path=log_path(f'ik_probe{tag}'),
+                          pipes=True)
+    try:
+        if probe.read_line(30.0) != 'ready':
+            raise Unreliable(f'ik_probe.py: no first answer from {ik_service} within 30 s')
+        time.sleep(IDLE_PROBE)                  # the idle figures: the probe alone
+        windows = {}
+        for follow_path in (False, True):
+            key = 'follow_path' if follow_path else 'large'
+            out[key], windows[key] = _large_batch(ik, ic, bc, requests, follow_path)
+            time.sleep(0.3)
+        line = probe.command('stop', 30.0)
+        if not line:
+            raise Unreliable('ik_probe.py: no figures')
+        probed = json.loads(line)
+    finally:
+        probe.stop(3.0)
+    calls = probed['calls']
+    first = min(w[0] for w in windows.values())
+    out['probe'] = {'missing': probed['missing'],
+                    'idle': _probe_figures([t1 - t0 for t0, t1 in calls if t1 < first])}
+    for key, (start, end) in windows.items():
+        out['probe'][key] = _probe_figures([t1 - t0 for t0, t1 in calls
+                                            if t1 > start and t0 < end])
     caller.node.destroy_client(bc)
     caller.node.destroy_client(ic)
     return out
