@@ -18,8 +18,9 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     Spin the node ``make_node()`` builds; return the process exit code.
 
     The nodes run on rclpy.spin (the default single-threaded executor) unless they pass
-    ``make_executor`` (rrp_ik: two threads, for its batch service; the benchmarks try others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch
-    and systemd send) at any moment, start-up included, or after an external shutdown; 2 when
+    ``make_executor`` (rrp_ik: two threads, for its batch service; the benchmarks try
+    others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch and systemd send) at
+    any moment, start-up included, or after an external shutdown; 2 when
     the node refuses its parameters (the reason is printed). The signal handlers are
     kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during start-up stops
     the node before it spins, one while it spins interrupts the spin.
