@@ -58,7 +58,7 @@ run-sim: $(BUILD_STAMP)
 # Benchmarks measure the installed package; do not run them beside make test or make demo
 # (they would measure each other's load).
 bench: $(BUILD_STAMP)
-	$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 600 python bench/run.py $(BENCH_ARGS)
+	$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 1200 python bench/run.py $(BENCH_ARGS)
 
 SOAK_MINUTES ?= 10
 soak: $(BUILD_STAMP)

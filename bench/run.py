@@ -13,7 +13,7 @@ full run), ``--only cores,services,topics,urdf`` (a subset). Exit code 0 whether
 Isolation: a random ROS_DOMAIN_ID (or KINODYN_BENCH_DOMAIN) and
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for the whole run; every node is its own process in its
 own session, stopped by SIGINT then SIGKILL to its group; a watchdog stops everything and exits
-after --deadline seconds (default 540), before the outer ``timeout -s KILL 600``.
+after --deadline seconds (default 1080), before the outer ``timeout -s KILL 1200``.
 """
 import argparse
 import json
@@ -327,7 +327,7 @@ def main() -> int:
     parser.add_argument('--quick', action='store_true')
     parser.add_argument('--only', default='cores,services,topics,urdf')
     parser.add_argument('--update-doc', action='store_true')
-    parser.add_argument('--deadline', type=float, default=540.0)
+    parser.add_argument('--deadline', type=float, default=1080.0)
     args = parser.parse_args()
     sections = set(args.only.split(','))
     watchdog(args.deadline)
