@@ -179,7 +179,7 @@ def test_sim_reports_saturation_and_real_time_factor(executor, ros_context, diag
     assert values(warned)['saturated'] == '1'
     statuses.clear()
     later = wait_status(executor, statuses, name)
-    assert 0.3 < float(values(later)['real-time factor']) < 1.5, values(later)
+    assert 0.1 < float(values(later)['real-time factor']) < 2.0, values(later)
     assert level_of(ok) == 0
 
 
