@@ -88,21 +88,20 @@ class Client:
         self.node.destroy_node()
 
 
+def timed_call(client, request, timeout: float, where: str) -> float:
+    """Return the round trip [µs] of one call; Unreliable when no answer comes in ``timeout``."""
+    t = time.perf_counter()
+    response = client.call(request, timeout_sec=timeout)
+    dt = time.perf_counter() - t
+    if response is None:
+        raise Unreliable(f'{client.srv_name}: no answer within {timeout:g} s ({where})')
+    return dt * 1e6
+
+
 def timed_calls(client, requests, n: int) -> List[float]:
     """Round-trip times [µs] of ``n`` sequential calls, cycling through ``requests``."""
-    out = []
-    perf = time.perf_counter
-    k = len(requests)
-    for i in range(n):
-        request = requests[i % k]
-        t = perf()
-        response = client.call(request, timeout_sec=CALL_TIMEOUT)
-        dt = perf() - t
-        if response is None:
-            raise Unreliable(f'{client.srv_name}: no answer within {CALL_TIMEOUT:g} s '
-                             f'(call {i + 1} of {n})')
-        out.append(dt * 1e6)
-    return out
+    return [timed_call(client, requests[i % len(requests)], CALL_TIMEOUT, f'call {i + 1} of {n}')
+            for i in range(n)]
 
 
 def interleaved_calls(clients: Dict[str, tuple], n: int) -> Dict[str, List[float]]:
@@ -113,17 +112,10 @@ def interleaved_calls(clients: Dict[str, tuple], n: int) -> Dict[str, List[float
     one (±15 % between runs on this VM).
     """
     out = {name: [] for name in clients}
-    perf = time.perf_counter
     for i in range(n):
         for name, (client, requests, timeout) in clients.items():
-            request = requests[i % len(requests)]
-            t = perf()
-            response = client.call(request, timeout_sec=timeout)
-            dt = perf() - t
-            if response is None:
-                raise Unreliable(f'{client.srv_name}: no answer within {timeout:g} s '
-                                 f'(round {i + 1} of {n})')
-            out[name].append(dt * 1e6)
+            out[name].append(timed_call(client, requests[i % len(requests)], timeout,
+                                        f'round {i + 1} of {n}'))
     return out
 
 
