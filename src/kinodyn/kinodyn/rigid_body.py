@@ -9,8 +9,10 @@ joint: the root link is fixed) and evaluates, for states given in the order of i
     τ = M(q) q̈ + C(q, q̇) q̇ + G(q),
 
 with M from the composite-rigid-body algorithm (``crba``, its lower triangle filled from the
-upper one), τ from recursive Newton-Euler (``rnea``), G from ``computeGeneralizedGravity``,
-and Pinocchio's conventions where a user meets them:
+upper one), C q̇ + G from ``nonLinearEffects`` (recursive Newton-Euler with q̈ = 0), G from
+``computeGeneralizedGravity``; τ of one state is assembled as M q̈ + nle from these, τ of many
+states (:meth:`RigidBodyArm.inverse_dynamics_batch`) comes from ``rnea``. Pinocchio's
+conventions where a user meets them:
 
 - ``velocity_effort`` is C(q, q̇) q̇ = nle(q, q̇) − G(q), Pinocchio's non-linear effects
   without gravity (for the PPR arm, ``ppr.velocity_effort``'s C(q) q̇²);
@@ -40,9 +42,10 @@ Examples
 
 """
 import math
+import operator
 from typing import NamedTuple, Optional, Sequence, Tuple
 
-from kinodyn import urdf
+from kinodyn import ppr, urdf
 from kinodyn.reasons import listed, not_a_permutation
 import numpy as np
 import pinocchio as pin
@@ -62,26 +65,23 @@ _MAX_QUOTED = 300
 
 class DynamicsTerms(NamedTuple):
     """
-    Everything the dynamics gives at one state, in the arm's joint order.
+    Everything the dynamics gives at one state, in the arm's joint order, as tuples of floats.
 
-    effort: τ = M q̈ + C q̇ + G, shape (n,). mass_matrix: M(q), n·n values row-major.
-    velocity_effort: C(q, q̇) q̇ = nle − G, (n,). gravity_effort: G(q), (n,).
+    effort: τ = M q̈ + C q̇ + G, n values. mass_matrix: M(q), n·n values row-major.
+    velocity_effort: C(q, q̇) q̇ = nle − G, n values. gravity_effort: G(q), n values.
     kinetic_energy K, potential_energy P (zero at the root link's origin), lagrangian L = K − P
-    [J]. The field names are those of :class:`kinodyn.ppr.DynamicsTerms`.
+    [J]. The fields are those of :class:`kinodyn.ppr.DynamicsTerms`.
     """
 
-    effort: np.ndarray
-    mass_matrix: np.ndarray
-    velocity_effort: np.ndarray
-    gravity_effort: np.ndarray
+    effort: Tuple[float, ...]
+    mass_matrix: Tuple[float, ...]
+    velocity_effort: Tuple[float, ...]
+    gravity_effort: Tuple[float, ...]
     kinetic_energy: float
     potential_energy: float
     lagrangian: float
 
-    def non_finite(self) -> Tuple[str, ...]:
-        """Return the names of the terms that hold a value that is not finite (none: ())."""
-        return tuple(name for name, value in zip(self._fields, self)
-                     if not np.isfinite(value).all())
+    non_finite = ppr.DynamicsTerms.non_finite      # the names of the terms not finite, or ()
 
 
 def check_gravity(gravity) -> np.ndarray:
@@ -158,6 +158,10 @@ class RigidBodyArm:
         rows = np.minimum.outer(self._v_index, self._v_index)
         columns = np.maximum.outer(self._v_index, self._v_index)
         self._m_index = (rows * self.n + columns).ravel()
+        # The same maps as Python sequences, for one state (cheaper than numpy indexing there).
+        self._v_list = tuple(self._v_index.tolist())
+        self._from_v_list = tuple(self._from_v.tolist())
+        self._m_pairs = tuple(zip(rows.ravel().tolist(), columns.ravel().tolist()))
         # Pinocchio's configuration, in its order: (joint index, continuous) per joint.
         self._q_layout = tuple((i, self.continuous[i])
                                for i in sorted(range(self.n), key=lambda i: joints[i].idx_q))
@@ -212,7 +216,7 @@ class RigidBodyArm:
 
     def _tangent(self, values: Sequence[float]) -> np.ndarray:
         """Return a velocity-like vector (nv) in Pinocchio's order for values in joint order."""
-        return np.array(values, dtype=float)[self._from_v]
+        return np.array([values[i] for i in self._from_v_list], dtype=float)
 
     # ----------------------------------------------------------------------------------------
     # Dynamics
@@ -220,15 +224,28 @@ class RigidBodyArm:
 
     def dynamics_terms(self, q: Sequence[float], qd: Sequence[float],
                        qdd: Sequence[float]) -> DynamicsTerms:
-        """All the terms at one state, in joint order (one Pinocchio pass plus one rnea)."""
-        model, data, index = self.model, self.data, self._v_index
-        config, velocity = self.configuration(q), self._tangent(qd)
-        pin.computeAllTerms(model, data, config, velocity)   # M (upper triangle), nle, g, K, P
-        effort = pin.rnea(model, data, config, velocity, self._tangent(qdd))
-        gravity = data.g[index]
-        kinetic, potential = float(data.kinetic_energy), float(data.potential_energy)
-        return DynamicsTerms(effort[index], data.M.take(self._m_index),
-                             data.nle[index] - gravity, gravity, kinetic, potential,
+        """
+        All the terms at one state, in joint order.
+
+        Pinocchio gives M (crba), nle and G and P; K = ½ q̇ᵀ M q̇ and τ = M q̈ + nle follow in
+        plain Python, which for one state costs less than more calls into Pinocchio and numpy.
+        """
+        model, data, n = self.model, self.data, self.n
+        config = self.configuration(q)
+        upper = pin.crba(model, data, config).tolist()
+        nle = pin.nonLinearEffects(model, data, config, self._tangent(qd)).tolist()
+        g = pin.computeGeneralizedGravity(model, data, config).tolist()
+        potential = float(pin.computePotentialEnergy(model, data, config))
+        mass = tuple([upper[r][c] for r, c in self._m_pairs])
+        rows = [mass[i * n:(i + 1) * n] for i in range(n)]
+        index = self._v_list
+        qd, qdd = tuple(map(float, qd)), tuple(map(float, qdd))     # an overflow gives inf
+        effort = tuple([sum(map(operator.mul, row, qdd)) + nle[k]
+                        for row, k in zip(rows, index)])
+        kinetic = 0.5 * sum(map(operator.mul, qd, [sum(map(operator.mul, row, qd))
+                                                   for row in rows]))
+        return DynamicsTerms(effort, mass, tuple([nle[k] - g[k] for k in index]),
+                             tuple([g[k] for k in index]), kinetic, potential,
                              kinetic - potential)
 
     def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],

@@ -153,7 +153,7 @@ def test_ppr_urdf_agrees_with_the_closed_forms():
         for field in ('effort', 'velocity_effort', 'gravity_effort'):
             np.testing.assert_allclose(getattr(mine, field),
                                        np.array(getattr(closed, field))[order], **TOL)
-        np.testing.assert_allclose(mine.mass_matrix.reshape(3, 3),
+        np.testing.assert_allclose(np.reshape(mine.mass_matrix, (3, 3)),
                                    np.reshape(closed.mass_matrix, (3, 3))[np.ix_(order, order)],
                                    **TOL)
         for field in ('kinetic_energy', 'potential_energy', 'lagrangian'):
