@@ -29,7 +29,7 @@ ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'j
                'ppr_sim_node', 'processes', 'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node',
                'rrp_parameters', 'stop_signals', 'urdf_dynamics_node', 'urdf_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
-                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io'}
+                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator'}
 
 
 def imported_modules(path: Path):
