@@ -102,8 +102,8 @@ def services_rows(t: Table, r: dict):
         res = r['rtt'].get(executor)
         if res is None:
             continue
-        label = {'single': 'installed node (its two-thread MultiThreadedExecutor; Trigger on '
-                           'rclpy.spin)',
+        label = {'single': 'installed node (its executor: solve_ik_batch on a worker thread; '
+                           'Trigger on rclpy.spin)',
                  'multi': 'MultiThreadedExecutor',
                  'events': 'experimental EventsExecutor'}[executor]
         if not res.get('reliable'):
@@ -152,7 +152,7 @@ def services_rows(t: Table, r: dict):
                   f'{big["seconds"]:.2f} s; {big["peak_rss_mib"]:.0f} ({big["peak_before_mib"]:.0f}); '
                   f'{big["ik_calls_during"]}, {fmt(big["ik_during_p50_us"])} / '
                   f'{fmt(big["ik_during_max_us"])}', '—')
-        probe_rows(t, batch, 'installed node (two-thread MultiThreadedExecutor)', True)
+        probe_rows(t, batch, 'installed node (batch on a worker thread)', True)
         single = batch.get('single', {})
         if 'error' in single:
             t.add('3', '(info) 10⁶ batch, RRPIKNode on rclpy.spin (before)', 'unreliable',

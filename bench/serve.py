@@ -27,7 +27,8 @@ EXECUTOR:
   multi         rclpy.executors.MultiThreadedExecutor() (default thread count)
   events        rclpy.experimental.EventsExecutor()
   node          the executor the installed node's main spins on (rrp_ik and replay_ik:
-                kinodyn.rrp_ik_node.make_executor, a two-thread MultiThreadedExecutor)
+                kinodyn.rrp_ik_node.make_executor: solve_ik_batch on a worker thread, the
+                rest in the spinning thread)
 
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
@@ -150,7 +151,7 @@ def main() -> int:
         return run_node(make_node)
     if executor == 'multi':
         from rclpy.executors import MultiThreadedExecutor
-        return run_node(make_node, make_executor=MultiThreadedExecutor)
+        return run_node(make_node, make_executor=lambda node: MultiThreadedExecutor())
     if executor == 'node':
         if kind in ('rrp_ik', 'replay_ik'):
             from kinodyn.rrp_ik_node import make_executor
@@ -158,7 +159,7 @@ def main() -> int:
         return run_node(make_node)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
-        return run_node(make_node, make_executor=EventsExecutor)
+        return run_node(make_node, make_executor=lambda node: EventsExecutor())
     raise SystemExit(f'unknown executor {executor!r}')
 
 

@@ -13,15 +13,15 @@ from rclpy.signals import SignalHandlerOptions
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
-             make_executor: Optional[Callable[[], Executor]] = None) -> int:
+             make_executor: Optional[Callable[[Node], Executor]] = None) -> int:
     """
     Spin the node ``make_node()`` builds; return the process exit code.
 
     The nodes run on rclpy.spin (the default single-threaded executor) unless they pass
-    ``make_executor`` (rrp_ik: two threads, for its batch service; the benchmarks try
-    others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch and systemd send) at
-    any moment, start-up included, or after an external shutdown; 2 when
-    the node refuses its parameters (the reason is printed). The signal handlers are
+    ``make_executor``, which gets the node (rrp_ik: its batch service on a thread of its own;
+    the benchmarks try others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch and
+    systemd send) at any moment, start-up included, or after an external shutdown; 2 when the
+    node refuses its parameters (the reason is printed). The signal handlers are
     kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during start-up stops
     the node before it spins, one while it spins interrupts the spin.
     """
@@ -39,7 +39,8 @@ def _init_and_spin(make_node, args, make_executor) -> int:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         if stop_signals.received() is None:
             node = make_node()
-            executor = rclpy.get_global_executor() if make_executor is None else make_executor()
+            executor = (rclpy.get_global_executor() if make_executor is None
+                        else make_executor(node))
             with stop_signals.interruptible(executor.wake):
                 if make_executor is None:
                     rclpy.spin(node, executor)

@@ -16,6 +16,7 @@ import math
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
+from kinodyn.executors import BackgroundGroupExecutor
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
@@ -23,13 +24,12 @@ from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 SOLVED = rrp.IKStatus.SOLVED
-# Poses solved by solve_ik_batch between two turns of the executor (~10 ms of work here): a
-# solve_ik that arrives during a batch of 10^6 poses waits for one chunk, not for the batch.
+# Poses solved by solve_ik_batch in one pass of the vectorised core (~10 ms of work here): its
+# temporaries stay small for a batch of 10^6 poses.
 BATCH_CHUNK = 65536
 _SLOTS = np.arange(2)
 # The counts of /diagnostics, by status: 'solved', 'unreachable', 'out of limits', ...
@@ -52,11 +52,13 @@ class RRPIKNode(Node):
             self.get_parameter('diagnostics_period').value)
         self.create_service(SolveIK, 'solve_ik', self._solve_ik)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
-        # A callback group of its own: while a batch runs (its steps, and rclpy converting and
-        # sending its answer), the default group (solve_ik, compute_fk, the parameter
-        # services, /diagnostics) runs on the executor's other thread (make_executor).
+        # A callback group of its own, which the node's executor runs on a worker thread
+        # (make_executor): while a batch runs (solving, and rclpy converting and sending its
+        # answer), the default group (solve_ik, compute_fk, the parameter services,
+        # /diagnostics) is served in the spinning thread.
+        self.batch_group = MutuallyExclusiveCallbackGroup()
         self.create_service(SolveIKBatch, 'solve_ik_batch', self._solve_ik_batch,
-                            callback_group=MutuallyExclusiveCallbackGroup())
+                            callback_group=self.batch_group)
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -68,8 +70,8 @@ class RRPIKNode(Node):
         Two JointStates named for ``arm``, made once and refilled for every answer.
 
         Reuse (measured in BENCHMARKS.md) is safe: both services are in the node's default,
-        mutually exclusive callback group (on the node's multi-threaded executor no two of its
-        callbacks run at once), and rclpy sends a response before it releases the group for
+        mutually exclusive callback group (no two of its callbacks run at once, whatever the
+        executor), and rclpy sends a response before it releases the group for
         the next callback (Executor._make_handler); solve_ik_batch, in a group of its own,
         never touches these messages.
         """
@@ -108,14 +110,12 @@ class RRPIKNode(Node):
             response.solutions = messages[:len(branches)]
         return response
 
-    async def _solve_ik_batch(self, request: SolveIKBatch.Request,
-                              response: SolveIKBatch.Response):
+    def _solve_ik_batch(self, request: SolveIKBatch.Request, response: SolveIKBatch.Response):
         """
         Answer every pose as solve_ik would, BATCH_CHUNK poses at a time.
 
-        A coroutine: between chunks it hands the executor back (rclpy runs coroutine callbacks
-        as tasks), so the node's other services are answered during a long batch. The arm is
-        the one of the call's start, for every chunk.
+        The arm is the one of the call's start, for every chunk. On the node's executor this
+        runs on a worker thread (make_executor).
         """
         arm = self._config.model
         self.counts['batch requests'] += 1
@@ -140,11 +140,9 @@ class RRPIKNode(Node):
         # would be converted element by element). bool[] is a list in rclpy.
         status, count, positions, discriminant = array('B'), array('B'), array('d'), array('d')
         singular = []
-        for start, answer in rrp.iter_solve_ik_batch(
+        for _, answer in rrp.iter_solve_ik_batch(
                 arm, np.frombuffer(x, float), np.frombuffer(y, float),
                 np.frombuffer(theta, float), seed, request.follow_path, BATCH_CHUNK):
-            if start:
-                await _ExecutorTurn(self.executor)
             _append(status, answer.status)
             _append(count, answer.count.astype(np.uint8))
             # the valid slots of each pose, poses in order: (M, 3)
@@ -212,39 +210,16 @@ def _append(values: array, numbers: np.ndarray) -> None:
     values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
 
 
-def _nothing():
-    """Do nothing (a task that wakes the executor)."""
-
-
-class _ExecutorTurn:
+def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:
     """
-    Await this in a coroutine callback to let the executor run other callbacks once.
-
-    rclpy's executor resumes a pending coroutine task when its wait set next wakes up; a
-    no-op task (Executor.create_task triggers the executor's guard condition) makes that
-    immediate, after the callbacks that are ready meanwhile. Without an executor: no-op.
-    """
-
-    def __init__(self, executor):
-        """Keep the executor whose turn is given."""
-        self._executor = executor
-
-    def __await__(self):
-        """Yield once to the executor, having woken it."""
-        if self._executor is not None:
-            self._executor.create_task(_nothing)
-            yield
-
-
-def make_executor() -> MultiThreadedExecutor:
-    """
-    Return the node's executor: two threads, one per callback group that can run at once.
+    Return the node's executor: solve_ik_batch on a worker thread, the rest in the spinning one.
 
     On rclpy's single-threaded executor, solve_ik calls made while a batch of 10^6 poses was
-    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); on two threads
-    the default group is served meanwhile.
+    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); rclpy's
+    MultiThreadedExecutor serves them meanwhile but costs every call a hand-over to its pool.
+    On a single-threaded executor the node works, but a batch holds up its other callbacks.
     """
-    return MultiThreadedExecutor(num_threads=2)
+    return BackgroundGroupExecutor(node.batch_group, context=node.context)
 
 
 def main(args=None):

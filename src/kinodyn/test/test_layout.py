@@ -24,10 +24,11 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr', 'reasons',
                 'rigid_body', 'rrp', 'simulation', 'urdf')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
-ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'joint_states',
-               'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node', 'ppr_parameters',
-               'ppr_sim_node', 'processes', 'qos', 'rclpy_compat', 'ros_client', 'rrp_ik_node',
-               'rrp_parameters', 'stop_signals', 'urdf_dynamics_node', 'urdf_parameters')
+ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'executors',
+               'joint_states', 'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node',
+               'ppr_parameters', 'ppr_sim_node', 'processes', 'qos', 'rclpy_compat',
+               'ros_client', 'rrp_ik_node', 'rrp_parameters', 'stop_signals',
+               'urdf_dynamics_node', 'urdf_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator'}
 

@@ -13,7 +13,7 @@ from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
 from kinodyn import rrp
 from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.rrp_ik_node import make_executor, RRPIKNode
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 import numpy as np
 import pytest
@@ -236,20 +236,33 @@ def test_batch_equals_the_solve_ik_service_at_the_edges(executor, ik):
                 disc == pytest.approx(single.discriminant, rel=1e-12, abs=1e-12))
 
 
-def test_solve_ik_is_served_during_a_batch_of_1e6_poses(executor, ik):
-    """The batch hands the executor back between chunks: solve_ik does not wait for it."""
-    solve_client, batch_client = ik
-    assert batch_client.wait_for_service(timeout_sec=10.0)
-    assert solve_client.wait_for_service(timeout_sec=10.0)
-    poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (10**6, 3))
-    batch = batch_client.call_async(batch_request(poses, follow_path=True))
-    assert spin_until(executor, lambda: False, timeout=0.05) is False   # the batch starts
-    started = time.monotonic()
-    single = solve_client.call_async(SolveIK.Request(pose=Pose2D(x=1.1, y=0.6, theta=0.0)))
-    assert spin_until(executor, single.done, timeout=30.0)
-    waited = time.monotonic() - started
-    assert not batch.done(), 'the batch finished before solve_ik was answered'
-    assert single.result().success
-    assert spin_until(executor, batch.done, timeout=120.0)
-    assert len(batch.result().status) == 10**6
-    assert waited < 5.0
+def test_solve_ik_is_served_during_a_batch_of_1e6_poses(ros_context):
+    """On the node's executor (make_executor) solve_ik does not wait for a long batch."""
+    server = RRPIKNode(context=ros_context)
+    client = Node('ik_batch_test_client', context=ros_context)
+    executor = make_executor(server)
+    try:
+        for node in (server, client):
+            executor.add_node(node)
+        solve_client = client.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
+        batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
+                                            qos_profile=SERVICE_CLIENT_QOS)
+        assert batch_client.wait_for_service(timeout_sec=10.0)
+        assert solve_client.wait_for_service(timeout_sec=10.0)
+        poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (10**6, 3))
+        batch = batch_client.call_async(batch_request(poses, follow_path=True))
+        assert spin_until(executor, lambda: False, timeout=0.05) is False   # the batch starts
+        started = time.monotonic()
+        single = solve_client.call_async(SolveIK.Request(pose=Pose2D(x=1.1, y=0.6, theta=0.0)))
+        assert spin_until(executor, single.done, timeout=30.0)
+        waited = time.monotonic() - started
+        assert not batch.done(), 'the batch finished before solve_ik was answered'
+        assert single.result().success
+        assert spin_until(executor, batch.done, timeout=120.0)
+        assert len(batch.result().status) == 10**6
+        assert waited < 5.0
+    finally:
+        for node in (server, client):
+            executor.remove_node(node)
+            node.destroy_node()
+        executor.shutdown()

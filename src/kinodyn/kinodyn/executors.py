@@ -1,0 +1,68 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+An executor that runs one callback group on a thread of its own and the rest in its own thread.
+
+:class:`BackgroundGroupExecutor` is rclpy's single-threaded executor except for one callback
+group, the *background* group, whose callbacks run on one worker thread. A long callback there
+(rrp_ik's solve_ik_batch of 10^6 poses) does not hold up the others, and the others do not pay
+the MultiThreadedExecutor's hand-over to a thread pool on every call (about a quarter of a
+solve_ik round trip here, BENCHMARKS.md). The background group should be mutually exclusive:
+the executor offers none of its callbacks while one of them runs, so one worker suffices.
+
+Only public rclpy API: :meth:`Executor.wait_for_ready_callbacks` gives the next ready
+callback as a task, which this executor calls here or hands to the worker.
+"""
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable, List, Optional
+
+from rclpy.callback_groups import CallbackGroup
+from rclpy.context import Context
+from rclpy.executors import (ConditionReachedException, Executor, ExternalShutdownException,
+                             ShutdownException, TimeoutException)
+from rclpy.task import Future
+
+
+class BackgroundGroupExecutor(Executor):
+    """Runs callbacks in the spinning thread, those of ``background`` on one worker thread."""
+
+    def __init__(self, background: CallbackGroup, *, context: Optional[Context] = None):
+        """Run the callbacks of ``background`` (a callback group) on a worker thread."""
+        super().__init__(context=context)
+        self._background = background
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='background')
+        self._running: List[Future] = []
+
+    def _spin_once_until(self, timeout_sec: Optional[float],
+                         condition: Callable[[], bool] = lambda: False) -> None:
+        try:
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None, condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException,
+                ConditionReachedException):
+            return
+        if getattr(entity, 'callback_group', None) is self._background:
+            self._worker.submit(handler)
+            self._running.append(handler)
+        else:
+            handler()
+            handler.result()        # raise the callback's exception, as rclpy's executors do
+        for task in [task for task in self._running if task.done()]:
+            self._running.remove(task)
+            task.result()
+
+    def spin_once(self, timeout_sec: Optional[float] = None) -> None:
+        """Wait for one ready callback (at most ``timeout_sec``) and run it or hand it over."""
+        self._spin_once_until(timeout_sec)
+
+    def spin_once_until_future_complete(self, future: Future,
+                                        timeout_sec: Optional[float] = None) -> None:
+        """Like :meth:`spin_once`, returning early once ``future`` is done."""
+        future.add_done_callback(lambda _: self.wake())
+        self._spin_once_until(timeout_sec, future.done)
+
+    def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
+        """Stop executing callbacks (:meth:`Executor.shutdown`) and the worker thread."""
+        done = super().shutdown(timeout_sec)
+        # A callback the worker runs still finishes (Python joins the thread at exit); its
+        # answer goes nowhere once the context is shut down.
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        return done
