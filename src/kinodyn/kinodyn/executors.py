@@ -12,7 +12,8 @@ the executor offers none of its callbacks while one of them runs, so one worker 
 Only public rclpy API: :meth:`Executor.wait_for_ready_callbacks` gives the next ready
 callback as a task, which this executor calls here or hands to the worker.
 """
-from concurrent.futures import ThreadPoolExecutor
+import queue
+import threading
 from typing import Callable, List, Optional
 
 from rclpy.callback_groups import CallbackGroup
@@ -29,8 +30,21 @@ class BackgroundGroupExecutor(Executor):
         """Run the callbacks of ``background`` (a callback group) on a worker thread."""
         super().__init__(context=context)
         self._background = background
-        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix='background')
         self._running: List[Future] = []
+        # The worker starts here, not at the first callback: a stop signal raises
+        # KeyboardInterrupt in the spinning thread, and one that came while a thread was being
+        # started could leave it running unknown to shutdown().
+        self._handlers: queue.SimpleQueue = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._work, name='background', daemon=True)
+        self._worker.start()
+
+    def _work(self) -> None:
+        """Run the handed-over callbacks (rclpy tasks) one after the other, until None."""
+        while True:
+            handler = self._handlers.get()
+            if handler is None:
+                return
+            handler()               # a task: it keeps the callback's exception for result()
 
     def _spin_once_until(self, timeout_sec: Optional[float],
                          condition: Callable[[], bool] = lambda: False) -> None:
@@ -40,7 +54,7 @@ class BackgroundGroupExecutor(Executor):
                 ConditionReachedException):
             return
         if getattr(entity, 'callback_group', None) is self._background:
-            self._worker.submit(handler)
+            self._handlers.put(handler)
             self._running.append(handler)
         else:
             handler()
@@ -60,9 +74,13 @@ class BackgroundGroupExecutor(Executor):
         self._spin_once_until(timeout_sec, future.done)
 
     def shutdown(self, timeout_sec: Optional[float] = None) -> bool:
-        """Stop executing callbacks (:meth:`Executor.shutdown`) and the worker thread."""
-        done = super().shutdown(timeout_sec)
-        # A callback the worker runs still finishes (Python joins the thread at exit); its
-        # answer goes nowhere once the context is shut down.
-        self._worker.shutdown(wait=False, cancel_futures=True)
-        return done
+        """
+        Stop executing callbacks (:meth:`Executor.shutdown`), after the worker's has finished.
+
+        The worker's callback uses the executor's guard condition when it ends, which the base
+        class destroys: so the callback that runs there (at most one: the group is mutually
+        exclusive) finishes first, whatever ``timeout_sec`` says.
+        """
+        self._handlers.put(None)
+        self._worker.join()
+        return super().shutdown(timeout_sec)

@@ -52,8 +52,9 @@ def _init_and_spin(make_node, args, make_executor) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError as exc:
-        # Ctrl-C inside rclpy's message conversion, or a take after shutdown: a clean stop
+    except (RuntimeError, SystemError) as exc:
+        # Ctrl-C inside rclpy's message conversion or C++ code, or a take after shutdown: a
+        # clean stop
         if not is_interrupted_conversion(exc):
             raise
     finally:

@@ -12,8 +12,9 @@ on and falls back to the public behaviour when that is missing:
   taken, the executor delivers the rest one per callback.
 - :func:`is_interrupted_conversion` recognises a Ctrl-C that landed while rclpy converted a
   taken message into Python objects: the KeyboardInterrupt then reaches the caller as
-  pybind11's ``Unable to convert call argument`` RuntimeError. Fallback: only a RuntimeError
-  raised after the context was shut down counts as a clean stop.
+  pybind11's ``Unable to convert call argument`` RuntimeError; one that landed inside rclpy's
+  C++ code (a take) reaches it as a SystemError caused by the KeyboardInterrupt. Fallback: only
+  an error raised after the context was shut down counts as a clean stop.
 """
 from typing import Any, Optional, Tuple
 
@@ -57,6 +58,10 @@ class QueuedTaker:
         return taken
 
 
-def is_interrupted_conversion(exc: RuntimeError, context=None) -> bool:
+def is_interrupted_conversion(exc: Exception, context=None) -> bool:
     """Tell whether ``exc`` is a Ctrl-C (or a shutdown of ``context``) that stopped rclpy."""
+    if isinstance(exc.__cause__, KeyboardInterrupt):
+        # The signal's KeyboardInterrupt inside rclpy's C++ code (a take, say): CPython reports
+        # it as a SystemError ('returned a result with an exception set') caused by it.
+        return True
     return not rclpy.ok(context=context) or _CONVERSION_ERROR in str(exc)

@@ -12,6 +12,7 @@ The mathematics lives in :mod:`kinodyn.rrp`; this node only converts messages.
 from array import array
 from collections import Counter
 import math
+import threading
 
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
@@ -23,6 +24,7 @@ from kinodyn.parameters import ValidatedParameters
 from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -59,6 +61,13 @@ class RRPIKNode(Node):
         self.batch_group = MutuallyExclusiveCallbackGroup()
         self.create_service(SolveIKBatch, 'solve_ik_batch', self._solve_ik_batch,
                             callback_group=self.batch_group)
+        # A SetParameters call sets its parameters one at a time (it is not atomic): the batch,
+        # on the other thread, takes the arm only between two whole parameter calls, never an
+        # arm that is half of one call's change.
+        self._arm_lock = threading.Lock()
+        for service in self.services:
+            if service.srv_type in (SetParameters, SetParametersAtomically):
+                service.callback = _holding(self._arm_lock, service.callback)
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -117,7 +126,8 @@ class RRPIKNode(Node):
         The arm is the one of the call's start, for every chunk. On the node's executor this
         runs on a worker thread (make_executor).
         """
-        arm = self._config.model
+        with self._arm_lock:
+            arm = self._config.model
         self.counts['batch requests'] += 1
         x, y, theta = request.x, request.y, request.theta
         if not len(x) == len(y) == len(theta):
@@ -208,6 +218,14 @@ def _seed(seed: JointState, arm: rrp.RRPArm):
 def _append(values: array, numbers: np.ndarray) -> None:
     """Append ``numbers`` (of the array's item type) to ``values``: one copy of the bytes."""
     values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
+
+
+def _holding(lock: threading.Lock, callback):
+    """Return ``callback`` (a service callback) that runs with ``lock`` held."""
+    def locked(request, response):
+        with lock:
+            return callback(request, response)
+    return locked
 
 
 def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:

@@ -81,3 +81,20 @@ def test_interrupted_conversion_is_recognised(ros_context):
     assert not is_interrupted_conversion(RuntimeError('a real fault'), ros_context)
     ros_context.try_shutdown()
     assert is_interrupted_conversion(RuntimeError('a real fault'), ros_context)
+
+
+def _error_caused_by_interrupt():
+    """Return the SystemError CPython raises when a C function returns with an interrupt set."""
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:
+            raise SystemError('<built-in method service_take_request of PyCapsule object> '
+                              'returned a result with an exception set') from interrupt
+    except SystemError as exc:
+        return exc
+
+
+def test_an_interrupt_inside_rclpys_cpp_code_is_recognised(ros_context):
+    assert is_interrupted_conversion(_error_caused_by_interrupt(), ros_context)
+    assert not is_interrupted_conversion(SystemError('a real fault'), ros_context)

@@ -17,7 +17,9 @@ from kinodyn.rrp_ik_node import make_executor, RRPIKNode
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 PI = math.pi
@@ -262,7 +264,51 @@ def test_solve_ik_is_served_during_a_batch_of_1e6_poses(ros_context):
         assert len(batch.result().status) == 10**6
         assert waited < 5.0
     finally:
+        executor.shutdown()             # after the callback the worker runs, if any
         for node in (server, client):
-            executor.remove_node(node)
             node.destroy_node()
-        executor.shutdown()
+
+
+def test_a_batch_never_sees_half_of_a_set_parameters_call(ros_context):
+    """A SetParameters call of {a1, d3_limits} sets one at a time; a batch sees neither half."""
+    server = RRPIKNode(context=ros_context)
+    client = Node('ik_batch_test_client', context=ros_context)
+    executor = make_executor(server)
+    arms = {'A': rrp.RRPArm(1.0, d3_limits=(0.0, 2.0)), 'B': rrp.RRPArm(0.5, d3_limits=(0.5, 1.5)),
+            'mixed 1': rrp.RRPArm(0.5, d3_limits=(0.0, 2.0)),
+            'mixed 2': rrp.RRPArm(1.0, d3_limits=(0.5, 1.5))}
+    changes = [[Parameter('a1', value=0.5), Parameter('d3_limits', value=[0.5, 1.5])],
+               [Parameter('a1', value=1.0), Parameter('d3_limits', value=[0.0, 2.0])]]
+    poses = rng.uniform([-2, -2, -PI], [2, 2, PI], (3000, 3))
+    expected = {name: rrp.solve_ik_batch(arm, *poses.T) for name, arm in arms.items()}
+    try:
+        for node in (server, client):
+            executor.add_node(node)
+        batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
+                                            qos_profile=SERVICE_CLIENT_QOS)
+        parameters = client.create_client(SetParameters, '/rrp_ik/set_parameters',
+                                          qos_profile=SERVICE_CLIENT_QOS)
+        assert batch_client.wait_for_service(10.0) and parameters.wait_for_service(10.0)
+        seen, change, sets = [], None, 0
+        batch = batch_client.call_async(batch_request(poses))
+        end = time.monotonic() + 6.0
+        while time.monotonic() < end:
+            if change is None or change.done():
+                sets += 1
+                change = parameters.call_async(SetParameters.Request(
+                    parameters=[p.to_parameter_msg() for p in changes[sets % 2]]))
+            executor.spin_once(timeout_sec=0.01)
+            if batch.done():
+                answer = batch.result()
+                status = np.frombuffer(answer.status, np.uint8)
+                positions = np.frombuffer(answer.positions, float)
+                seen += [name for name, e in expected.items()
+                         if np.array_equal(status, e.status) and np.array_equal(
+                             positions, e.solutions[np.arange(2) < e.count[:, None]].ravel())]
+                batch = batch_client.call_async(batch_request(poses))
+        assert len(seen) >= 20 and sets >= 20, (len(seen), sets)
+        assert set(seen) <= {'A', 'B'}, seen
+    finally:
+        executor.shutdown()             # after the callback the worker runs, if any
+        for node in (server, client):
+            node.destroy_node()
