@@ -39,6 +39,20 @@ def ik(executor, ros_context):
             client.create_client(SolveIKBatch, 'solve_ik_batch', qos_profile=SERVICE_CLIENT_QOS))
 
 
+@pytest.fixture
+def on_node_executor(ros_context):
+    """(executor, client node): rrp_ik and a client on the node's own executor (make_executor)."""
+    server = RRPIKNode(context=ros_context)
+    client = Node('ik_batch_test_client', context=ros_context)
+    executor = make_executor(server)
+    for node in (server, client):
+        executor.add_node(node)
+    yield executor, client
+    executor.shutdown()             # after the callback the worker runs, if any
+    for node in (server, client):
+        node.destroy_node()
+
+
 def seed_state(values, names=NAMES):
     return JointState(name=list(names), position=[float(v) for v in values])
 
@@ -238,42 +252,31 @@ def test_batch_equals_the_solve_ik_service_at_the_edges(executor, ik):
                 disc == pytest.approx(single.discriminant, rel=1e-12, abs=1e-12))
 
 
-def test_solve_ik_is_served_during_a_batch_of_1e6_poses(ros_context):
+def test_solve_ik_is_served_during_a_batch_of_1e6_poses(on_node_executor):
     """On the node's executor (make_executor) solve_ik does not wait for a long batch."""
-    server = RRPIKNode(context=ros_context)
-    client = Node('ik_batch_test_client', context=ros_context)
-    executor = make_executor(server)
-    try:
-        for node in (server, client):
-            executor.add_node(node)
-        solve_client = client.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
-        batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
-                                            qos_profile=SERVICE_CLIENT_QOS)
-        assert batch_client.wait_for_service(timeout_sec=10.0)
-        assert solve_client.wait_for_service(timeout_sec=10.0)
-        poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (10**6, 3))
-        batch = batch_client.call_async(batch_request(poses, follow_path=True))
-        assert spin_until(executor, lambda: False, timeout=0.05) is False   # the batch starts
-        started = time.monotonic()
-        single = solve_client.call_async(SolveIK.Request(pose=Pose2D(x=1.1, y=0.6, theta=0.0)))
-        assert spin_until(executor, single.done, timeout=30.0)
-        waited = time.monotonic() - started
-        assert not batch.done(), 'the batch finished before solve_ik was answered'
-        assert single.result().success
-        assert spin_until(executor, batch.done, timeout=120.0)
-        assert len(batch.result().status) == 10**6
-        assert waited < 5.0
-    finally:
-        executor.shutdown()             # after the callback the worker runs, if any
-        for node in (server, client):
-            node.destroy_node()
+    executor, client = on_node_executor
+    solve_client = client.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
+    batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
+                                        qos_profile=SERVICE_CLIENT_QOS)
+    assert batch_client.wait_for_service(timeout_sec=10.0)
+    assert solve_client.wait_for_service(timeout_sec=10.0)
+    poses = rng.uniform([-3, -3, -PI], [3, 3, PI], (10**6, 3))
+    batch = batch_client.call_async(batch_request(poses, follow_path=True))
+    assert spin_until(executor, lambda: False, timeout=0.05) is False   # the batch starts
+    started = time.monotonic()
+    single = solve_client.call_async(SolveIK.Request(pose=Pose2D(x=1.1, y=0.6, theta=0.0)))
+    assert spin_until(executor, single.done, timeout=30.0)
+    waited = time.monotonic() - started
+    assert not batch.done(), 'the batch finished before solve_ik was answered'
+    assert single.result().success
+    assert spin_until(executor, batch.done, timeout=120.0)
+    assert len(batch.result().status) == 10**6
+    assert waited < 5.0
 
 
-def test_a_batch_never_sees_half_of_a_set_parameters_call(ros_context):
+def test_a_batch_never_sees_half_of_a_set_parameters_call(on_node_executor):
     """A SetParameters call of {a1, d3_limits} sets one at a time; a batch sees neither half."""
-    server = RRPIKNode(context=ros_context)
-    client = Node('ik_batch_test_client', context=ros_context)
-    executor = make_executor(server)
+    executor, client = on_node_executor
     arms = {'A': rrp.RRPArm(1.0, d3_limits=(0.0, 2.0)), 'B': rrp.RRPArm(0.5, d3_limits=(0.5, 1.5)),
             'mixed 1': rrp.RRPArm(0.5, d3_limits=(0.0, 2.0)),
             'mixed 2': rrp.RRPArm(1.0, d3_limits=(0.5, 1.5))}
@@ -281,34 +284,27 @@ def test_a_batch_never_sees_half_of_a_set_parameters_call(ros_context):
                [Parameter('a1', value=1.0), Parameter('d3_limits', value=[0.0, 2.0])]]
     poses = rng.uniform([-2, -2, -PI], [2, 2, PI], (3000, 3))
     expected = {name: rrp.solve_ik_batch(arm, *poses.T) for name, arm in arms.items()}
-    try:
-        for node in (server, client):
-            executor.add_node(node)
-        batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
-                                            qos_profile=SERVICE_CLIENT_QOS)
-        parameters = client.create_client(SetParameters, '/rrp_ik/set_parameters',
-                                          qos_profile=SERVICE_CLIENT_QOS)
-        assert batch_client.wait_for_service(10.0) and parameters.wait_for_service(10.0)
-        seen, change, sets = [], None, 0
-        batch = batch_client.call_async(batch_request(poses))
-        end = time.monotonic() + 6.0
-        while time.monotonic() < end:
-            if change is None or change.done():
-                sets += 1
-                change = parameters.call_async(SetParameters.Request(
-                    parameters=[p.to_parameter_msg() for p in changes[sets % 2]]))
-            executor.spin_once(timeout_sec=0.01)
-            if batch.done():
-                answer = batch.result()
-                status = np.frombuffer(answer.status, np.uint8)
-                positions = np.frombuffer(answer.positions, float)
-                seen += [name for name, e in expected.items()
-                         if np.array_equal(status, e.status) and np.array_equal(
-                             positions, e.solutions[np.arange(2) < e.count[:, None]].ravel())]
-                batch = batch_client.call_async(batch_request(poses))
-        assert len(seen) >= 20 and sets >= 20, (len(seen), sets)
-        assert set(seen) <= {'A', 'B'}, seen
-    finally:
-        executor.shutdown()             # after the callback the worker runs, if any
-        for node in (server, client):
-            node.destroy_node()
+    batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
+                                        qos_profile=SERVICE_CLIENT_QOS)
+    parameters = client.create_client(SetParameters, '/rrp_ik/set_parameters',
+                                      qos_profile=SERVICE_CLIENT_QOS)
+    assert batch_client.wait_for_service(10.0) and parameters.wait_for_service(10.0)
+    seen, change, sets = [], None, 0
+    batch = batch_client.call_async(batch_request(poses))
+    end = time.monotonic() + 6.0
+    while time.monotonic() < end:
+        if change is None or change.done():
+            sets += 1
+            change = parameters.call_async(SetParameters.Request(
+                parameters=[p.to_parameter_msg() for p in changes[sets % 2]]))
+        executor.spin_once(timeout_sec=0.01)
+        if batch.done():
+            answer = batch.result()
+            status = np.frombuffer(answer.status, np.uint8)
+            positions = np.frombuffer(answer.positions, float)
+            seen += [name for name, e in expected.items()
+                     if np.array_equal(status, e.status) and np.array_equal(
+                         positions, e.solutions[np.arange(2) < e.count[:, None]].ravel())]
+            batch = batch_client.call_async(batch_request(poses))
+    assert len(seen) >= 20 and sets >= 20, (len(seen), sets)
+    assert set(seen) <= {'A', 'B'}, seen
