@@ -13,7 +13,9 @@ Topics and services (relative names), n joints in the node's joint order:
   compute_trajectory_efforts  kinodyn_interfaces/srv/ComputeTrajectoryEfforts  feed-forward τ
                                                               of every point of a trajectory
 
-For every accepted joint state, exactly one message on each output topic; joint_efforts and
+For every accepted joint state, exactly one message on each output topic that has a subscriber
+at that moment (``Publisher.get_subscription_count()``): an output nobody subscribes to is not
+built, and a subscriber that appears gets the output of the next state; joint_efforts and
 dynamics_terms carry the input's header (stamp and frame_id); a zero stamp is replaced by the
 arrival time on the node's clock, the time the estimate used. q̈ (and q̇ when the velocity
 array is empty) come from backward differences over the stamps, see :mod:`kinodyn.estimation`
@@ -37,7 +39,8 @@ trajectory (no partial answer) when its joint names are not a permutation of the
 point lacks a position, velocity or acceleration per joint, or a value or an effort is not
 finite.
 
-Every ``diagnostics_period`` the node publishes its counts on ``/diagnostics`` (a WARN level
+Every ``diagnostics_period`` the node publishes its counts, with the messages published per
+output topic (``published: joint_efforts`` ...), on ``/diagnostics`` (a WARN level
 while states were rejected or lost in the last period; :mod:`kinodyn.diagnostics`), and its
 endpoints take QoS overrides from parameters (:mod:`kinodyn.qos`).
 
@@ -45,7 +48,8 @@ Per message cost is kept low: the outgoing messages are allocated once and refil
 (publishing serialises them synchronously), an output message without subscribers is not built
 (with volatile durability nobody could receive it), and the joint states that arrive while one
 is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
-:mod:`kinodyn.rclpy_compat`).
+:mod:`kinodyn.rclpy_compat`). The nodes spin on kinodyn's lean wait loop
+(:func:`kinodyn.rclpy_compat.lean_executor`).
 
 A node class derives from :class:`DynamicsNode` and says how its configuration (the model its
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
@@ -79,6 +83,10 @@ from trajectory_msgs.msg import JointTrajectory
 # (parameter changes, the services) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
 NON_FINITE_OUTPUT = 'non-finite output'     # a rejection reason besides JointStateError's
+OUTPUT_TOPICS = ('joint_efforts', 'dynamics_terms', 'gravity_efforts')
+# The /diagnostics count of the messages published on each output topic.
+PUBLISHED = {topic: f'published: {topic}' for topic in OUTPUT_TOPICS}
+_PUBLISHED_EFFORTS, _PUBLISHED_TERMS, _PUBLISHED_GRAVITY = PUBLISHED.values()
 LOSS_LOG_PERIOD = 5.0                       # [s] between two warnings about lost states
 
 
@@ -131,13 +139,15 @@ class DynamicsNode(Node):
         self._gravity = Float64MultiArray()
         self._use(config)
         self._clock = self.get_clock()
-        self.counts = Counter()
+        # The keys of every count exist from the start (the published ones are read by name on
+        # every state).
+        self.counts = Counter(dict.fromkeys(PUBLISHED.values(), 0))
         self._loss = LossCounter()
         self._last_rejection = ''
         self._period_counts = PeriodCounts()
-        self._effort_pub = qos.create_publisher(self, JointState, 'joint_efforts')
-        self._terms_pub = qos.create_publisher(self, DynamicsTerms, 'dynamics_terms')
-        self._gravity_pub = qos.create_publisher(self, Float64MultiArray, 'gravity_efforts')
+        self._effort_pub, self._terms_pub, self._gravity_pub = (
+            qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
+                (JointState, DynamicsTerms, Float64MultiArray), OUTPUT_TOPICS))
         self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
                                                      self._on_joint_state)
         self._taker = QueuedTaker(self._joint_states)
@@ -225,6 +235,7 @@ class DynamicsNode(Node):
                   **{f'rejected: {kind}': counts[f'rejected: {kind}']
                      for kind in (*KINDS, NON_FINITE_OUTPUT)},
                   'lost': counts['lost'], 'stream restarts': counts['stream restarts'],
+                  **{key: counts[key] for key in PUBLISHED.values()},
                   'input rate [Hz]': (grown.get('accepted', 0) + grown.get('rejected', 0))
                   / period,
                   'last rejection': self._last_rejection}
@@ -259,8 +270,9 @@ class DynamicsNode(Node):
                          f'{listed(position)}, velocity {listed(velocity)}, acceleration '
                          f'{listed(acceleration)})')
             return
-        self.counts['accepted'] += 1
-        self.counts['stream restarts'] += self._estimator.streams - streams
+        counts = self.counts
+        counts['accepted'] += 1
+        counts['stream restarts'] += self._estimator.streams - streams
         # An output without subscribers is not built (publishing it would deliver nothing:
         # volatile durability).
         effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
@@ -271,15 +283,18 @@ class DynamicsNode(Node):
             efforts.velocity = doubles(velocity)
             efforts.effort = doubles(terms.effort)
             effort_pub.publish(efforts)
+            counts[_PUBLISHED_EFFORTS] += 1
         if terms_pub.get_subscription_count():
             out = self._terms
             out.header = header
             fill_terms(out, position, velocity, acceleration, estimated, terms)
             terms_pub.publish(out)
+            counts[_PUBLISHED_TERMS] += 1
         if gravity_pub.get_subscription_count():
             gravity = self._gravity
             gravity.data = doubles(terms.gravity_effort)
             gravity_pub.publish(gravity)
+            counts[_PUBLISHED_GRAVITY] += 1
 
     # The services ------------------------------------------------------------------------
 

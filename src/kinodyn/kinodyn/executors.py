@@ -52,13 +52,16 @@ class BackgroundGroupExecutor(Executor):
             handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None, condition)
         except (ExternalShutdownException, ShutdownException, TimeoutException,
                 ConditionReachedException):
-            return
-        if getattr(entity, 'callback_group', None) is self._background:
+            handler = None
+        if handler is None:
+            pass
+        elif getattr(entity, 'callback_group', None) is self._background:
             self._handlers.put(handler)
             self._running.append(handler)
         else:
             handler()
             handler.result()        # raise the callback's exception, as rclpy's executors do
+        # also after a time-out: a worker's exception must not wait for another callback
         for task in [task for task in self._running if task.done()]:
             self._running.remove(task)
             task.result()

@@ -23,6 +23,7 @@ from kinodyn.dynamics_node import DynamicsNode
 from kinodyn.node_main import run_node
 from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
                                     DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
+from kinodyn.rclpy_compat import lean_executor
 
 
 class PPRArmDynamics:
@@ -63,7 +64,7 @@ class PPRDynamicsNode(DynamicsNode):
 
 
 def main(args=None):
-    return run_node(PPRDynamicsNode, args)
+    return run_node(PPRDynamicsNode, args, lean_executor)
 
 
 if __name__ == '__main__':

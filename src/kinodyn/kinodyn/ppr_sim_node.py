@@ -28,6 +28,7 @@ from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.ppr_parameters import SIM_DESCRIPTION, SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
+from kinodyn.rclpy_compat import lean_executor
 from kinodyn.reasons import listed
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -168,7 +169,7 @@ class PPRSimNode(Node):
 
 
 def main(args=None):
-    return run_node(PPRSimNode, args)
+    return run_node(PPRSimNode, args, lean_executor)
 
 
 if __name__ == '__main__':

@@ -17,15 +17,16 @@ import threading
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.executors import BackgroundGroupExecutor
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
+from kinodyn.rclpy_compat import lean_executor
 from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -228,16 +229,18 @@ def _holding(lock: threading.Lock, callback):
     return locked
 
 
-def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:
+def make_executor(node: RRPIKNode) -> Executor:
     """
     Return the node's executor: solve_ik_batch on a worker thread, the rest in the spinning one.
 
-    On rclpy's single-threaded executor, solve_ik calls made while a batch of 10^6 poses was
-    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); rclpy's
-    MultiThreadedExecutor serves them meanwhile but costs every call a hand-over to its pool.
-    On a single-threaded executor the node works, but a batch holds up its other callbacks.
+    kinodyn's lean wait loop (:func:`kinodyn.rclpy_compat.lean_executor`; without its rclpy
+    API, :class:`kinodyn.executors.BackgroundGroupExecutor`). On rclpy's single-threaded
+    executor, solve_ik calls made while a batch of 10^6 poses was converted and sent waited
+    for the whole answer (2.6 s, BENCHMARKS.md); rclpy's MultiThreadedExecutor serves them
+    meanwhile but costs every call a hand-over to its pool. On a single-threaded executor the
+    node works, but a batch holds up its other callbacks.
     """
-    return BackgroundGroupExecutor(node.batch_group, context=node.context)
+    return lean_executor(node, node.batch_group)
 
 
 def main(args=None):

@@ -12,6 +12,7 @@ change of robot_description or joint_names restarts the stream.
 """
 from kinodyn.dynamics_node import DynamicsNode
 from kinodyn.node_main import run_node
+from kinodyn.rclpy_compat import lean_executor
 from kinodyn.urdf_parameters import build_config, NODE_NAME, PARAMETERS, URDFDynamicsConfig
 
 
@@ -36,7 +37,7 @@ class URDFDynamicsNode(DynamicsNode):
 
 
 def main(args=None):
-    return run_node(URDFDynamicsNode, args)
+    return run_node(URDFDynamicsNode, args, lean_executor)
 
 
 if __name__ == '__main__':

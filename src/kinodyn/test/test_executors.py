@@ -1,15 +1,19 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.executors.BackgroundGroupExecutor: one callback group on a worker, the rest inline.
+One callback group on a worker, the rest inline: both executors that do it.
+
+kinodyn.executors.BackgroundGroupExecutor and the lean loop with a background group
+(kinodyn.rclpy_compat.LeanExecutor), each test on both.
 
 Checked through real service calls in one process: where each callback runs, that the rest is
 served while a background callback is still running, and that exceptions surface as with
-rclpy's executors. rrp_ik on it: test_rrp_batch_node.py.
+rclpy's executors. rrp_ik on its executor: test_rrp_batch_node.py.
 """
 import threading
 
 from kinodyn.executors import BackgroundGroupExecutor
 from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.rclpy_compat import LeanExecutor
 import pytest
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
@@ -18,12 +22,13 @@ from std_srvs.srv import Trigger
 TIMEOUT = 20.0      # [s] for any one wait: a hung executor fails the test, never the run
 
 
-@pytest.fixture
-def background(ros_context):
+@pytest.fixture(params=('worker', 'lean'))
+def background(request, ros_context):
     """(executor, server node, its background group), everything destroyed afterwards."""
     node = Node('background_test_server', context=ros_context)
     group = MutuallyExclusiveCallbackGroup()
-    executor = BackgroundGroupExecutor(group, context=ros_context)
+    executor = (BackgroundGroupExecutor(group, context=ros_context) if request.param == 'worker'
+                else LeanExecutor(context=ros_context, background=group))
     executor.add_node(node)
     yield executor, node, group
     for each in executor.get_nodes():
@@ -80,3 +85,18 @@ def test_an_exception_in_a_callback_surfaces_from_spin_once(background):
         for _ in range(100):
             executor.spin_once(timeout_sec=0.2)
     assert fired.is_set()
+
+
+def test_an_exception_in_a_background_callback_surfaces_from_spin_once(background):
+    executor, node, group = background
+
+    def fail(request, response):
+        raise ValueError('from the worker')
+
+    node.create_service(Trigger, 'failing', fail, callback_group=group)
+    client = node.create_client(Trigger, 'failing', qos_profile=SERVICE_CLIENT_QOS)
+    assert client.wait_for_service(TIMEOUT)
+    client.call_async(Trigger.Request())
+    with pytest.raises(ValueError, match='from the worker'):
+        for _ in range(100):
+            executor.spin_once(timeout_sec=0.2)

@@ -1,0 +1,209 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.rclpy_compat.LeanExecutor: the nodes behave on the lean wait loop as on rclpy's executor.
+
+The node tests elsewhere spin on rclpy's SingleThreadedExecutor (conftest's ``executor``, also
+the lean loop's fallback). Here a selection of them runs again, unchanged, with ``executor`` a
+LeanExecutor carrying the node and its peer nodes (their clients, subscriptions, parameter
+calls): the stream, both dynamics services and the trajectory service, the parameter services
+with run-time changes accepted and refused, the IK services, the simulator's timer, and the
+/diagnostics timers. Then what the loop itself does, on both executors where both can: QoS
+events, entities that come and go while it spins, queued messages taken in one wake-up, the
+outputs built only for subscribers (a subscriber that appears mid-stream), the fallback.
+The background group: test_executors.py; stop signals at any moment: test_stop_signals.py
+(the installed nodes spin on this loop).
+"""
+import time
+
+from helpers import spin_until
+from kinodyn import rclpy_compat
+from kinodyn.dynamics_node import PUBLISHED
+from kinodyn.executors import BackgroundGroupExecutor
+from kinodyn.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.qos import TOPIC_QOS
+from kinodyn.rclpy_compat import lean_executor, LeanExecutor
+import pytest
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+# The same tests as on rclpy's executor (their fixtures resolve ``executor`` to this module's).
+from test_ppr_node import (make_rig, rig,  # noqa: F401 - fixtures
+                           test_a_burst_is_answered_state_by_state_in_order,
+                           test_bad_parameter_changes_are_refused_and_the_old_values_stay,
+                           test_compute_dynamics_is_exact,
+                           test_parameter_changes_at_run_time_are_applied)
+from test_ppr_sim_node import test_gravity_compensation_holds_still  # noqa: F401
+from test_rrp_node import (ik,  # noqa: F401 - a fixture
+                           test_parameter_change_at_run_time_is_used,
+                           test_two_branches_round_trip_through_compute_fk)
+from test_stack import (diagnostics,  # noqa: F401 - a fixture
+                        test_dynamics_node_reports_counts_and_warns_on_rejections)
+from test_urdf_dynamics_node import (  # noqa: F401
+    pair, test_a_description_change_restarts_the_stream_and_a_bad_one_is_refused,
+    test_arm6_stream_matches_pinocchio, test_trajectory_efforts_agree_with_ppr_dynamics)
+
+LOOPS = ('lean', 'rclpy')
+
+
+def destroy(executor) -> None:
+    for node in executor.get_nodes():
+        executor.remove_node(node)
+        node.destroy_node()
+    executor.shutdown()
+
+
+@pytest.fixture
+def executor(ros_context):
+    """Yield a LeanExecutor on ``ros_context``; its nodes are destroyed afterwards."""
+    assert rclpy_compat.LEAN_SUPPORTED              # rclpy 7.1.6, as pinned
+    lean = LeanExecutor(context=ros_context)
+    yield lean
+    destroy(lean)
+
+
+@pytest.fixture(params=LOOPS)
+def loop(request, ros_context):
+    """Yield each executor in turn: the lean loop, then rclpy's SingleThreadedExecutor."""
+    chosen = (LeanExecutor(context=ros_context) if request.param == 'lean'
+              else SingleThreadedExecutor(context=ros_context))
+    yield chosen
+    destroy(chosen)
+
+
+def state(k: int, names=('d1', 'd2', 'theta3')) -> JointState:
+    msg = JointState(name=list(names), position=[0.1 * k, 0.2, 0.3], velocity=[0.0] * 3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 100, k * 1_000_000
+    return msg
+
+
+def test_outputs_are_built_only_for_subscribers_and_a_new_one_gets_the_next_state(
+        loop, ros_context):
+    node = PPRDynamicsNode(context=ros_context)
+    peer = Node('outputs_peer', context=ros_context)
+    loop.add_node(node)
+    loop.add_node(peer)
+    states = peer.create_publisher(JointState, 'joint_states', TOPIC_QOS)
+    gravity, efforts = [], []
+    peer.create_subscription(Float64MultiArray, 'gravity_efforts', gravity.append, TOPIC_QOS)
+    assert spin_until(loop, lambda: states.get_subscription_count() == 1
+                      and node._gravity_pub.get_subscription_count() == 1)
+    for k in range(5):
+        states.publish(state(k))
+        assert spin_until(loop, lambda: len(gravity) == k + 1)
+    counts = node.counts
+    assert counts['accepted'] == 5 and counts[PUBLISHED['gravity_efforts']] == 5
+    assert counts[PUBLISHED['joint_efforts']] == counts[PUBLISHED['dynamics_terms']] == 0
+    # A subscriber appears mid-stream: once the node sees it, the next state's output reaches it.
+    peer.create_subscription(JointState, 'joint_efforts', efforts.append, TOPIC_QOS)
+    assert spin_until(loop, lambda: node._effort_pub.get_subscription_count() == 1)
+    states.publish(state(5))
+    assert spin_until(loop, lambda: len(efforts) == 1 and len(gravity) == 6)
+    assert efforts[0].header.stamp.nanosec == 5_000_000
+    assert list(efforts[0].position) == list(state(5).position)
+    assert counts[PUBLISHED['joint_efforts']] == 1 and counts[PUBLISHED['gravity_efforts']] == 6
+    report = dict(node._report(1.0)[2])
+    assert {report[PUBLISHED[t]] for t in PUBLISHED} == {1, 0, 6}
+
+
+def test_qos_events_reach_their_callbacks(loop, ros_context):
+    """A best-effort publisher to a reliable subscription: the incompatible-QoS event."""
+    node = Node('events_node', context=ros_context)
+    loop.add_node(node)
+    events = []
+    node.create_subscription(
+        JointState, 'qos_topic', lambda msg: None, TOPIC_QOS,
+        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=events.append))
+    spin_until(loop, lambda: False, 0.2)
+    peer = Node('events_peer', context=ros_context)
+    peer.create_publisher(JointState, 'qos_topic', QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    assert spin_until(loop, lambda: events, timeout=10.0)
+    assert events[0].total_count >= 1
+    peer.destroy_node()
+
+
+def test_entities_that_come_and_go_while_spinning(loop, ros_context):
+    node = Node('changing_node', context=ros_context)
+    loop.add_node(node)
+    publisher = node.create_publisher(JointState, 'changing', TOPIC_QOS)
+    fired, received, guarded = [], [], []
+    timer = node.create_timer(0.01, lambda: fired.append(time.monotonic()))
+    assert spin_until(loop, lambda: len(fired) >= 3)
+    subscription = node.create_subscription(JointState, 'changing', received.append, TOPIC_QOS)
+    assert spin_until(loop, lambda: publisher.get_subscription_count() == 1)
+    publisher.publish(state(1))
+    assert spin_until(loop, lambda: len(received) == 1)
+    guard = node.create_guard_condition(lambda: guarded.append(1))
+    guard.trigger()
+    assert spin_until(loop, lambda: guarded == [1])
+    # gone: a cancelled timer and a destroyed subscription call nothing any more
+    timer.cancel()
+    node.destroy_subscription(subscription)
+    spin_until(loop, lambda: False, 0.05)
+    count = len(fired)
+    publisher.publish(state(2))
+    spin_until(loop, lambda: False, 0.3)
+    assert len(fired) == count and len(received) == 1
+
+
+def test_queued_messages_are_taken_in_one_wake_up(executor, ros_context):
+    node = Node('queued_node', context=ros_context)
+    executor.add_node(node)
+    received = []
+    node.create_subscription(JointState, 'queued', received.append, TOPIC_QOS)
+    publisher = node.create_publisher(JointState, 'queued', TOPIC_QOS)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() == 1)
+    for k in range(5):
+        publisher.publish(state(k))
+    time.sleep(0.5)                       # all five are queued before the wake-up
+    executor.spin_once(timeout_sec=1.0)
+    assert [m.header.stamp.nanosec for m in received] == [k * 1_000_000 for k in range(5)]
+
+
+def test_a_coroutine_callback_is_refused(executor, ros_context):
+    node = Node('coroutine_node', context=ros_context)
+    executor.add_node(node)
+
+    async def callback():
+        pass
+
+    node.create_timer(0.01, callback)
+    with pytest.raises(TypeError, match='plain callbacks'):
+        executor.spin_once(timeout_sec=0.1)
+
+
+def test_lean_executor_falls_back_to_rclpys_without_its_api(ros_context, monkeypatch):
+    node = Node('fallback_node', context=ros_context)
+    group = MutuallyExclusiveCallbackGroup()
+    try:
+        assert type(lean_executor(node)) is LeanExecutor
+        monkeypatch.setattr(rclpy_compat, 'LEAN_SUPPORTED', False)
+        plain, background = lean_executor(node), lean_executor(node, group)
+        assert type(plain) is SingleThreadedExecutor
+        assert type(background) is BackgroundGroupExecutor
+        for each in (plain, background):
+            each.shutdown()
+    finally:
+        node.destroy_node()
+
+
+def test_a_parameter_override_reaches_the_node(executor, ros_context):
+    """use_sim_time set at run time makes rclpy create a /clock subscription: it is served."""
+    node = Node('sim_time_node', context=ros_context)
+    executor.add_node(node)
+    peer = Node('clock_peer', context=ros_context)
+    from rosgraph_msgs.msg import Clock
+    clock = peer.create_publisher(Clock, '/clock', 10)
+    node.set_parameters([Parameter('use_sim_time', value=True)])
+    assert spin_until(executor, lambda: clock.get_subscription_count() >= 1)
+
+    def now():
+        clock.publish(Clock(clock=state(0).header.stamp))
+        return node.get_clock().now().nanoseconds == 100 * 10**9
+    assert spin_until(executor, now)
+    peer.destroy_node()
