@@ -31,3 +31,6 @@
     # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
     # it off. Valid: >= 0, finite. Read-only (start-up only).
     diagnostics_period: 1.0
+    # The most poses one solve_ik_batch call may hold; a call with more is refused (success false,
+    # the reason in message) before anything is solved. Valid: integer in [1, 10^8].
+    max_batch_poses: 1000000

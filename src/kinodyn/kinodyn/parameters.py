@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generic, NamedTuple, Optional, Sequence, Tuple, TypeVar
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.exceptions import (InvalidParameterValueException, ParameterException,
                               ParameterUninitializedException)
 from rclpy.node import Node
@@ -28,8 +29,9 @@ class ParameterSpec:
     """
     One declared parameter; its default fixes its type (SI units in the description).
 
-    value_range: inclusive (from, to) of a double parameter, shown by ``ros2 param describe``
-        and enforced by rclpy (an open bound such as "> 0" is then enforced by ``build``).
+    value_range: inclusive (from, to) of a double or an integer parameter (its default's
+        type), shown by ``ros2 param describe`` and enforced by rclpy (an open bound such as
+        "> 0" is then enforced by ``build``).
     read_only: the value matters only at start-up; rclpy refuses a run-time change.
     value_type: the type, for a default that does not say it (rclpy reads ``[]`` as a byte
         array): e.g. ``Parameter.Type.STRING_ARRAY``.
@@ -48,12 +50,18 @@ class ParameterSpec:
 
     def descriptor(self, with_range: bool = True) -> ParameterDescriptor:
         """Return the ParameterDescriptor the parameter is declared with."""
-        ranges = ([FloatingPointRange(from_value=float(self.value_range[0]),
-                                      to_value=float(self.value_range[1]), step=0.0)]
-                  if self.value_range is not None and with_range else [])
+        ranges, integer_ranges = [], []
+        if self.value_range is not None and with_range:
+            low, high = self.value_range
+            if isinstance(self.default, int) and not isinstance(self.default, bool):
+                integer_ranges = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+            else:
+                ranges = [FloatingPointRange(from_value=float(low), to_value=float(high),
+                                             step=0.0)]
         return ParameterDescriptor(description=self.description,
                                    additional_constraints=self.constraints,
-                                   floating_point_range=ranges, read_only=self.read_only)
+                                   floating_point_range=ranges, integer_range=integer_ranges,
+                                   read_only=self.read_only)
 
 
 class InvalidParameters(Exception):

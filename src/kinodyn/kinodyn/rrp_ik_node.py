@@ -21,7 +21,8 @@ from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.rclpy_compat import lean_executor
-from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
+from kinodyn.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
+                                    PARAMETERS)
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -129,6 +130,7 @@ class RRPIKNode(Node):
         """
         with self._arm_lock:
             arm = self._config.model
+            most = self.get_parameter(MAX_BATCH_POSES).value
         self.counts['batch requests'] += 1
         x, y, theta = request.x, request.y, request.theta
         if not len(x) == len(y) == len(theta):
@@ -136,6 +138,12 @@ class RRPIKNode(Node):
             response.success = False
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
+            return response
+        if len(x) > most:
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = (f'{len(x)} poses is more than max_batch_poses ({most}): split '
+                                'the batch, or raise the parameter')
             return response
         seed = None
         if request.seed.name:

@@ -37,7 +37,14 @@ PARAMETERS = (
 DESCRIPTION = Description(read=urdf.rrp_parameters_from_urdf,
                           names=('a1', 'theta1_limits', 'theta2_limits', 'd3_limits',
                                  'joint_names'))
-PARAMETERS += (robot_description_spec(DESCRIPTION.names), PERIOD_PARAMETER)
+# The largest solve_ik_batch: a batch of 10^6 poses takes ~1.3 s and ~230 MB of the node's
+# memory (BENCHMARKS.md), and the whole answer is built before it is sent.
+MAX_BATCH_POSES = 'max_batch_poses'
+PARAMETERS += (robot_description_spec(DESCRIPTION.names), PERIOD_PARAMETER, ParameterSpec(
+    MAX_BATCH_POSES, 1_000_000,
+    'The most poses one solve_ik_batch call may hold; a call with more is refused (success '
+    'false, the reason in message) before anything is solved.', 'integer in [1, 10^8]',
+    value_range=(1, 100_000_000)))
 
 
 def build_arm(values) -> rrp.RRPArm:

@@ -44,6 +44,11 @@ def test_nodes_declare_ranges_and_read_only(ros_context, make_node, specs):
             assert descriptor.read_only == spec.read_only
             if spec.value_range is None:
                 assert list(descriptor.floating_point_range) == []
+                assert list(descriptor.integer_range) == []
+            elif descriptor.type == ParameterType.PARAMETER_INTEGER:
+                (declared,) = descriptor.integer_range
+                assert (declared.from_value, declared.to_value) == spec.value_range
+                assert list(descriptor.floating_point_range) == []
             else:
                 (declared,) = descriptor.floating_point_range
                 assert (declared.from_value, declared.to_value) == spec.value_range

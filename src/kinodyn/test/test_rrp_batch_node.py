@@ -176,6 +176,25 @@ def test_batch_lengths_that_differ_are_refused(executor, ik):
     assert_empty(response)
 
 
+def test_a_batch_over_max_batch_poses_is_refused_and_the_limit_can_change(executor, ik):
+    _, batch_client = ik
+    server = next(node for node in executor.get_nodes() if isinstance(node, RRPIKNode))
+    descriptor = server.describe_parameter('max_batch_poses')
+    assert server.get_parameter('max_batch_poses').value == 10**6
+    assert (descriptor.integer_range[0].from_value,
+            descriptor.integer_range[0].to_value) == (1, 10**8)
+    assert not server.set_parameters([Parameter('max_batch_poses', value=0)])[0].successful
+    assert server.set_parameters([Parameter('max_batch_poses', value=3)])[0].successful
+    poses = [(1.1, 0.6, 0.0), (0.5, -1.0, 0.0), (1.1, 0.6, 0.0)]
+    assert call(executor, batch_client, batch_request(poses)).success       # 3 are allowed
+    response = call(executor, batch_client, batch_request(poses + poses[:1]))
+    assert not response.success
+    assert response.message == ('4 poses is more than max_batch_poses (3): split the batch, '
+                                'or raise the parameter')
+    assert_empty(response)
+    assert server.counts['batch refused'] == 1 and server.counts['batch poses'] == 3
+
+
 def test_no_poses_is_success_with_empty_arrays(executor, ik):
     _, batch_client = ik
     response = call(executor, batch_client, SolveIKBatch.Request())
