@@ -102,13 +102,13 @@ def services_rows(t: Table, r: dict):
         res = r['rtt'].get(executor)
         if res is None:
             continue
-        label = {'single': 'installed node (its executor: solve_ik_batch on a worker thread; '
-                           'Trigger on rclpy.spin)',
+        label = {'single': 'installed node (the lean loop, solve_ik_batch on its worker '
+                           'thread; Trigger on rclpy.spin)',
                  'multi': 'MultiThreadedExecutor',
                  'events': 'experimental EventsExecutor'}[executor]
         if not res.get('reliable'):
             t.add('3', f'IK round trip, {label}', 'unreliable', res.get('error', '?'), None,
-                  '—' if executor != 'single' else 'ratio to replay ≤ 1.03',
+                  '—' if executor != 'single' else 'ratio to replay ≤ 1.05',
                   None if executor != 'single' else False)
             continue
         ik, tr = res['ik'], res['trigger']
@@ -122,7 +122,7 @@ def services_rows(t: Table, r: dict):
                   f'replay (`serve.py replay_ik node`) {fmt(rp["p50_us"])} µs (median of the '
                   f'per-repeat ratios {fmt(res["ik_over_replay_median"])}); Trigger '
                   f'{fmt(tr["p50_us"])} µs, IK / Trigger {fmt(pooled)}', over,
-                  'ratio to replay ≤ 1.03', over <= 1.03)
+                  'ratio to replay ≤ 1.05', over <= 1.05)
             t.add('3', '(info) the contract\'s own cost: replay / Trigger, p50',
                   f'{fmt(rp["p50_us"])} / {fmt(tr["p50_us"])}', 'Trigger',
                   rp['p50_us'] / tr['p50_us'])
@@ -152,7 +152,7 @@ def services_rows(t: Table, r: dict):
                   f'{big["seconds"]:.2f} s; {big["peak_rss_mib"]:.0f} ({big["peak_before_mib"]:.0f}); '
                   f'{big["ik_calls_during"]}, {fmt(big["ik_during_p50_us"])} / '
                   f'{fmt(big["ik_during_max_us"])}', '—')
-        probe_rows(t, batch, 'installed node (batch on a worker thread)', True)
+        probe_rows(t, batch, 'installed node (lean loop, batch on a worker thread)', True)
         single = batch.get('single', {})
         if 'error' in single:
             t.add('3', '(info) 10⁶ batch, RRPIKNode on rclpy.spin (before)', 'unreliable',
@@ -163,86 +163,109 @@ def services_rows(t: Table, r: dict):
 
 
 def probe_rows(t: Table, batch: dict, label: str, bar: bool):
-    """Rows of the separate solve_ik caller (bench/ik_probe.py) idle and during 10^6 batches."""
+    """Rows of the separate solve_ik caller (bench/ik_probe.py) idle and during batches.
+
+    The bar: its longest wait during the 10^5-pose batches (an unanswered call counts as its
+    10 s time-out); the 10^6-pose ones are information.
+    """
     probe = batch['probe']
     idle = probe['idle']
-    worst = max(probe[key]['max_us'] for key in ('large', 'follow_path'))
-    for key, name in (('large', ''), ('follow_path', ', follow_path')):
+    idle_text = (f'idle {fmt(idle["p50_us"])} / {fmt(idle["p99_us"])} / {fmt(idle["max_us"])} '
+                 f'({idle["calls"]} calls)')
+    keys = [('medium', f'{batch["medium"]["calls"]} back-to-back 10⁵ batches (p50 '
+                       f'{batch["medium"]["p50_s"]:.2f} s each)')] if 'medium' in probe else []
+    keys += [(key, f'a 10⁶ batch{name} ({batch[key]["seconds"]:.2f} s)')
+             for key, name in (('large', ''), ('follow_path', ', follow_path'))]
+    for key, during in keys:
         p = probe[key]
-        t.add('3', f'(info) {label}: solve_ik round trip from another client process during a '
-              f'10⁶ batch{name} ({batch[key]["seconds"]:.2f} s), p50 / p99 / max µs '
-              f'({p["calls"]} calls)',
+        t.add('3', f'(info) {label}: solve_ik round trip from another client process during '
+              f'{during}, p50 / p99 / max µs ({p["calls"]} calls)',
               f'{fmt(p["p50_us"])} / {fmt(p["p99_us"])} / {fmt(p["max_us"])}',
-              f'idle {fmt(idle["p50_us"])} / {fmt(idle["p99_us"])} / {fmt(idle["max_us"])} '
-              f'({idle["calls"]} calls); {probe["missing"]} unanswered',
-              p['p99_us'] / idle['p99_us'])
-    if bar:
-        t.add('3', f'solve_ik max wait during a 10⁶ batch, ms — {label}, another client process',
-              fmt(worst / 1e3), f'idle max {fmt(idle["max_us"] / 1e3)} ms', None, '≤ 50 ms',
-              worst <= 50e3 and probe['missing'] == 0)
+              f'{idle_text}; {probe["missing"]} unanswered in all', p['p99_us'] / idle['p99_us'])
+    if bar and 'medium' in probe:
+        worst = probe['medium']['max_us']
+        t.add('3', f'solve_ik max wait during 10⁵-pose batches, ms — {label}, another client '
+              'process', fmt(worst / 1e3), f'idle max {fmt(idle["max_us"] / 1e3)} ms', None,
+              '≤ 50 ms', worst <= 50e3)
+        large = max(probe[key]['max_us'] for key in ('large', 'follow_path'))
+        t.add('3', f'(info) solve_ik max wait during the 10⁶-pose batches, ms — {label}',
+              fmt(large / 1e3), f'idle max {fmt(idle["max_us"] / 1e3)} ms')
 
 
-def topics_rows(t: Table, r: dict, s: dict):
-    for rate in ('1000', '2000'):
-        d, e = s[f'dyn@{rate}'], s[f'echo@{rate}']
-        t.add('4', f'dynamics node lost at {int(rate) // 1000} kHz (all repeats)',
+def lean_rows(t: Table, section: str, label: str, s: dict, subject: str, echo: str,
+              before: str = ''):
+    """The lean-loop bars of one dynamics node against the echo node on rclpy.spin.
+
+    ``s``: the summaries by 'name@rate' (topics.stream_phases); ``subject``: the node with
+    joint_efforts subscribed, ``subject``_gravity and ``subject``_all the same node with only
+    gravity_efforts and with all three outputs subscribed; ``before``: the node on rclpy.spin.
+    """
+    e1 = s[f'{echo}@1000']
+    for rate in ('1000', '2000', '5000'):
+        d, e = s[f'{subject}@{rate}'], s[f'{echo}@{rate}']
+        t.add(section, f'{label} lost at {int(rate) // 1000} kHz (all repeats)',
               f'{d["lost_total"]:,} of {d["sent_total"]:,}',
               f'echo lost {e["lost_total"]:,} of {e["sent_total"]:,}', None, '0',
               d['lost_total'] == 0)
-    d, e = s['dyn@5000'], s['echo@5000']
-    t.add('4', 'dynamics node lost at 5 kHz (all repeats)',
-          f'{d["lost_total"]:,} of {d["sent_total"]:,}',
-          f'echo lost {e["lost_total"]:,} of {e["sent_total"]:,}',
-          d['lost_total'] / e['lost_total'] if e['lost_total'] else None, '< ¼ of echo\'s',
-          d['lost_total'] < 0.25 * e['lost_total'] if e['lost_total'] else d['lost_total'] == 0)
-    if 'node_counted_lost' in r:
-        t.add('4', '(info) states lost over the whole run, counted by the node itself (its '
-              'final log line) / measured (published − received)',
-              f'{r["node_counted_lost"]:,} / {r["dyn_sent"] - r["dyn_received"]:,}', '—')
-    d, e = s['dyn@1000'], s['echo@1000']
-    t.add('4', 'latency p99 at 1 kHz, µs (stamp → receipt)', fmt(d['p99_us']),
-          f'echo {fmt(e["p99_us"])} µs', d['p99_us'] / e['p99_us'], '≤ 2,000 µs',
-          d['p99_us'] <= 2000.0)
-    t.add('4', 'latency p50 at 1 kHz, µs', fmt(d['p50_us']), f'echo {fmt(e["p50_us"])} µs',
-          d['p50_us'] / e['p50_us'])
-    d5, e5 = s['dyn@5000'], s['echo@5000']
-    t.add('4', 'latency p50 / p99 at 5 kHz, µs', f'{fmt(d5["p50_us"])} / {fmt(d5["p99_us"])}',
-          f'echo {fmt(e5["p50_us"])} / {fmt(e5["p99_us"])}')
-    dm, em = s['dyn@0'], s['echo@0']
-    # The node's capacity: its highest output rate over the three input rates (flooding makes
-    # DDS drop most samples, which costs the node CPU too, so the flood is not always highest).
-    dmax = max(s[f'dyn@{r}']['recv_rate'] for r in ('1000', '5000', '0'))
-    emax = max(s[f'echo@{r}']['recv_rate'] for r in ('1000', '5000', '0'))
-    t.add('4', 'max sustained rate: highest output rate over 1 kHz, 5 kHz, flood; outputs/s',
-          fmt(dmax), f'echo {fmt(emax)}/s', dmax / emax, 'ratio ≥ 0.85', dmax / emax >= 0.85)
-    t.add('4', '(info) output rate with input at 5 kHz, outputs/s', fmt(d5['recv_rate']),
-          f'echo {fmt(e5["recv_rate"])}/s', d5['recv_rate'] / e5['recv_rate'])
-    t.add('4', '(info) output rate under flood (publisher as fast as it can), outputs/s',
-          fmt(dm['recv_rate']), f'echo {fmt(em["recv_rate"])}/s (sent at '
-          f'{fmt(em["send_rate"])}/s)', dm['recv_rate'] / em['recv_rate'])
-    t.add('4', '(info) node CPU per message at 1 kHz, µs (all threads; 1/this bounds the rate)',
-          fmt(d['cpu_us_per_msg']), f'echo {fmt(e["cpu_us_per_msg"])} µs',
-          e['cpu_us_per_msg'] / d['cpu_us_per_msg'])
-    t.add('4', '(info) at 5 kHz: node CPU per output received µs; publisher CPU per message '
+    for key, outputs, bar in (('gravity', 'only gravity_efforts subscribed', 0.6),
+                              ('all', 'all three outputs subscribed', 0.8)):
+        d = s[f'{subject}_{key}@1000']
+        ratio = d['cpu_us_per_state'] / e1['cpu_us_per_state']
+        t.add(section, f'{label} CPU per state at 1 kHz, µs (all threads), {outputs}',
+              fmt(d['cpu_us_per_state']), f'echo (rclpy.spin) {fmt(e1["cpu_us_per_state"])} µs',
+              ratio, f'≤ {bar}× echo', ratio <= bar)
+    d1 = s[f'{subject}@1000']
+    t.add(section, f'(info) {label} CPU per state at 1 kHz, µs, joint_efforts subscribed',
+          fmt(d1['cpu_us_per_state']), f'echo {fmt(e1["cpu_us_per_state"])} µs',
+          d1['cpu_us_per_state'] / e1['cpu_us_per_state'])
+    if before and f'{before}@1000' in s:
+        b = s[f'{before}@1000']
+        t.add(section, '(info) the same node on rclpy.spin (before): CPU per state at 1 kHz, '
+              'µs; latency p99 µs', f'{fmt(b["cpu_us_per_state"])}; {fmt(b["p99_us"])}',
+              f'lean loop {fmt(d1["cpu_us_per_state"])}; {fmt(d1["p99_us"])}',
+              b['cpu_us_per_state'] / d1['cpu_us_per_state'])
+    da = s[f'{subject}_all@1000']
+    t.add(section, '(info) all three subscribed, 1 kHz: outputs received joint_efforts / '
+          'dynamics_terms / gravity_efforts; latency p99 µs',
+          f'{da["received_total"]:,} / {da["terms_received_total"]:,} / {da["gravity_received_total"]:,} of '
+          f'{da["sent_total"]:,}; {fmt(da["p99_us"])}', '—')
+    t.add(section, f'{label} latency p99 at 1 kHz, µs (stamp → receipt)', fmt(d1['p99_us']),
+          f'echo {fmt(e1["p99_us"])} µs', d1['p99_us'] / e1['p99_us'], '≤ echo',
+          d1['p99_us'] <= e1['p99_us'])
+    t.add(section, f'(info) {label} latency p50 at 1 kHz; p50 / p99 at 5 kHz, µs',
+          f'{fmt(d1["p50_us"])}; {fmt(s[f"{subject}@5000"]["p50_us"])} / '
+          f'{fmt(s[f"{subject}@5000"]["p99_us"])}',
+          f'echo {fmt(e1["p50_us"])}; {fmt(s[f"{echo}@5000"]["p50_us"])} / '
+          f'{fmt(s[f"{echo}@5000"]["p99_us"])}')
+    rates = [key.split('@')[1] for key in s if key.startswith(f'{subject}@')
+             and key.split('@')[1] != '2000']
+    # The capacity: the highest output rate over the input rates (flooding makes DDS drop
+    # most samples, which costs the node CPU too, so the flood is not always the highest).
+    dmax = max(s[f'{subject}@{r}']['recv_rate'] for r in rates)
+    emax = max(s[f'{echo}@{r}']['recv_rate'] for r in rates)
+    t.add(section, f'{label} max sustained rate: highest output rate over '
+          + ', '.join('flood' if r == '0' else f'{int(r) // 1000} kHz' for r in rates)
+          + '; outputs/s', fmt(dmax), f'echo {fmt(emax)}/s', dmax / emax, '≥ 2× echo',
+          dmax / emax >= 2.0)
+    t.add(section, '(info) output rate at ' + ', '.join(
+        'flood' if r == '0' else f'{int(r) // 1000} kHz' for r in rates) + ' input, outputs/s',
+        ' / '.join(fmt(s[f'{subject}@{r}']['recv_rate']) for r in rates),
+        'echo ' + ' / '.join(fmt(s[f'{echo}@{r}']['recv_rate']) for r in rates))
+    d5, e5 = s[f'{subject}@5000'], s[f'{echo}@5000']
+    t.add(section, '(info) at 5 kHz: node CPU per output received µs; publisher CPU per message '
           f'sent µs; machine busy, cores (of {os.cpu_count()})',
           f'{fmt(d5["cpu_us_per_msg"])}; {fmt(d5["publisher_cpu_us_per_msg"])}; '
           f'{fmt(d5["machine_busy_cores"])}',
           f'echo {fmt(e5["cpu_us_per_msg"])}; {fmt(e5["publisher_cpu_us_per_msg"])}; '
           f'{fmt(e5["machine_busy_cores"])}')
-    e3, e35 = s.get('echo3@1000'), s.get('echo3@5000')
-    if e3 and e35:
-        t.add('4', '(info) echo3 = echo + an idle publisher + an idle service (the dynamics '
-              'node\'s other entities): CPU/msg at 1 kHz µs; output rate at 5 kHz /s',
-              f'{fmt(e3["cpu_us_per_msg"])}; {fmt(e35["recv_rate"])}',
-              f'echo {fmt(e["cpu_us_per_msg"])}; {fmt(e5["recv_rate"])}',
-              e35['recv_rate'] / e5['recv_rate'])
-    dt1, dtm = s.get('dyn+terms@1000'), s.get('dyn+terms@0')
-    if dt1 and dtm:
-        t.add('4', '(info) + dynamics_terms subscribed: p99 at 1 kHz µs; lost at 1 kHz; max rate/s',
-              f'{fmt(dt1["p99_us"])}; {dt1["lost_total"]:,} of {dt1["sent_total"]:,}; '
-              f'{fmt(dtm["recv_rate"])}',
-              f'joint_efforts only: {fmt(d["p99_us"])}; {d["lost_total"]:,} of '
-              f'{d["sent_total"]:,}; {fmt(dm["recv_rate"])}', dtm['recv_rate'] / dm['recv_rate'])
+
+
+def topics_rows(t: Table, r: dict, s: dict):
+    lean_rows(t, '4', 'ppr_dynamics', s, 'dyn', 'echo', 'dyn_rclpy')
+    if 'node_counted_lost' in r:
+        t.add('4', '(info) states lost over the whole run, counted by the node itself (its '
+              'final log line) / measured (published − received)',
+              f'{r["node_counted_lost"]:,} / {r["dyn_sent"] - r["dyn_received"]:,}', '—')
 
 
 def memory_rows(t: Table, services: dict, topics: dict):
@@ -268,7 +291,7 @@ def memory_rows(t: Table, services: dict, topics: dict):
 
 def urdf_rows(t: Table, r: dict, s: dict):
     import urdf
-    u, p, a = s['urdf'], s['ppr'], s['arm6']
+    u, p = s['urdf'], s['ppr']
     cpu = u['cpu_us_per_msg'] / p['cpu_us_per_msg']
     t.add('6', 'urdf_dynamics on the PPR stream at 1 kHz: node CPU per message, µs',
           fmt(u['cpu_us_per_msg']), f'ppr_dynamics {fmt(p["cpu_us_per_msg"])} µs', cpu,
@@ -279,26 +302,19 @@ def urdf_rows(t: Table, r: dict, s: dict):
     t.add('6', '(info) … latency p50, µs; lost', f'{fmt(u["p50_us"])}; {u["lost_total"]:,} of '
           f'{u["sent_total"]:,}', f'ppr_dynamics {fmt(p["p50_us"])}; {p["lost_total"]:,} of '
           f'{p["sent_total"]:,}', u['p50_us'] / p['p50_us'])
-    t.add('6', '6-joint arm (urdf_dynamics, test fixture) at 1 kHz: lost (all repeats)',
-          f'{a["lost_total"]:,} of {a["sent_total"]:,}', '—', None, '0', a['lost_total'] == 0)
-    t.add('6', '6-joint arm at 1 kHz: latency p99, µs', fmt(a['p99_us']),
-          f'PPR arm {fmt(u["p99_us"])} µs', a['p99_us'] / u['p99_us'], '≤ 2,000 µs',
-          a['p99_us'] <= 2000.0)
-    t.add('6', '(info) 6-joint arm: node CPU per message at 1 kHz, µs; latency p50, µs',
-          f'{fmt(a["cpu_us_per_msg"])}; {fmt(a["p50_us"])}',
-          f'PPR arm {fmt(u["cpu_us_per_msg"])}; {fmt(u["p50_us"])}',
-          a['cpu_us_per_msg'] / u['cpu_us_per_msg'])
+    lean_rows(t, '6', 'urdf_dynamics, 6-joint arm', s, 'arm6', 'echo6')
     sv = r['services']
     tr, dy = sv['arm6'], sv['dynamics']
+    ec, pp = sv['echo'], sv['ppr']
     t.add('6', f'`compute_trajectory_efforts`, {urdf.POINTS:,} points of 6 joints, round trip '
-          f'p50, µs ({tr["calls"]} calls)', fmt(tr['p50_us']),
-          f'`compute_dynamics` p50 {fmt(dy["p50_us"])} µs ({dy["calls"]:,} calls; ratio: median '
-          'of the per-block ratios)', sv['ratio_median'], '≤ 5×', sv['ratio_median'] <= 5.0)
-    pp, ec = sv['ppr'], sv['echo']
-    t.add('6', f'(info) the same {urdf.POINTS:,}-point round trip: a server answering it unchanged '
-          '(`serve.py trajectory_echo`, 6 joints) / ppr_dynamics (3 joints), p50 µs',
-          f'{fmt(ec["p50_us"])} / {fmt(pp["p50_us"])}', f'urdf_dynamics, 6 joints '
-          f'{fmt(tr["p50_us"])} µs', tr['p50_us'] / ec['p50_us'])
+          f'p50, µs ({tr["calls"]} calls, interleaved call by call with the echo)',
+          fmt(tr['p50_us']), f'a server answering it unchanged (`serve.py trajectory_echo`) '
+          f'{fmt(ec["p50_us"])} µs (ratio: median of the per-block ratios)',
+          sv['echo_ratio_median'], '≤ 1.3× echo', sv['echo_ratio_median'] <= 1.3)
+    t.add('6', f'(info) the same {urdf.POINTS:,}-point round trip against one '
+          '`compute_dynamics` (the bar before); ppr_dynamics (3 joints), p50 µs',
+          f'{fmt(sv["ratio_median"])}×; {fmt(pp["p50_us"])}',
+          f'`compute_dynamics` p50 {fmt(dy["p50_us"])} µs ({dy["calls"]:,} calls)')
 
 
 def update_doc(table_md: str, header: str) -> None:

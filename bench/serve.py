@@ -27,8 +27,9 @@ EXECUTOR:
   multi         rclpy.executors.MultiThreadedExecutor() (default thread count)
   events        rclpy.experimental.EventsExecutor()
   node          the executor the installed node's main spins on (rrp_ik and replay_ik:
-                kinodyn.rrp_ik_node.make_executor: solve_ik_batch on a worker thread, the
-                rest in the spinning thread)
+                kinodyn.rrp_ik_node.make_executor, the lean loop with solve_ik_batch on a
+                worker thread; ppr_dynamics: the lean loop; the baselines: rclpy.spin)
+  lean          kinodyn's lean wait loop (kinodyn.rclpy_compat.lean_executor) for any KIND
 
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
@@ -156,7 +157,13 @@ def main() -> int:
         if kind in ('rrp_ik', 'replay_ik'):
             from kinodyn.rrp_ik_node import make_executor
             return run_node(make_node, make_executor=make_executor)
+        if kind == 'ppr_dynamics':
+            from kinodyn.rclpy_compat import lean_executor
+            return run_node(make_node, make_executor=lean_executor)
         return run_node(make_node)
+    if executor == 'lean':
+        from kinodyn.rclpy_compat import lean_executor
+        return run_node(make_node, make_executor=lean_executor)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
         return run_node(make_node, make_executor=lambda node: EventsExecutor())

@@ -45,8 +45,10 @@ from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 
 CALL_TIMEOUT = 2.0
-# Seconds of probe calls alone before the first 10^6-pose batch: the idle figures.
+# Seconds of probe calls alone before the first batch: the idle figures.
 IDLE_PROBE = 1.0
+# Calls of 10^5 poses (follow_path off and on alternately) while the probe calls solve_ik.
+MEDIUM_CALLS = 10
 
 
 def ik_requests(n: int = 64, seed: int = 4) -> List[SolveIK.Request]:
@@ -338,6 +340,22 @@ def _probe_figures(seconds: List[float]) -> dict:
             'max_us': max(us) if us else math.nan}
 
 
+def _medium_batches(bc, calls: int = MEDIUM_CALLS):
+    """``calls`` calls of 10^5 poses back to back (follow_path off, then on, alternately): the
+    batch size the README recommends beside a control loop; figures and the window."""
+    requests = [batch_request(10**5, follow_path) for follow_path in (False, True)]
+    seconds = []
+    start = time.monotonic()
+    for k in range(calls):
+        t = time.perf_counter()
+        answer = bc.call(requests[k % 2], timeout_sec=30.0)
+        seconds.append(time.perf_counter() - t)
+        if answer is None or len(answer.status) != 10**5:
+            raise Unreliable('solve_ik_batch of 10^5 poses: no full answer within 30 s')
+    return ({'poses': 10**5, 'calls': calls, 'p50_s': median(seconds), 'max_s': max(seconds)},
+            (start, time.monotonic()))
+
+
 def _large_batch(ik, ic, bc, requests, follow_path: bool):
     """One call of 10^6 poses; its figures and its [sent, answered] window (time.monotonic).
 
@@ -394,6 +412,8 @@ def _measure_batch(caller: Client, ik, requests, rounds: int, ns: str = '/batch'
             raise Unreliable(f'ik_probe.py: no first answer from {ik_service} within 30 s')
         time.sleep(IDLE_PROBE)                  # the idle figures: the probe alone
         windows = {}
+        out['medium'], windows['medium'] = _medium_batches(bc)
+        time.sleep(0.3)
         for follow_path in (False, True):
             key = 'follow_path' if follow_path else 'large'
             out[key], windows[key] = _large_batch(ik, ic, bc, requests, follow_path)

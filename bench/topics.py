@@ -30,6 +30,7 @@ from common import (ScriptProcess, cpu_seconds, log_path, machine_cpu, median, p
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.processes import config_file
 from kinodyn_interfaces.msg import DynamicsTerms
+from std_msgs.msg import Float64MultiArray
 
 
 class Receiver:
@@ -48,7 +49,7 @@ class Receiver:
         self.counts: Dict[bytes, int] = {}
         self.totals: Dict[str, int] = {}     # messages taken per topic, all phases
         self.subs = {}
-        self._counting = {}
+        self._modes = {}
         self._changed = threading.Event()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name='receiver', daemon=True)
@@ -63,7 +64,7 @@ class Receiver:
         while not self._stop.is_set():
             if self._changed.is_set() or wait_set is None:
                 self._changed.clear()
-                entries = [(topic, sub.handle, sub.msg_type, self._counting[topic])
+                entries = [(topic, sub.handle, sub.msg_type, self._modes[topic])
                            for topic, sub in list(self.subs.items())]
                 wait_set = _rclpy.WaitSet(len(entries), 0, 0, 0, 0, 0, context.handle)
             if not entries:
@@ -74,7 +75,7 @@ class Receiver:
                 wait_set.add_subscription(handle)
             wait_set.wait(50_000_000)    # ns; re-checks the stop flag and the topic list
             totals = self.totals
-            for topic, handle, msg_type, counting in entries:
+            for topic, handle, msg_type, mode in entries:
                 while True:
                     try:
                         taken = handle.take_message(msg_type, True)
@@ -84,10 +85,12 @@ class Receiver:
                         break
                     t = now()
                     totals[topic] = totals.get(topic, 0) + 1
+                    if mode == 'total':      # no header (Float64MultiArray): counted only
+                        continue
                     data = taken[0]
                     sec, nsec, n = unpack('<iIi', data, 4)
                     tag = data[16:15 + n]
-                    if counting:
+                    if mode == 'counted':
                         self.counts[tag] = self.counts.get(tag, 0) + 1
                         continue
                     stamps = self.phases.get(tag)
@@ -95,9 +98,11 @@ class Receiver:
                         stamps.append(sec * 1_000_000_000 + nsec)
                         stamps.append(t)
 
-    def subscribe(self, topic: str, msg_type=JointState, counting: bool = False):
+    def subscribe(self, topic: str, msg_type=JointState, mode: str = 'timed'):
+        """Take ``topic``: 'timed' (stamp and arrival per phase tag), 'counted' (per phase tag:
+        a header, not timed) or 'total' (the topic's total only: a message without header)."""
         sub = self.node.create_subscription(msg_type, topic, lambda _: None, TOPIC_QOS, raw=True)
-        self._counting[topic] = counting
+        self._modes[topic] = mode
         self.subs[topic] = sub
         self._changed.set()
         return sub
@@ -129,12 +134,16 @@ class TopicBench:
         self._tag = 0
         self.sent_to: Dict[str, int] = {}     # states published per namespace, all phases
 
-    def phase(self, ns: str, rate: float, count: int, proc=None, arm: str = 'ppr') -> dict:
+    def phase(self, ns: str, rate: float, count: int, proc=None, arm: str = 'ppr',
+              total: str = '') -> dict:
         """Publish ``count`` states to ``ns``/joint_states at ``rate`` (0: max); the figures.
 
-        ``proc``: the node's process, whose CPU time per output is then reported too (less
-        sensitive to the machine's noise than a rate measured at overload).
+        ``proc``: the node's process, whose CPU time per output and per state sent is then
+        reported too (less sensitive to the machine's noise than a rate measured at overload).
+        ``total``: a topic the receiver only totals (gravity_efforts, no header): the outputs
+        received are counted there, without latencies.
         """
+        total0 = self.receiver.totals.get(total, 0)
         cpu0 = cpu_seconds(proc.pid) if proc is not None else None
         publisher0, machine0 = cpu_seconds(self.publisher.pid), machine_cpu()
         self._tag += 1
@@ -158,7 +167,8 @@ class TopicBench:
         last, quiet_since = -1, time.monotonic()
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline:
-            got = len(stamps) // 2
+            got = (self.receiver.totals.get(total, 0) - total0 if total
+                   else len(stamps) // 2)
             if got >= sent:
                 break
             if got != last:
@@ -167,19 +177,20 @@ class TopicBench:
                 break
             time.sleep(0.02)
         a = np.array(stamps[:len(stamps) // 2 * 2], dtype=np.int64).reshape(-1, 2)
-        received = a.shape[0]
-        lat = (a[:, 1] - a[:, 0]) / 1e3 if received else np.array([])     # µs
-        span = ((a[-1, 1] - a[0, 0]) / 1e9) if received > 1 else float('nan')
+        received = self.receiver.totals.get(total, 0) - total0 if total else a.shape[0]
+        lat = (a[:, 1] - a[:, 0]) / 1e3                  # µs (none when only totalled)
+        span = ((a[-1, 1] - a[0, 0]) / 1e9) if a.shape[0] > 1 else float('nan')
         p50, p99 = percentiles(lat)
         self.receiver.phases.pop(tag.encode(), None)
-        cpu_us = ((cpu_seconds(proc.pid) - cpu0) / received * 1e6 if cpu0 is not None and received
-                  else float('nan'))
-        return {'cpu_us_per_msg': cpu_us, 'publisher_cpu_us_per_msg': publisher_us,
+        cpu = cpu_seconds(proc.pid) - cpu0 if cpu0 is not None else float('nan')
+        cpu_us = cpu / received * 1e6 if received else float('nan')
+        return {'cpu_us_per_msg': cpu_us, 'cpu_us_per_state': cpu / sent * 1e6,
+                'publisher_cpu_us_per_msg': publisher_us,
                 'machine_busy_cores': busy, 'sent': sent, 'received': received,
                 'lost': sent - received,
                 'send_s': seconds, 'send_rate': sent / seconds if seconds else float('nan'),
                 'recv_rate': received / span if span == span and span > 0 else float('nan'),
-                'p50_us': p50, 'p99_us': p99, 'max_us': float(lat.max()) if received else
+                'p50_us': p50, 'p99_us': p99, 'max_us': float(lat.max()) if lat.size else
                 float('nan')}
 
     def warm_up(self, ns: str, arm: str = 'ppr') -> dict:
@@ -193,39 +204,119 @@ class TopicBench:
         return result
 
 
+# The subjects of the lean-loop figures: one process of the dynamics node per set of
+# subscribed outputs (the node builds an output only while it has a subscriber), so that the
+# phases of every set interleave without re-subscribing.
+OUTPUTS = {'efforts': ('joint_efforts',), 'gravity': ('gravity_efforts',),
+           'all': ('joint_efforts', 'dynamics_terms', 'gravity_efforts')}
+
+
+def rate_plan(quick: bool) -> Dict[float, int]:
+    """Input rate [Hz] (0: as fast as the publisher can) -> states per phase."""
+    return ({1000.0: 1000, 2000.0: 2000, 5000.0: 4000, 10000.0: 5000, 0.0: 10000} if quick
+            else {1000.0: 2000, 2000.0: 4000, 5000.0: 10000, 10000.0: 10000, 0.0: 20000})
+
+
+def subscribe_outputs(receiver: Receiver, ns: str, outputs) -> None:
+    """Subscribe the receiver to ``outputs`` of the node in ``ns`` (joint_efforts timed)."""
+    for topic in outputs:
+        if topic == 'joint_efforts':
+            receiver.subscribe(f'{ns}/joint_efforts')
+        elif topic == 'dynamics_terms':
+            receiver.subscribe(f'{ns}/dynamics_terms', DynamicsTerms, mode='counted')
+        else:
+            receiver.subscribe(f'{ns}/{topic}', Float64MultiArray, mode='total')
+
+
+def wait_up(receiver: Receiver, name: str, proc, ns: str, outputs) -> None:
+    """Wait until every subscribed output of ``proc`` has matched; RuntimeError if it fails."""
+    def matched():
+        return all(receiver.subs[f'{ns}/{topic}'].get_publisher_count() >= 1
+                   for topic in outputs) or proc.poll() is not None
+    if not wait_until(matched, 20.0) or proc.poll() is not None:
+        raise RuntimeError(f'{name} node did not come up: see {proc.log_path}')
+
+
+def warm_up(bench: 'TopicBench', ns: str, outputs, arm: str) -> None:
+    if 'joint_efforts' in outputs:
+        bench.warm_up(ns, arm)
+    else:                     # gravity_efforts only: until outputs are counted
+        for _ in range(3):
+            if bench.phase(ns, 1000.0, 300, arm=arm, total=f'{ns}/gravity_efforts')[
+                    'received'] >= 290:
+                return
+        raise RuntimeError(f'{ns}: no gravity_efforts after 3 warm-up phases')
+
+
+def stream_phases(bench: 'TopicBench', subjects: dict, plan: Dict[float, int], reps: int,
+                  arm: str) -> Dict[str, list]:
+    """Every subject's phases, interleaved subject by subject, rate by rate, ``reps`` times.
+
+    ``subjects``: name -> (process, namespace, outputs, rates): the subscribed outputs and the
+    input rates it is measured at (the others are measured at 1 kHz only). Raw runs by
+    'name@rate'; a subject without joint_efforts is counted on gravity_efforts.
+    """
+    raw = {f'{name}@{rate:g}': [] for name, (_, _, _, rates) in subjects.items()
+           for rate in rates}
+    for _ in range(reps):
+        for rate, count in plan.items():
+            for name, (proc, ns, outputs, rates) in subjects.items():
+                if rate not in rates:
+                    continue
+                total = '' if 'joint_efforts' in outputs else f'{ns}/gravity_efforts'
+                before = sum(bench.receiver.counts.values())
+                gravity = bench.receiver.totals.get(f'{ns}/gravity_efforts', 0)
+                result = bench.phase(ns, rate, count, proc, arm, total)
+                if 'dynamics_terms' in outputs:     # every output arrived, on each topic
+                    result['terms_received'] = sum(bench.receiver.counts.values()) - before
+                    result['gravity_received'] = (
+                        bench.receiver.totals.get(f'{ns}/gravity_efforts', 0) - gravity)
+                raw[f'{name}@{rate:g}'].append(result)
+    return raw
+
+
 def run(quick: bool = False) -> dict:
     """All the figures of section 4 and the dynamics node's memory; a dict for the runner."""
     reps = 2 if quick else 3
-    plan = {1000.0: 1000 if quick else 2000, 2000.0: 2000 if quick else 4000,
-            5000.0: 4000 if quick else 10000, 0.0: 10000 if quick else 20000}
+    plan = rate_plan(quick)
     mem_counts = (10**3, 10**4 if quick else 10**5)
     procs = []
-    out = {'rates': {}, 'terms': {}, 'memory': {}}
+    out = {'rates': {}, 'memory': {}}
     node = rclpy.create_node('bench_topic_receiver')
     receiver = Receiver(node)
     try:
-        dyn = start_node(['ppr_dynamics_node'], params_file=config_file('ppr_dynamics.yaml'),
-                         ros_args=['-r', '__ns:=/dyn'], log_path=log_path('ppr_dynamics_node'))
-        procs.append(dyn)
+        every, one = tuple(plan), (1000.0,)
+        subjects = {}
+        for name, outputs, rates in (('dyn', OUTPUTS['efforts'], every),
+                                     ('dyn_gravity', OUTPUTS['gravity'], one),
+                                     ('dyn_all', OUTPUTS['all'], one)):
+            proc = start_node(['ppr_dynamics_node'],
+                              params_file=config_file('ppr_dynamics.yaml'),
+                              ros_args=['-r', f'__ns:=/{name}'], log_path=log_path(name))
+            procs.append(proc)
+            subjects[name] = (proc, f'/{name}', outputs, rates)
+        # before: the same node class on rclpy.spin (serve.py ppr_dynamics single)
+        rclpy_proc = ScriptProcess('serve.py', ['ppr_dynamics', 'single', '--ros-args',
+                                                '--params-file', config_file('ppr_dynamics.yaml'),
+                                                '-r', '__ns:=/dyn_rclpy'],
+                                   log_path=log_path('dyn_rclpy'))
+        procs.append(rclpy_proc)
+        subjects['dyn_rclpy'] = (rclpy_proc, '/dyn_rclpy', OUTPUTS['efforts'], one)
         echo = ScriptProcess('serve.py', ['echo', 'single', '--ros-args', '-r', '__ns:=/echo'],
                              log_path=log_path('echo_node'))
         procs.append(echo)
-        echo3 = ScriptProcess('serve.py', ['echo3', 'single', '--ros-args', '-r', '__ns:=/echo3'],
-                              log_path=log_path('echo3_node'))
-        procs.append(echo3)
+        subjects['echo'] = (echo, '/echo', OUTPUTS['efforts'], every)
         publisher = ScriptProcess('publisher.py', log_path=log_path('publisher'), pipes=True)
         procs.append(publisher)
         if publisher.read_line(30.0) != 'ready':
             raise RuntimeError('publisher did not start')
         bench = TopicBench(node, receiver, publisher)
-        targets = {'dyn': (dyn, '/dyn'), 'echo': (echo, '/echo'), 'echo3': (echo3, '/echo3')}
-        for name, (proc, ns) in targets.items():
-            receiver.subscribe(f'{ns}/joint_efforts')
-        for name, (proc, ns) in targets.items():
-            if not wait_until(lambda: receiver.subs[f'{ns}/joint_efforts'].get_publisher_count()
-                              >= 1 or proc.poll() is not None, 20.0) or proc.poll() is not None:
-                raise RuntimeError(f'{name} node did not come up: see {proc.log_path}')
-            bench.warm_up(ns)
+        for name, (proc, ns, outputs, _) in subjects.items():
+            subscribe_outputs(receiver, ns, outputs)
+        for name, (proc, ns, outputs, _) in subjects.items():
+            wait_up(receiver, name, proc, ns, outputs)
+            warm_up(bench, ns, outputs, 'ppr')
+        targets = {'dyn': subjects['dyn'][:2], 'echo': subjects['echo'][:2]}
 
         # Memory, first mark: RSS after mem_counts[0] messages processed (outputs received).
         for name, (proc, ns) in targets.items():
@@ -236,31 +327,7 @@ def run(quick: bool = False) -> dict:
             time.sleep(0.2)
             out['memory'][name] = {receiver.totals.get(topic, 0): rss_mib(proc.pid)}
 
-        # A: joint_efforts only, echo and dynamics interleaved, every rate, `reps` times.
-        # (echo3 only at 1 and 5 kHz: it explains the dynamics node's figures there.)
-        raw = {(name, rate): [] for name in targets for rate in plan
-               if not (name == 'echo3' and rate == 0.0)}
-        for _ in range(reps):
-            for rate, count in plan.items():
-                for name, (proc, ns) in targets.items():
-                    if (name, rate) in raw:
-                        raw[(name, rate)].append(bench.phase(ns, rate, count, proc))
-        out['rates'] = {f'{name}@{rate:g}': runs for (name, rate), runs in raw.items()}
-
-        # B: dynamics_terms subscribed too (the node then builds and publishes both outputs).
-        receiver.subscribe('/dyn/dynamics_terms', DynamicsTerms, counting=True)
-        wait_until(lambda: receiver.subs['/dyn/dynamics_terms'].get_publisher_count() >= 1, 10.0)
-        bench.warm_up('/dyn')
-        terms = {rate: [] for rate in plan}
-        for _ in range(1 if quick else 2):
-            for rate, count in plan.items():
-                before = sum(receiver.counts.values())
-                result = bench.phase('/dyn', rate, count, dyn)
-                result['terms_received'] = sum(receiver.counts.values()) - before
-                terms[rate].append(result)
-        receiver.unsubscribe('/dyn/dynamics_terms')
-        out['terms'] = {f'dyn+terms@{rate:g}': runs for rate, runs in terms.items()}
-
+        out['rates'] = stream_phases(bench, subjects, plan, reps, 'ppr')
         out['_live'] = {'procs': procs, 'targets': targets, 'bench': bench,
                         'receiver': receiver, 'node': node, 'count': mem_counts[1]}
         return out
@@ -313,11 +380,12 @@ def finish_memory(out: dict) -> None:
 
 
 def summarise(out: dict) -> dict:
-    """Medians over the repeats of each phase's figures."""
+    """Medians over the repeats of each phase's figures (by 'name@rate'), loss totals."""
     summary = {}
-    for key, runs in list(out['rates'].items()) + list(out['terms'].items()):
+    for key, runs in out['rates'].items():
         summary[key] = {field: median([r[field] for r in runs])
                         for field in runs[0] if isinstance(runs[0][field], (int, float))}
-        summary[key]['lost_total'] = sum(r['lost'] for r in runs)
-        summary[key]['sent_total'] = sum(r['sent'] for r in runs)
+        for field in ('lost', 'sent', 'received', 'terms_received', 'gravity_received'):
+            if field in runs[0]:
+                summary[key][f'{field}_total'] = sum(r[field] for r in runs)
     return summary

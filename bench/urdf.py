@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 
 from common import (log_path, median, percentiles, RESULTS_DIR, ROOT, ScriptProcess,
-                    start_node, wait_until)
+                    start_node)
 from kinodyn.processes import config_file
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -89,7 +89,8 @@ def timed(client, request, calls: int, check) -> list:
 def run(quick: bool = False) -> dict:
     reps = 2 if quick else 3
     count = 1000 if quick else 2000
-    out = {'stream': {}, 'arm6': [], 'services': {}}
+    plan = topics.rate_plan(quick)
+    out = {'stream': {}, 'arm6_rates': {}, 'services': {}}
     import rclpy
     node = rclpy.create_node('bench_urdf_receiver')
     receiver = topics.Receiver(node)
@@ -101,8 +102,17 @@ def run(quick: bool = False) -> dict:
         ppr_urdf = Path(config_file('ppr_dynamics.yaml')).parents[1] / 'urdf' / 'ppr_arm.urdf'
         urdf_proc = start_urdf_node('u_urdf_dynamics_ppr', '/u_urdf', ppr_urdf.read_text())
         procs.append(urdf_proc)
-        arm6_proc = start_urdf_node('u_urdf_dynamics_arm6', '/u_arm6', ARM6.read_text())
-        procs.append(arm6_proc)
+        arm6 = {}
+        for name, outputs, rates in (('arm6', topics.OUTPUTS['efforts'], tuple(plan)),
+                                     ('arm6_gravity', topics.OUTPUTS['gravity'], (1000.0,)),
+                                     ('arm6_all', topics.OUTPUTS['all'], (1000.0,))):
+            proc = start_urdf_node(f'u_urdf_dynamics_{name}', f'/u_{name}', ARM6.read_text())
+            procs.append(proc)
+            arm6[name] = (proc, f'/u_{name}', outputs, rates)
+        echo6 = ScriptProcess('serve.py', ['echo', 'single', '--ros-args', '-r',
+                                           '__ns:=/u_echo6'], log_path=log_path('u_echo6'))
+        procs.append(echo6)
+        arm6['echo6'] = (echo6, '/u_echo6', topics.OUTPUTS['efforts'], tuple(plan))
         echo = ScriptProcess('serve.py', ['trajectory_echo', 'single', '--ros-args', '-r',
                                           '__ns:=/u_echo'], log_path=log_path('u_echo'))
         procs.append(echo)
@@ -111,22 +121,26 @@ def run(quick: bool = False) -> dict:
         if publisher.read_line(30.0) != 'ready':
             raise RuntimeError('publisher did not start')
         bench = topics.TopicBench(node, receiver, publisher)
-        targets = {'ppr': (ppr_proc, '/u_ppr', 'ppr'), 'urdf': (urdf_proc, '/u_urdf', 'ppr'),
-                   'arm6': (arm6_proc, '/u_arm6', 'arm6')}
+        targets = {'ppr': (ppr_proc, '/u_ppr', 'ppr'), 'urdf': (urdf_proc, '/u_urdf', 'ppr')}
         for name, (proc, ns, _) in targets.items():
             receiver.subscribe(f'{ns}/joint_efforts')
+        for name, (proc, ns, outputs, _) in arm6.items():
+            topics.subscribe_outputs(receiver, ns, outputs)
         for name, (proc, ns, arm) in targets.items():
-            if not wait_until(lambda: receiver.subs[f'{ns}/joint_efforts'].get_publisher_count()
-                              >= 1 or proc.poll() is not None, 20.0) or proc.poll() is not None:
-                raise RuntimeError(f'{name} node did not come up: see {proc.log_path}')
+            topics.wait_up(receiver, name, proc, ns, ('joint_efforts',))
             bench.warm_up(ns, arm)
+        for name, (proc, ns, outputs, _) in arm6.items():
+            topics.wait_up(receiver, name, proc, ns, outputs)
+            topics.warm_up(bench, ns, outputs, 'arm6')
 
-        # A and B, interleaved
-        runs = {'ppr': [], 'urdf': [], 'arm6': []}
+        # A: the PPR stream, interleaved
+        runs = {'ppr': [], 'urdf': []}
         for _ in range(reps):
             for name, (proc, ns, arm) in targets.items():
                 runs[name].append(bench.phase(ns, 1000.0, count, proc, arm))
         out['stream'] = runs
+        # B: the 6-joint arm's lean-loop figures against an echo node fed the same states
+        out['arm6_rates'] = topics.stream_phases(bench, arm6, plan, reps, 'arm6')
 
         # C
         caller = services.Client('bench_urdf_client')
@@ -155,21 +169,27 @@ def run(quick: bool = False) -> dict:
         for name, client in trajectories.items():
             timed(client, requests[name], 3, echoed if name == 'echo' else full)
         samples = {'dynamics': [], 'arm6': [], 'ppr': [], 'echo': []}
-        ratios = []
+        ratios, echo_ratios = [], []
         blocks = 3 if quick else 5
         for _ in range(blocks):
             d = timed(dyn, dyn_request, 200, lambda a: a.success)
-            a = timed(trajectories['arm6'], requests['arm6'], 10, full)
+            a, e = [], []
+            for _ in range(10):           # call by call: the bar compares these two
+                a += timed(trajectories['arm6'], requests['arm6'], 1, full)
+                e += timed(trajectories['echo'], requests['echo'], 1, echoed)
             samples['dynamics'] += d
             samples['arm6'] += a
+            samples['echo'] += e
             ratios.append(percentiles(a, (50,))[0] / percentiles(d, (50,))[0])
+            echo_ratios.append(percentiles(a, (50,))[0] / percentiles(e, (50,))[0])
             samples['ppr'] += timed(trajectories['ppr'], requests['ppr'], 4, full)
-            samples['echo'] += timed(trajectories['echo'], requests['echo'], 4, echoed)
         for name, values in samples.items():
             p50, p99 = percentiles(values)
             out['services'][name] = {'calls': len(values), 'p50_us': p50, 'p99_us': p99}
         out['services']['ratio_median'] = median(ratios)
         out['services']['ratios'] = ratios
+        out['services']['echo_ratio_median'] = median(echo_ratios)
+        out['services']['echo_ratios'] = echo_ratios
         return out
     finally:
         if caller is not None:
@@ -178,7 +198,7 @@ def run(quick: bool = False) -> dict:
 
 
 def summarise(out: dict) -> dict:
-    summary = {}
+    summary = topics.summarise({'rates': out['arm6_rates']})
     for name, runs in out['stream'].items():
         summary[name] = {field: median([r[field] for r in runs])
                          for field in ('cpu_us_per_msg', 'p50_us', 'p99_us')}
