@@ -119,7 +119,7 @@ def services_rows(t: Table, r: dict):
             over = res['ik_over_replay_pooled']
             t.add('3', f'IK round trip p50, µs — {label} ({ik["calls"]:,} calls, interleaved '
                   'one by one with Trigger and replay)', fmt(ik['p50_us']),
-                  f'replay (`serve.py replay_ik node`) {fmt(rp["p50_us"])} µs (median of the '
+                  f'replay on rclpy.spin (`serve.py replay_ik single`) {fmt(rp["p50_us"])} µs (median of the '
                   f'per-repeat ratios {fmt(res["ik_over_replay_median"])}); Trigger '
                   f'{fmt(tr["p50_us"])} µs, IK / Trigger {fmt(pooled)}', over,
                   'ratio to replay ≤ 1.05', over <= 1.05)

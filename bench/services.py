@@ -1,19 +1,21 @@
 # SPDX-License-Identifier: Apache-2.0
 """Section 3 (and the service half of 5): IK service round trip and the IK node's memory.
 
-Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml)
-and the baseline ``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base), both on
+Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml,
+on its own executor: the lean loop with solve_ik_batch on a worker thread) and the baseline
+``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base) on
 kinodyn.node_main.run_node's spin (rclpy.spin, SingleThreadedExecutor). For the executor
 options, ``serve.py rrp_ik|trigger multi|events`` run the same node classes on the other
 executors. The client is this process: a SingleThreadedExecutor spun in a background thread
 and ``Client.call(request, timeout_sec)`` in the main thread (the recommended pattern;
 spin_until_future_complete costs milliseconds per call here).
 
-With the headline executor a third server runs, ``serve.py replay_ik``: the IK node answering
-each request from a table of its own answers made at start-up. Its round trip is the interface's
-cost (Pose2D in, JointState[] out, the node's entities) without the work, so IK / replay is what
-the solving and message filling add (the bar: p50 ratio <= 1.03), and replay / Trigger what the
-contract itself costs. Calls are interleaved one by one across the servers (Trigger, IK, replay,
+With the headline executor a third server runs, ``serve.py replay_ik single``: the IK node
+answering each request from a table of its own answers made at start-up, on rclpy.spin (the
+server a user would write). Its round trip is the interface's cost (Pose2D in, JointState[] out,
+the node's entities) without the work, so IK / replay is what the installed node's solving,
+message filling and executor (the lean loop) cost against it (the bar: p50 ratio <= 1.05), and
+replay / Trigger what the contract itself costs. Calls are interleaved one by one across the servers (Trigger, IK, replay,
 Trigger, ...), not in blocks: block-wise medians moved by +-15 % between runs here.
 
 The batch figures (headline executor, the same installed node): solve_ik_batch with 10,000
@@ -200,8 +202,8 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
     procs = (trigger, ik)
     replay = replay_name = None
     if memory:                                  # the headline option: with the replay baseline
-        # on the executor the installed node spins on (serve.py ... node)
-        replay, replay_name = start_replay('node')
+        # on rclpy.spin, the server a user would write (serve.py replay_ik single)
+        replay, replay_name = start_replay('single')
         procs = (trigger, ik, replay)
     try:
         time.sleep(1.0)

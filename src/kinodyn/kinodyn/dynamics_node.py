@@ -23,8 +23,9 @@ for the stream rules (``max_dt``; continuous joints' differences unwrapped acros
 message that lacks a configured joint, has position/velocity/effort arrays whose lengths differ
 from ``name``, has no positions, or holds a non-finite position or velocity of a configured
 joint, or whose dynamics are not finite (finite values can overflow: a velocity of 1e200 m/s
-squares to inf), is rejected: nothing is published, a throttled warning says why, and the
-stream state is left as it was (the message neither restarts the stream nor takes part in a
+squares to inf; the terms the node builds for its subscribers: with only gravity_efforts
+subscribed, or no output, just G(q)), is rejected: nothing is published, a throttled warning
+says why, and the stream state is left as it was (the message neither restarts the stream nor takes part in a
 difference). ``counts`` holds the accepted and rejected states (by reason), the stream restarts
 and the states lost before the node could take them (gaps in the publishers' sequence numbers:
 a reliable keep-last queue drops the oldest state when the node falls behind; see
@@ -55,7 +56,8 @@ A node class derives from :class:`DynamicsNode` and says how its configuration (
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
 ``joint_names``, ``continuous`` (per joint: its position differences wrap; or None),
 ``dynamics_terms(q, qd, qdd)`` (fields of :class:`kinodyn.ppr.DynamicsTerms`, with
-``non_finite()``) and ``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
+``non_finite()``), ``gravity_effort(q)`` (G(q), n floats) and
+``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
 """
 import array
 from collections import Counter
@@ -261,8 +263,18 @@ class DynamicsNode(Node):
             t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         streams = self._estimator.streams
         velocity, acceleration, estimated = self._estimator.update(t_ns, position, velocity)
-        terms = arm.dynamics_terms(position, velocity, acceleration)
-        non_finite = terms.non_finite()
+        # An output without subscribers is not built (publishing it would deliver nothing:
+        # volatile durability); with only gravity_efforts subscribed (or none), only G(q).
+        effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
+        to_efforts = effort_pub.get_subscription_count()
+        to_terms = terms_pub.get_subscription_count()
+        if to_efforts or to_terms:
+            terms = arm.dynamics_terms(position, velocity, acceleration)
+            non_finite = terms.non_finite()
+            gravity_effort = terms.gravity_effort
+        else:
+            gravity_effort = arm.gravity_effort(position)
+            non_finite = [] if all(map(math.isfinite, gravity_effort)) else ['gravity_effort']
         if non_finite or not all(map(math.isfinite, velocity + acceleration)):
             self._estimator.undo()
             what = ', '.join(non_finite) or 'velocity or acceleration'
@@ -273,10 +285,7 @@ class DynamicsNode(Node):
         counts = self.counts
         counts['accepted'] += 1
         counts['stream restarts'] += self._estimator.streams - streams
-        # An output without subscribers is not built (publishing it would deliver nothing:
-        # volatile durability).
-        effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
-        if effort_pub.get_subscription_count():
+        if to_efforts:
             efforts = self._efforts
             efforts.header = header
             efforts.position = doubles(position)
@@ -284,7 +293,7 @@ class DynamicsNode(Node):
             efforts.effort = doubles(terms.effort)
             effort_pub.publish(efforts)
             counts[_PUBLISHED_EFFORTS] += 1
-        if terms_pub.get_subscription_count():
+        if to_terms:
             out = self._terms
             out.header = header
             fill_terms(out, position, velocity, acceleration, estimated, terms)
@@ -292,7 +301,7 @@ class DynamicsNode(Node):
             counts[_PUBLISHED_TERMS] += 1
         if gravity_pub.get_subscription_count():
             gravity = self._gravity
-            gravity.data = doubles(terms.gravity_effort)
+            gravity.data = doubles(gravity_effort)
             gravity_pub.publish(gravity)
             counts[_PUBLISHED_GRAVITY] += 1
 

@@ -41,6 +41,10 @@ class PPRArmDynamics:
         """Return ppr.dynamics_terms of the state."""
         return ppr.dynamics_terms(self.params, q, qd, qdd)
 
+    def gravity_effort(self, q) -> ppr.Vec3:
+        """Return ppr.gravity_effort of the configuration."""
+        return ppr.gravity_effort(self.params, q)
+
     def inverse_dynamics_batch(self, q, qd, qdd):
         """Return ppr.inverse_dynamics_batch of the states, shape (N, 3)."""
         return ppr.inverse_dynamics_batch(self.params, q, qd, qdd)

@@ -15,13 +15,14 @@ The background group: test_executors.py; stop signals at any moment: test_stop_s
 """
 import time
 
-from helpers import spin_until
-from kinodyn import rclpy_compat
+from helpers import configuration, declared_ppr_params, in_order, spin_until
+from kinodyn import ppr, rclpy_compat
 from kinodyn.dynamics_node import PUBLISHED
 from kinodyn.executors import BackgroundGroupExecutor
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.rclpy_compat import lean_executor, LeanExecutor
+import pinocchio as pin
 import pytest
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -44,8 +45,9 @@ from test_rrp_node import (ik,  # noqa: F401 - a fixture
 from test_stack import (diagnostics,  # noqa: F401 - a fixture
                         test_dynamics_node_reports_counts_and_warns_on_rejections)
 from test_urdf_dynamics_node import (  # noqa: F401
-    pair, test_a_description_change_restarts_the_stream_and_a_bad_one_is_refused,
-    test_arm6_stream_matches_pinocchio, test_trajectory_efforts_agree_with_ppr_dynamics)
+    ARM6, pair, test_a_description_change_restarts_the_stream_and_a_bad_one_is_refused,
+    test_arm6_stream_matches_pinocchio, test_trajectory_efforts_agree_with_ppr_dynamics,
+    urdf_node)
 
 LOOPS = ('lean', 'rclpy')
 
@@ -95,6 +97,9 @@ def test_outputs_are_built_only_for_subscribers_and_a_new_one_gets_the_next_stat
     for k in range(5):
         states.publish(state(k))
         assert spin_until(loop, lambda: len(gravity) == k + 1)
+    # G(q) alone was computed (the core's closed form, called here directly)
+    for k, msg in enumerate(gravity):
+        assert tuple(msg.data) == ppr.gravity_effort(declared_ppr_params(), state(k).position)
     counts = node.counts
     assert counts['accepted'] == 5 and counts[PUBLISHED['gravity_efforts']] == 5
     assert counts[PUBLISHED['joint_efforts']] == counts[PUBLISHED['dynamics_terms']] == 0
@@ -108,6 +113,31 @@ def test_outputs_are_built_only_for_subscribers_and_a_new_one_gets_the_next_stat
     assert counts[PUBLISHED['joint_efforts']] == 1 and counts[PUBLISHED['gravity_efforts']] == 6
     report = dict(node._report(1.0)[2])
     assert {report[PUBLISHED[t]] for t in PUBLISHED} == {1, 0, 6}
+
+
+def test_urdf_dynamics_with_only_gravity_subscribed_gives_pinocchios_gravity(
+        executor, ros_context):
+    names = ['wrist', 'turret', 'slide', 'shoulder', 'elbow', 'boom']
+    node = urdf_node(ros_context, 'arm6', ARM6, joint_names=names)
+    peer = Node('gravity_peer', context=ros_context)
+    executor.add_node(node)
+    executor.add_node(peer)
+    states = peer.create_publisher(JointState, '/arm6/joint_states', TOPIC_QOS)
+    gravity = []
+    peer.create_subscription(Float64MultiArray, '/arm6/gravity_efforts', gravity.append,
+                             TOPIC_QOS)
+    assert spin_until(executor, lambda: states.get_subscription_count() == 1
+                      and node._gravity_pub.get_subscription_count() == 1)
+    model = pin.buildModelFromXML(ARM6)
+    data = model.createData()
+    q = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2]
+    # a velocity that overflows the velocity terms: not built, so the state is accepted
+    states.publish(JointState(name=names, position=q, velocity=[1e200] * 6))
+    assert spin_until(executor, lambda: gravity)
+    exact = in_order(model, names, pin.computeGeneralizedGravity(
+        model, data, configuration(model, names, q)))
+    assert list(gravity[0].data) == pytest.approx(exact, rel=1e-12, abs=1e-12)
+    assert node.counts['accepted'] == 1 and node.counts[PUBLISHED['gravity_efforts']] == 1
 
 
 def test_qos_events_reach_their_callbacks(loop, ros_context):
