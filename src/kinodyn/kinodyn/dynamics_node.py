@@ -25,8 +25,8 @@ from ``name``, has no positions, or holds a non-finite position or velocity of a
 joint, or whose dynamics are not finite (finite values can overflow: a velocity of 1e200 m/s
 squares to inf; the terms the node builds for its subscribers: with only gravity_efforts
 subscribed, or no output, just G(q)), is rejected: nothing is published, a throttled warning
-says why, and the stream state is left as it was (the message neither restarts the stream nor takes part in a
-difference). ``counts`` holds the accepted and rejected states (by reason), the stream restarts
+says why, and the stream state is left as it was (the message neither restarts the stream nor
+takes part in a difference). ``counts`` holds the accepted and rejected states (by reason), the stream restarts
 and the states lost before the node could take them (gaps in the publishers' sequence numbers:
 a reliable keep-last queue drops the oldest state when the node falls behind; see
 :mod:`kinodyn.loss`), logged throttled.
