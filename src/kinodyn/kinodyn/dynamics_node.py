@@ -26,10 +26,10 @@ joint, or whose dynamics are not finite (finite values can overflow: a velocity 
 squares to inf; the terms the node builds for its subscribers: with only gravity_efforts
 subscribed, or no output, just G(q)), is rejected: nothing is published, a throttled warning
 says why, and the stream state is left as it was (the message neither restarts the stream nor
-takes part in a difference). ``counts`` holds the accepted and rejected states (by reason), the stream restarts
-and the states lost before the node could take them (gaps in the publishers' sequence numbers:
-a reliable keep-last queue drops the oldest state when the node falls behind; see
-:mod:`kinodyn.loss`), logged throttled.
+takes part in a difference). ``counts`` holds the accepted and rejected states (by reason), the
+stream restarts and the states lost before the node could take them (gaps in the publishers'
+sequence numbers: a reliable keep-last queue drops the oldest state when the node falls behind;
+see :mod:`kinodyn.loss`), logged throttled.
 
 compute_dynamics uses the given acceleration, so its ``terms.acceleration_estimated`` is
 false; ``terms.header`` is zero (the request has no time), ``terms.joint_names`` the node's
