@@ -13,6 +13,7 @@ outputs built only for subscribers (a subscriber that appears mid-stream), the f
 The background group: test_executors.py; stop signals at any moment: test_stop_signals.py
 (the installed nodes spin on this loop).
 """
+import threading
 import time
 
 from helpers import configuration, declared_ppr_params, in_order, spin_until
@@ -26,7 +27,7 @@ import pinocchio as pin
 import pytest
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -237,3 +238,26 @@ def test_a_parameter_override_reaches_the_node(executor, ros_context):
         return node.get_clock().now().nanoseconds == 100 * 10**9
     assert spin_until(executor, now)
     peer.destroy_node()
+
+
+def test_a_shutdown_of_the_context_ends_spin(loop, ros_context):
+    """The context's shutdown wakes the wait (rclpy: ExternalShutdownException, or a return)."""
+    node = Node('shutdown_node', context=ros_context)
+    loop.add_node(node)
+    node.create_timer(10.0, lambda: None)          # nothing to do for a long while
+    ended = []
+
+    def spin():
+        try:
+            loop.spin()
+        except ExternalShutdownException:
+            pass
+        ended.append(time.monotonic())
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    time.sleep(0.3)
+    shut = time.monotonic()
+    ros_context.try_shutdown()
+    spinner.join(5.0)
+    assert ended and ended[0] - shut < 2.0
