@@ -10,7 +10,10 @@ solve_ik round trip here, BENCHMARKS.md). The background group should be mutuall
 the executor offers none of its callbacks while one of them runs, so one worker suffices.
 
 Only public rclpy API: :meth:`Executor.wait_for_ready_callbacks` gives the next ready
-callback as a task, which this executor calls here or hands to the worker.
+callback as a task, which this executor calls here or hands to the worker. The nodes spin on
+kinodyn's lean wait loop (:func:`kinodyn.rclpy_compat.lean_executor`, which does the same
+with a background group); this executor is its fallback when rclpy lacks the API that loop
+calls.
 """
 import queue
 import threading

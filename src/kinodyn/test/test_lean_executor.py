@@ -16,20 +16,22 @@ The background group: test_executors.py; stop signals at any moment: test_stop_s
 import threading
 import time
 
-from helpers import configuration, declared_ppr_params, in_order, spin_until
+from helpers import call, configuration, declared_ppr_params, in_order, spin_until
 from kinodyn import ppr, rclpy_compat
 from kinodyn.dynamics_node import PUBLISHED
 from kinodyn.executors import BackgroundGroupExecutor
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.rclpy_compat import lean_executor, LeanExecutor
 import pinocchio as pin
 import pytest
+from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
+                                ListParameters, SetParameters, SetParametersAtomically)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -261,3 +263,42 @@ def test_a_shutdown_of_the_context_ends_spin(loop, ros_context):
     ros_context.try_shutdown()
     spinner.join(5.0)
     assert ended and ended[0] - shut < 2.0
+
+
+def test_every_parameter_service_answers_as_the_node_itself(loop, ros_context):
+    """The six parameter services, called from a peer node, against the node's own API."""
+    node = PPRDynamicsNode(context=ros_context)
+    peer = Node('parameters_peer', context=ros_context)
+    loop.add_node(node)
+    loop.add_node(peer)
+
+    def ask(srv_type, name, request):
+        client = peer.create_client(srv_type, f'/ppr_dynamics/{name}',
+                                    qos_profile=SERVICE_CLIENT_QOS)
+        try:
+            return call(loop, client, request)
+        finally:
+            peer.destroy_client(client)
+
+    names = ['mass_a', 'a3', 'joint_names', 'max_dt']
+    listed = ask(ListParameters, 'list_parameters', ListParameters.Request()).result.names
+    assert set(names) <= set(listed)
+    values = ask(GetParameters, 'get_parameters', GetParameters.Request(names=names)).values
+    assert [parameter_value_to_python(msg) for msg in values] == [
+        node.get_parameter(name).value for name in names]
+    types = ask(GetParameterTypes, 'get_parameter_types',
+                GetParameterTypes.Request(names=names)).types
+    assert list(types) == [node.get_parameter(name).type_.value for name in names]
+    described = ask(DescribeParameters, 'describe_parameters',
+                    DescribeParameters.Request(names=names)).descriptors
+    assert [d.description for d in described] == [
+        d.description for d in node.describe_parameters(names)]
+    changed = ask(SetParameters, 'set_parameters', SetParameters.Request(
+        parameters=[Parameter('a3', value=0.5).to_parameter_msg()])).results
+    assert [r.successful for r in changed] == [True] and node.get_parameter('a3').value == 0.5
+    atomic = ask(SetParametersAtomically, 'set_parameters_atomically',
+                 SetParametersAtomically.Request(parameters=[
+                     Parameter('mass_a', value=3.0).to_parameter_msg(),
+                     Parameter('a3', value=-1.0).to_parameter_msg()])).result
+    assert not atomic.successful                      # a3 <= 0: the whole change is refused
+    assert node.get_parameter('mass_a').value == 2.0 and node.get_parameter('a3').value == 0.5
