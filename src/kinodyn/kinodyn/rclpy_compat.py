@@ -34,8 +34,8 @@ import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
-from rclpy.executors import (Executor, ExternalShutdownException, SingleThreadedExecutor,
-                             TimeoutObject)
+from rclpy import executors
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.utilities import timeout_sec_to_nsec
@@ -100,6 +100,8 @@ WAITABLES_PERIOD = 0.1
 WAITABLES_DUE_NS = int(WAITABLES_PERIOD * 1e9)
 
 
+# What spin_until_future_complete passes as the time left (rclpy 7.1.6; no such class: ()).
+_TIMEOUT_OBJECT = getattr(executors, 'TimeoutObject', ())
 # How a subscription callback is called: with the message only, or with its info too.
 _MESSAGE_ONLY = getattr(getattr(Subscription, 'CallbackType', None), 'MessageOnly', None)
 
@@ -202,7 +204,7 @@ class LeanExecutor(Executor):
 
     def spin_once(self, timeout_sec=None) -> None:
         """Wait once (at most ``timeout_sec``, None: until something is ready); run what is."""
-        if isinstance(timeout_sec, TimeoutObject):
+        if isinstance(timeout_sec, _TIMEOUT_OBJECT):
             timeout_sec = timeout_sec.timeout
         with self._cycle_lock:
             if self._is_shutdown:
