@@ -31,10 +31,10 @@ import time
 from typing import Any, Optional, Tuple
 
 import rclpy
+from rclpy import executors
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
-from rclpy import executors
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.subscription import Subscription
 from rclpy.task import Future
