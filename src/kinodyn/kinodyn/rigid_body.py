@@ -25,9 +25,20 @@ conventions where a user meets them:
 Joints: revolute, continuous and prismatic, each one degree of freedom; fixed joints are folded
 into their parent link (Pinocchio merges the inertias). A continuous joint's value is its
 angle, as in a JointState; Pinocchio represents it as (cos θ, sin θ), which this module
-converts. Floating, planar and mimic joints are refused (:func:`kinodyn.urdf.moving_joints`).
+converts. Floating and planar joints are refused (:func:`kinodyn.urdf.arm_joints`).
 The default joint order is Pinocchio's model order: depth-first from the root (``model.names``
-without ``universe``); ``joint_names`` may give any permutation of the moving joints instead.
+without ``universe``), without the mimic joints; ``joint_names`` may give any permutation of the
+independent moving joints instead.
+
+Mimic joints (``<mimic joint multiplier offset>``, e.g. the second finger of a parallel
+gripper) are modelled as Pinocchio 4 does (``buildModelFromXML(..., mimic=True)``): a mimic
+joint follows its primary, q = multiplier · q_primary + offset, so it is no degree of freedom:
+it is not in ``joint_names`` (naming it there is refused) and a state gives only the independent
+joints. M, C q̇, G and τ are those of the independent joints, the primary's effort being the
+generalized force of the pair (Jᵀ τ of the joints it moves). Pinocchio 4.1 refuses ``aba``,
+``computeMinverse`` and its energy functions on such a model: the kinetic energy is
+½ q̇ᵀ M q̇ with M from ``crba`` (as for every arm here), the potential energy −m g · c from the
+arm's centre of mass (``centerOfMass``), and the forward dynamics a solve of M q̈ = τ − nle.
 
 Units: SI; angles in rad. No ROS import here: only numpy, Pinocchio and :mod:`kinodyn.urdf`.
 
@@ -43,7 +54,7 @@ Examples
 """
 import math
 import operator
-from typing import NamedTuple, Optional, Sequence, Tuple
+from typing import Dict, NamedTuple, Optional, Sequence, Tuple
 
 from kinodyn import ppr, urdf
 from kinodyn.reasons import listed, not_a_permutation
@@ -58,6 +69,8 @@ _ONE_AXIS_JOINTS = frozenset(
     [f'JointModel{kind}{axis}' for kind in ('R', 'RUB', 'P') for axis in 'XYZ']
     + ['JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned',
        'JointModelPrismaticUnaligned'])
+
+_MIMIC_JOINT = 'JointModelMimic'
 
 # A reason quotes at most this much of another library's message.
 _MAX_QUOTED = 300
@@ -123,28 +136,34 @@ class RigidBodyArm:
         """Build the model; see the class documentation for the refusals."""
         if not isinstance(description, str) or not description.strip():
             raise urdf.InvalidDescription('empty: the URDF of the arm is needed')
-        kinds = dict(urdf.moving_joints(description))      # the checks with named reasons
+        joints = urdf.arm_joints(description)              # the checks with named reasons
+        mimics = {joint.name: joint.mimic for joint in joints if joint.mimic is not None}
+        kinds = {joint.name: joint.kind for joint in joints if joint.mimic is None}
         try:
-            model = pin.buildModelFromXML(description)
+            model = pin.buildModelFromXML(description, mimic=bool(mimics))
         except Exception as exc:        # noqa: BLE001 - Pinocchio raises several types
             raise urdf.InvalidDescription(
                 f'Pinocchio cannot build a model of the description: {_quoted(exc)}') from None
         model.gravity.linear = check_gravity(gravity)
-        names = tuple(model.names)[1:]                     # without 'universe'
-        if set(names) != set(kinds) or len(names) != len(kinds):
+        loaded = tuple(model.names)[1:]                    # without 'universe'
+        names = tuple(name for name in loaded if name not in mimics)
+        if set(loaded) != set(kinds) | set(mimics) or len(loaded) != len(kinds) + len(mimics):
             raise urdf.InvalidDescription(
-                f'Pinocchio loads the moving joints {listed(names)}, the description has '
-                f'{listed(kinds)}')
-        for name in names:
+                f'Pinocchio loads the moving joints {listed(loaded)}, the description has '
+                f'{listed(list(kinds) + list(mimics))}')
+        for name in loaded:
             joint = model.joints[model.getJointId(name)]
-            if joint.shortname() not in _ONE_AXIS_JOINTS or joint.nv != 1:
+            mimic = joint.shortname() == _MIMIC_JOINT
+            if mimic != (name in mimics) or not mimic and (
+                    joint.shortname() not in _ONE_AXIS_JOINTS or joint.nv != 1):
                 raise urdf.InvalidDescription(
                     f'joint {name!r}: Pinocchio loads it as {joint.shortname()}, not a joint of '
-                    'one axis (revolute, continuous or prismatic)')
+                    'one axis (revolute, continuous or prismatic)'
+                    + (' that mimics another' if name in mimics else ''))
         self.model = model
         self.data = model.createData()
         self.robot_name = model.name
-        self.joint_names = self._order(names, joint_names)
+        self.joint_names = self._order(names, joint_names, mimics)
         self.n = len(self.joint_names)
         self.joint_types = tuple(kinds[name] for name in self.joint_names)
         joints = [model.joints[model.getJointId(name)] for name in self.joint_names]
@@ -172,15 +191,30 @@ class RigidBodyArm:
         self._turning = np.array(turning, dtype=np.intp)
         self._cos_q = np.array([joints[i].idx_q for i in turning], dtype=np.intp)
         self._sin_q = self._cos_q + 1
+        # The mimic joints, in model order: (name, index of the primary in joint order,
+        # multiplier, offset). Pinocchio 4.1 has no aba, computeMinverse or energy functions
+        # for a model with mimic joints: see forward_dynamics and _potential_energy.
+        self.mimics = tuple((name, self.joint_names.index(mimics[name].joint),
+                             mimics[name].multiplier, mimics[name].offset)
+                            for name in loaded if name in mimics)
+        self._potential = (self._mimic_potential_energy if self.mimics
+                           else self._pinocchio_potential_energy)
 
     @staticmethod
-    def _order(names: Tuple[str, ...], joint_names: Sequence[str]) -> Tuple[str, ...]:
+    def _order(names: Tuple[str, ...], joint_names: Sequence[str],
+               mimics: Dict[str, urdf.Mimic]) -> Tuple[str, ...]:
         """Return the joint order: ``names`` when ``joint_names`` is empty, else checked."""
         given = tuple(joint_names)
         if not given:
             return names
         if not all(isinstance(name, str) for name in given):
             raise ValueError(f'joint_names must be strings, got {listed(given)}')
+        following = [name for name in given if name in mimics]
+        if following:
+            raise ValueError(
+                f'joint_names names {listed(following)}: a mimic joint (it follows '
+                f'{mimics[following[0]].joint!r}) is not an independent joint; its effort is '
+                "its primary's")
         refusal = not_a_permutation(given, names, 'joint_names', 'the moving joints')
         if refusal:
             raise ValueError(f'{refusal} (or be empty, for the model order)')
@@ -235,7 +269,7 @@ class RigidBodyArm:
         upper = pin.crba(model, data, config).tolist()
         nle = pin.nonLinearEffects(model, data, config, self._tangent(qd)).tolist()
         g = pin.computeGeneralizedGravity(model, data, config).tolist()
-        potential = float(pin.computePotentialEnergy(model, data, config))
+        potential = self._potential(config)
         mass = tuple([upper[r][c] for r, c in self._m_pairs])
         rows = [mass[i * n:(i + 1) * n] for i in range(n)]
         index = self._v_list
@@ -247,6 +281,40 @@ class RigidBodyArm:
         return DynamicsTerms(effort, mass, tuple([nle[k] - g[k] for k in index]),
                              tuple([g[k] for k in index]), kinetic, potential,
                              kinetic - potential)
+
+    def _pinocchio_potential_energy(self, config: np.ndarray) -> float:
+        return float(pin.computePotentialEnergy(self.model, self.data, config))
+
+    def _mimic_potential_energy(self, config: np.ndarray) -> float:
+        """Return P = −m g · c of the whole arm (centerOfMass), Pinocchio's convention."""
+        com = pin.centerOfMass(self.model, self.data, config)
+        return -float(self.data.mass[0]) * float(self.model.gravity.linear @ com)
+
+    def mimic_positions(self, q: Sequence[float]) -> Tuple[float, ...]:
+        """Return the mimic joints' positions (multiplier · q_primary + offset), model order."""
+        return tuple(multiplier * q[primary] + offset
+                     for _, primary, multiplier, offset in self.mimics)
+
+    def forward_dynamics(self, q: Sequence[float], qd: Sequence[float],
+                         tau: Sequence[float]) -> np.ndarray:
+        """
+        Return q̈ = M⁻¹ (τ − C q̇ − G), in joint order.
+
+        Pinocchio's articulated-body algorithm (``aba``), or, for a model with mimic joints
+        (which Pinocchio 4.1's aba refuses), ``crba`` and ``nonLinearEffects`` and a linear
+        solve. A singular M (a joint that moves no mass) gives non-finite values.
+        """
+        model, data, config = self.model, self.data, self.configuration(q)
+        if not self.mimics:
+            return pin.aba(model, data, config, self._tangent(qd),
+                           self._tangent(tau))[self._v_index]
+        upper = pin.crba(model, data, config)
+        mass = np.triu(upper) + np.triu(upper, 1).T
+        rhs = self._tangent(tau) - pin.nonLinearEffects(model, data, config, self._tangent(qd))
+        try:
+            return np.linalg.solve(mass, rhs)[self._v_index]
+        except np.linalg.LinAlgError:
+            return np.full(self.n, math.nan)
 
     def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],
                          qdd: Sequence[float]) -> np.ndarray:

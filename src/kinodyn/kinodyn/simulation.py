@@ -1,33 +1,53 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Fixed-step simulation of the PPR arm: q̈ = M⁻¹(τ − C q̇² − G), integrated with RK4.
+Fixed-step simulation of an arm: q̈ = M⁻¹(τ − C q̇ − G), integrated with RK4.
+
+One core for both simulators: :class:`Simulator` advances (q, q̇) of n joints under a held
+effort, given the arm's forward dynamics as a function (q, q̇, τ) -> q̈; ``ppr_sim`` gives it
+the PPR arm's closed form (:class:`PPRSimulator`), ``urdf_sim`` Pinocchio's (see
+:mod:`kinodyn.rigid_body`). Hard stops, velocity and effort limits and the refusal of a step
+whose state would not be finite are the same for both.
 
 Why RK4 rather than semi-implicit Euler: the efforts change with the commands, the tests
 compare against analytic motions, and RK4's fourth-order error keeps both the trajectory and
-the energy drift (~1e-10 relative over 10 s at 1 ms here) far below what a first-order
-symplectic scheme gives at the same step; four evaluations of the closed-form forward dynamics
-cost a few microseconds, so a 500 Hz publisher with a 1 ms step spends well under 1% of a core.
+the energy drift (~1e-10 relative over 10 s at 1 ms for the PPR arm) far below what a
+first-order symplectic scheme gives at the same step; four evaluations of the closed-form
+forward dynamics cost a few microseconds, so a 500 Hz publisher with a 1 ms step spends well
+under 1% of a core.
 
-Pure Python: no ROS imports. Units: m, rad, s, N, N·m; joint order (d1, d2, θ3).
+Pure Python: no ROS imports. Units: m, rad, s, N, N·m; joint order that of the dynamics
+(PPR: d1, d2, θ3).
 """
-from dataclasses import dataclass, field
 import math
 from typing import Callable, List, NamedTuple, Sequence, Tuple
 
 from kinodyn import ppr
 
+Vector = Tuple[float, ...]
 Vec3 = Tuple[float, float, float]
 Limits = Tuple[Tuple[float, float], ...]
+# (q, q̇, τ) -> q̈, each n floats in joint order.
+ForwardDynamics = Callable[[Sequence[float], Sequence[float], Sequence[float]], Sequence[float]]
+
+# Generous bounds that keep RK4 finite for any command (issue of a 1e6 N command held 1.5 s:
+# without them the velocities overflow), for a joint whose description gives none, by type:
+# [N.m | rad/s] for a revolute or continuous joint, [N | m/s] for a prismatic one.
+DEFAULT_EFFORT_LIMIT = {'revolute': 1.0e3, 'continuous': 1.0e3, 'prismatic': 1.0e4}
+DEFAULT_VELOCITY_LIMIT = {'revolute': 100.0, 'continuous': 100.0, 'prismatic': 100.0}
+PPR_JOINT_TYPES = ('prismatic', 'prismatic', 'revolute')
+DEFAULT_EFFORT_LIMITS: Vec3 = tuple(DEFAULT_EFFORT_LIMIT[kind] for kind in PPR_JOINT_TYPES)
+DEFAULT_VELOCITY_LIMITS: Vec3 = tuple(DEFAULT_VELOCITY_LIMIT[kind] for kind in PPR_JOINT_TYPES)
 
 
-def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
+def check_position_limits(limits: Sequence[Sequence[float]], count: int = 3) -> Limits:
     """
     Per-joint (lower, upper) hard stops as floats; an infinite bound means no stop.
 
-    Raises ValueError with the reason unless there are 3 pairs with lower <= upper, no NaN.
+    Raises ValueError with the reason unless there are ``count`` pairs with lower <= upper, no
+    NaN.
     """
-    if len(limits) != 3:
-        raise ValueError(f'position limits are needed for 3 joints, got {len(limits)}')
+    if len(limits) != count:
+        raise ValueError(f'position limits are needed for {count} joints, got {len(limits)}')
     checked = []
     for joint, pair in enumerate(limits):
         if len(pair) != 2 or any(math.isnan(v) for v in pair) or pair[0] > pair[1]:
@@ -38,22 +58,18 @@ def check_position_limits(limits: Sequence[Sequence[float]]) -> Limits:
 
 
 NO_LIMITS: Limits = ((-math.inf, math.inf),) * 3
-# Generous bounds that keep RK4 finite for any command (issue of a 1e6 N command held 1.5 s:
-# without them the velocities overflow). Per joint: d1, d2 [N | m/s], theta3 [N.m | rad/s].
-DEFAULT_EFFORT_LIMITS: Vec3 = (1.0e4, 1.0e4, 1.0e3)
-DEFAULT_VELOCITY_LIMITS: Vec3 = (100.0, 100.0, 100.0)
 
 
-def check_magnitude_limits(name: str, limits: Sequence[float]) -> Vec3:
-    """Return 3 per-joint bounds on |value| as floats; ValueError unless finite and > 0."""
+def check_magnitude_limits(name: str, limits: Sequence[float], count: int = 3) -> Vector:
+    """Return ``count`` per-joint bounds on |value| as floats; ValueError unless finite, > 0."""
     limits = tuple(limits)
-    if len(limits) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
-                                   for v in limits):
-        raise ValueError(f'{name} must be 3 finite values > 0, got {list(limits)}')
+    if len(limits) != count or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in limits):
+        raise ValueError(f'{name} must be {count} finite values > 0, got {list(limits)}')
     return tuple(float(v) for v in limits)
 
 
-def saturate(values: Sequence[float], limits: Sequence[float]) -> Tuple[Vec3, bool]:
+def saturate(values: Sequence[float], limits: Sequence[float]) -> Tuple[Vector, bool]:
     """
     Return ``values`` clamped into [-limit, limit] per joint, and whether any was clamped.
 
@@ -77,27 +93,29 @@ def check_time_step(time_step: float) -> float:
     return float(time_step)
 
 
-def rk4_step(params: ppr.PPRParams, q: Vec3, qd: Vec3, tau: Vec3, dt: float):
+def rk4_step(dynamics: ForwardDynamics, q: Vector, qd: Vector, tau: Vector, dt: float):
     """One classical Runge-Kutta step of length dt [s] with the effort tau held: (q, qd)."""
-    fd = ppr.forward_dynamics
-    a1 = fd(params, q, qd, tau)
-    q2 = tuple(q[i] + 0.5 * dt * qd[i] for i in range(3))
-    v2 = tuple(qd[i] + 0.5 * dt * a1[i] for i in range(3))
-    a2 = fd(params, q2, v2, tau)
-    q3 = tuple(q[i] + 0.5 * dt * v2[i] for i in range(3))
-    v3 = tuple(qd[i] + 0.5 * dt * a2[i] for i in range(3))
-    a3 = fd(params, q3, v3, tau)
-    q4 = tuple(q[i] + dt * v3[i] for i in range(3))
-    v4 = tuple(qd[i] + dt * a3[i] for i in range(3))
-    a4 = fd(params, q4, v4, tau)
-    q_next = tuple(q[i] + dt / 6.0 * (qd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
-                   for i in range(3))
-    qd_next = tuple(qd[i] + dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
-                    for i in range(3))
+    n = len(q)
+    joints = range(n)
+    half = 0.5 * dt
+    a1 = dynamics(q, qd, tau)
+    q2 = tuple([q[i] + half * qd[i] for i in joints])
+    v2 = tuple([qd[i] + half * a1[i] for i in joints])
+    a2 = dynamics(q2, v2, tau)
+    q3 = tuple([q[i] + half * v2[i] for i in joints])
+    v3 = tuple([qd[i] + half * a2[i] for i in joints])
+    a3 = dynamics(q3, v3, tau)
+    q4 = tuple([q[i] + dt * v3[i] for i in joints])
+    v4 = tuple([qd[i] + dt * a3[i] for i in joints])
+    a4 = dynamics(q4, v4, tau)
+    sixth = dt / 6.0
+    q_next = tuple([q[i] + sixth * (qd[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]) for i in joints])
+    qd_next = tuple([qd[i] + sixth * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+                     for i in joints])
     return q_next, qd_next
 
 
-def apply_hard_stops(q: Vec3, qd: Vec3, limits: Limits):
+def apply_hard_stops(q: Vector, qd: Vector, limits: Limits):
     """Clamp positions into their limits and zero any velocity pointing further out."""
     q, qd = list(q), list(qd)
     for i, (lower, upper) in enumerate(limits):
@@ -110,35 +128,50 @@ def apply_hard_stops(q: Vec3, qd: Vec3, limits: Limits):
     return tuple(q), tuple(qd)
 
 
-@dataclass
-class PPRSimulator:
-    """The arm's state (time [s], q, q̇) advanced in fixed steps under a held effort."""
+class Simulator:
+    """
+    An arm's state (time [s], q, q̇ of n joints) advanced in fixed steps under a held effort.
 
-    params: ppr.PPRParams
-    q: Vec3
-    qd: Vec3
-    time_step: float
-    position_limits: Limits = NO_LIMITS
-    time: float = 0.0
-    velocity_limits: Vec3 = (math.inf, math.inf, math.inf)
-    steps: int = field(default=0, init=False)
-    refused_steps: int = field(default=0, init=False)
+    ``dynamics``: the forward dynamics (q, q̇, τ) -> q̈ in joint order. ``position_limits``:
+    (lower, upper) per joint, hard stops (default: none); ``velocity_limits``: the largest
+    |q̇| per joint (default: none). Raises ValueError with the reason for a state, a step or
+    limits it refuses.
+    """
 
-    def __post_init__(self):
-        self.q = tuple(float(v) for v in self.q)
-        self.qd = tuple(float(v) for v in self.qd)
-        if len(self.q) != 3 or len(self.qd) != 3 or not all(map(math.isfinite, self.q + self.qd)):
-            raise ValueError(
-                f'initial q and qd must be 3 finite values each, got {self.q}, {self.qd}')
-        self.time_step = check_time_step(self.time_step)
-        self.position_limits = check_position_limits(self.position_limits)
+    def __init__(self, dynamics: ForwardDynamics, q: Sequence[float], qd: Sequence[float],
+                 time_step: float, position_limits=None, time: float = 0.0,
+                 velocity_limits=None):
+        """Check the settings and start at (q, qd) at ``time``; see the class documentation."""
+        self.dynamics = dynamics
+        self.q = tuple(float(v) for v in q)
+        self.qd = tuple(float(v) for v in qd)
+        n = len(self.q)
+        if n == 0 or len(self.qd) != n or not all(map(math.isfinite, self.q + self.qd)):
+            raise ValueError(f'initial q and qd must be {n or "n > 0"} finite values each, got '
+                             f'{list(self.q)}, {list(self.qd)}')
+        self.n = n
+        self.time_step = check_time_step(time_step)
+        self.position_limits = check_position_limits(
+            ((-math.inf, math.inf),) * n if position_limits is None else position_limits, n)
+        self.velocity_limits = ((math.inf,) * n if velocity_limits is None
+                                else tuple(velocity_limits))
+        if len(self.velocity_limits) != n:
+            raise ValueError(f'velocity limits are needed for {n} joints, got '
+                             f'{len(self.velocity_limits)}')
         self.q, self.qd = apply_hard_stops(self.q, self.qd, self.position_limits)
         self.qd, _ = saturate(self.qd, self.velocity_limits)
-        self._start_time = float(self.time)
+        self.time = float(time)
+        self._start_time = self.time
+        self.steps = 0
+        self.refused_steps = 0
 
-    def step(self, tau: Vec3) -> bool:
+    def acceleration(self, tau: Sequence[float]) -> Vector:
+        """Return q̈ of the current state under the effort tau."""
+        return tuple(self.dynamics(self.q, self.qd, tau))
+
+    def step(self, tau: Sequence[float]) -> bool:
         """
-        Advance one time_step with the effort tau (F1 [N], F2 [N], τ3 [N·m]) held.
+        Advance one time_step with the effort tau (n values in joint order) held.
 
         Positions stop at the hard stops, velocities at the velocity limits. A step whose
         state would not be finite is refused (counted in ``refused_steps``): the state holds
@@ -146,7 +179,7 @@ class PPRSimulator:
         Return whether the step was taken.
         """
         try:
-            q, qd = rk4_step(self.params, self.q, self.qd, tau, self.time_step)
+            q, qd = rk4_step(self.dynamics, self.q, self.qd, tau, self.time_step)
             taken = all(map(math.isfinite, q + qd))
         except (ValueError, OverflowError):      # math.sin of an overflowed angle
             taken = False
@@ -160,7 +193,7 @@ class PPRSimulator:
         self.time = self._start_time + self.steps * self.time_step
         return taken
 
-    def advance_to(self, time: float, tau: Vec3) -> int:
+    def advance_to(self, time: float, tau: Sequence[float]) -> int:
         """Step until the next step would pass ``time`` [s]; the number of steps taken."""
         taken = 0
         while self._start_time + (self.steps + 1) * self.time_step <= time + 1e-12:
@@ -169,18 +202,35 @@ class PPRSimulator:
         return taken
 
 
+class PPRSimulator(Simulator):
+    """The PPR arm (parameters ``params``, joints d1, d2, θ3) in :class:`Simulator`."""
+
+    def __init__(self, params: ppr.PPRParams, q: Vec3, qd: Vec3, time_step: float,
+                 position_limits: Limits = NO_LIMITS, time: float = 0.0,
+                 velocity_limits: Vec3 = (math.inf, math.inf, math.inf)):
+        """Simulate the PPR arm by its closed-form forward dynamics (kinodyn.ppr)."""
+        self.params = params
+        if len(tuple(q)) != 3 or len(tuple(qd)) != 3:
+            raise ValueError(f'initial q and qd must be 3 finite values each, got {q}, {qd}')
+
+        def dynamics(q, qd, tau, params=params, forward=ppr.forward_dynamics):
+            return forward(params, q, qd, tau)
+
+        super().__init__(dynamics, q, qd, time_step, position_limits, time, velocity_limits)
+
+
 class Trajectory(NamedTuple):
     """A simulated motion: lists over time of t [s], q, q̇, q̈ and the applied τ."""
 
     time: List[float]
-    position: List[Vec3]
-    velocity: List[Vec3]
-    acceleration: List[Vec3]
-    effort: List[Vec3]
+    position: List[Vector]
+    velocity: List[Vector]
+    acceleration: List[Vector]
+    effort: List[Vector]
 
 
-def simulate(simulator: PPRSimulator, duration: float,
-             effort: Callable[[float, Vec3, Vec3], Vec3]) -> Trajectory:
+def simulate(simulator: Simulator, duration: float,
+             effort: Callable[[float, Vector, Vector], Vector]) -> Trajectory:
     """
     Run ``simulator`` for ``duration`` [s]; effort(t, q, q̇) is evaluated once per step.
 
@@ -193,8 +243,7 @@ def simulate(simulator: PPRSimulator, duration: float,
         out.time.append(simulator.time)
         out.position.append(simulator.q)
         out.velocity.append(simulator.qd)
-        out.acceleration.append(ppr.forward_dynamics(simulator.params, simulator.q,
-                                                     simulator.qd, tau))
+        out.acceleration.append(simulator.acceleration(tau))
         out.effort.append(tuple(tau))
         if k < n_steps:
             simulator.step(tau)

@@ -431,11 +431,13 @@ class _Description:
                 raise InvalidDescription(f'link {name!r}: defined twice')
             self.links[name] = _Link(name, element)
         self.joints: Dict[str, _Joint] = {}
+        self.joint_elements: Dict[str, ElementTree.Element] = {}
         self.parent_joint: Dict[str, _Joint] = {}
         self.child_joints: Dict[str, List[_Joint]] = {name: [] for name in self.links}
         for element in robot.findall('joint'):
             joint = self._read_joint(element)
             self.joints[joint.name] = joint
+            self.joint_elements[joint.name] = element
             if joint.child in self.parent_joint:
                 raise InvalidDescription(
                     f'link {joint.child!r}: child of two joints, '
@@ -638,15 +640,130 @@ def _tool(description: _Description, d3: _Joint) -> _Link:
 MOVING_JOINT_TYPES = ('revolute', 'continuous', 'prismatic')
 
 
-def moving_joints(text) -> List[Tuple[str, str]]:
+@dataclass(frozen=True)
+class Mimic:
+    """A ``<mimic>``: the joint follows ``joint`` as q = multiplier * q_joint + offset."""
+
+    joint: str
+    multiplier: float = 1.0
+    offset: float = 0.0      # [m or rad]
+
+
+@dataclass(frozen=True)
+class ArmJoint:
     """
-    Return the moving joints of a fixed-base arm's URDF as (name, type), depth-first from the root.
+    One moving joint of a fixed-base arm's URDF, as a simulator and the dynamics use it.
+
+    lower, upper: the position limits [m or rad]; -inf, inf for a continuous joint and for a
+        bound the ``<limit>`` does not give. effort [N or N.m], velocity [m/s or rad/s]: the
+        ``<limit>`` values, inf where not given. damping [N.s/m or N.m.s/rad] and friction [N or
+        N.m]: ``<dynamics>``, 0 where not given. mimic: the ``<mimic>``, or None.
+    """
+
+    name: str
+    kind: str
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    damping: float
+    friction: float
+    mimic: Optional[Mimic] = None
+
+
+def _arm_limits(joint: _Joint) -> Tuple[float, float, float, float]:
+    """Return (lower, upper, effort, velocity) of any moving joint: what its <limit> gives."""
+    where = f'joint {joint.name!r}'
+    lower, upper, effort, velocity = -math.inf, math.inf, math.inf, math.inf
+    limit = joint.limit
+    if limit is not None:
+        effort = _number(limit, 'effort', where, math.inf)
+        velocity = _number(limit, 'velocity', where, math.inf)
+        for attribute, value in (('effort', effort), ('velocity', velocity)):
+            if value < 0.0:
+                raise InvalidDescription(f'{where}: <limit {attribute}="{limit.get(attribute)}">:'
+                                         ' must be >= 0')
+        if joint.kind != 'continuous':
+            lower = _number(limit, 'lower', where, -math.inf)
+            upper = _number(limit, 'upper', where, math.inf)
+            if lower > upper or lower == math.inf or upper == -math.inf:
+                raise InvalidDescription(f'{where}: <limit lower="{limit.get("lower")}" '
+                                         f'upper="{limit.get("upper")}">: not a range')
+    return lower, upper, effort, velocity
+
+
+def arm_joints(text) -> List[ArmJoint]:
+    """
+    Return the moving joints of a fixed-base arm's URDF, depth-first from the root link.
 
     For :mod:`kinodyn.rigid_body`, which models any such arm: the description is read as for
     the two arms here (XML, one tree of existing links, finite numbers, masses >= 0, ...), and
     besides refused with InvalidDescription, naming the joint, when a joint is floating or
-    planar (not a fixed-base arm of one-axis joints) or mimics another (Pinocchio would load
-    it as an independent joint), or when no joint moves.
+    planar (not a fixed-base arm of one-axis joints), when a ``<mimic>`` names no moving joint,
+    another mimic joint, or gives a multiplier or offset that is not a finite number, or when
+    no joint moves. What else a description carries for other tools (``<ros2_control>``,
+    ``<gazebo>``, ``<transmission>``, meshes, which are never opened, materials, comments,
+    ``<safety_controller>``) is ignored; links without ``<inertial>`` have no mass.
+
+    Examples
+    --------
+    >>> [(j.name, j.kind, j.upper) for j in arm_joints(ppr_urdf(ppr.PPRParams(2.0, 1.5, 0.5,
+    ...                                                                       0.4)))]
+    [('d1', 'prismatic', 10.0), ('d2', 'prismatic', 10.0), ('theta3', 'continuous', inf)]
+
+    """
+    description = _Description(text)
+    joints = []
+    for link in description.order:
+        for joint in description.child_joints[link]:
+            if joint.kind in ('floating', 'planar'):
+                raise InvalidDescription(
+                    f'joint {joint.name!r}: type {joint.kind}; only fixed-base arms are '
+                    f'modelled, of {", ".join(MOVING_JOINT_TYPES)} and fixed joints')
+            if joint.kind == 'fixed':
+                continue
+            element = description.joint_elements[joint.name]
+            where = f'joint {joint.name!r}'
+            dynamics = element.find('dynamics')
+            damping = friction = 0.0
+            if dynamics is not None:
+                damping = _number(dynamics, 'damping', where, 0.0)
+                friction = _number(dynamics, 'friction', where, 0.0)
+                if not (math.isfinite(damping) and math.isfinite(friction)):
+                    raise InvalidDescription(f'{where}: <dynamics> damping and friction must '
+                                             'be finite')
+            joints.append(ArmJoint(joint.name, joint.kind, *_arm_limits(joint),
+                                   damping, friction, _read_mimic(description, joint, element)))
+    if not joints:
+        raise InvalidDescription(f'{description.label()}: no moving joint (every joint is '
+                                 'fixed): there are no dynamics to compute')
+    return joints
+
+
+def _read_mimic(description: _Description, joint: _Joint,
+                element: ElementTree.Element) -> Optional[Mimic]:
+    mimic = element.find('mimic')
+    if mimic is None:
+        return None
+    where = f'joint {joint.name!r}'
+    primary = description.joints.get(joint.mimic)
+    if primary is None or primary.kind == 'fixed' or primary is joint:
+        raise InvalidDescription(f'{where}: mimics joint {joint.mimic!r}, which is not '
+                                 'another moving joint of the description')
+    if primary.mimic is not None:
+        raise InvalidDescription(f'{where}: mimics joint {primary.name!r}, itself a mimic '
+                                 f'joint (of {primary.mimic!r}); a mimic joint must follow an '
+                                 'independent one')
+    values = [_number(mimic, name, where, default)
+              for name, default in (('multiplier', 1.0), ('offset', 0.0))]
+    if not all(map(math.isfinite, values)):
+        raise InvalidDescription(f'{where}: <mimic> multiplier and offset must be finite')
+    return Mimic(primary.name, *values)
+
+
+def moving_joints(text) -> List[Tuple[str, str]]:
+    """
+    Return the moving joints of a fixed-base arm's URDF as (name, type) (see arm_joints).
 
     Examples
     --------
@@ -654,24 +771,7 @@ def moving_joints(text) -> List[Tuple[str, str]]:
     [('d1', 'prismatic'), ('d2', 'prismatic'), ('theta3', 'continuous')]
 
     """
-    description = _Description(text)
-    moving = []
-    for link in description.order:
-        for joint in description.child_joints[link]:
-            if joint.mimic is not None:
-                raise InvalidDescription(
-                    f'joint {joint.name!r}: mimics joint {joint.mimic!r}; mimic joints are not '
-                    'modelled (their motion is not free), so the description is refused')
-            if joint.kind in ('floating', 'planar'):
-                raise InvalidDescription(
-                    f'joint {joint.name!r}: type {joint.kind}; only fixed-base arms are '
-                    f'modelled, of {", ".join(MOVING_JOINT_TYPES)} and fixed joints')
-            if joint.kind != 'fixed':
-                moving.append((joint.name, joint.kind))
-    if not moving:
-        raise InvalidDescription(f'{description.label()}: no moving joint (every joint is '
-                                 'fixed): there are no dynamics to compute')
-    return moving
+    return [(joint.name, joint.kind) for joint in arm_joints(text)]
 
 
 def rrp_parameters_from_urdf(text) -> dict:

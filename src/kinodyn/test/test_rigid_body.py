@@ -178,8 +178,14 @@ def _set_type(name, kind):
     return lambda root: joint(root, name).set('type', kind)
 
 
-def _mimic(root):
-    ElementTree.SubElement(joint(root, 'wrist'), 'mimic', joint='turret', multiplier='1.0')
+def _mimic(name, primary, **attributes):
+    return lambda root: ElementTree.SubElement(joint(root, name), 'mimic', joint=primary,
+                                               **attributes)
+
+
+def _mimic_of_mimic(root):
+    _mimic('wrist', 'turret')(root)
+    _mimic('slide', 'wrist')(root)
 
 
 def _all_fixed(root):
@@ -201,7 +207,18 @@ REFUSALS = {
                        "joint 'turret': type floating"),
     'planar joint': (edit(ARM6, _set_type('slide', 'planar')), (), "joint 'slide': type planar"),
     'unknown joint type': (edit(ARM6, _set_type('elbow', 'ball')), (), "joint 'elbow'"),
-    'mimic joint': (edit(ARM6, _mimic), (), "joint 'wrist': mimics joint 'turret'"),
+    'mimic of no joint': (edit(ARM6, _mimic('wrist', 'gripper')), (),
+                          "joint 'wrist': mimics joint 'gripper', which is not another moving"),
+    'mimic of a fixed joint': (edit(ARM6, _mimic('wrist', 'mount')), (),
+                               "joint 'wrist': mimics joint 'mount', which is not another"),
+    'mimic of a mimic joint': (edit(ARM6, _mimic_of_mimic), (),
+                               "joint 'slide': mimics joint 'wrist', itself a mimic joint"),
+    'mimic multiplier not finite': (edit(ARM6, _mimic('wrist', 'turret', multiplier='inf')), (),
+                                    "joint 'wrist': <mimic> multiplier and offset must be"),
+    'a mimic joint in joint_names': (edit(ARM6, _mimic('wrist', 'turret')),
+                                     ('turret', 'shoulder', 'boom', 'elbow', 'wrist', 'slide'),
+                                     "joint_names names ['wrist']: a mimic joint (it follows "
+                                     "'turret')"),
     'no moving joint': (edit(ARM6, _all_fixed), (), 'no moving joint'),
     'mass not a number': (edit(ARM6, _mass('heavy')), (), "link 'forearm'"),
     'negative mass': (edit(ARM6, _mass('-1.0')), (), "link 'forearm'"),
