@@ -3,7 +3,7 @@
 The README's parameter tables and config/*.yaml, generated from the parameter declarations.
 
 The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`,
-:mod:`kinodyn.urdf_parameters`) are the one
+:mod:`kinodyn.urdf_parameters`: urdf_dynamics and urdf_sim) are the one
 source of every parameter's name, default, description, range and read-only flag. Run
 ``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
 test suite fails while README.md or config/ differ from what this module generates.
@@ -36,6 +36,11 @@ class ParameterFile(NamedTuple):
     name: str
     header: str
     sections: Sequence[Section]
+
+
+def _not_given_in_files(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
+    """Return the specs but robot_description and joint_names (given per arm, not in a file)."""
+    return tuple(spec for spec in specs if spec.name not in ('robot_description', 'joint_names'))
 
 
 def _own(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
@@ -80,8 +85,19 @@ FILES = (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_dynamics") would win over command-line -p values, which rcl treats '
                 'as "/**" too, so there is none.',
-                tuple(spec for spec in urdf_parameters.PARAMETERS
-                      if spec.name not in ('robot_description', 'joint_names'))),
+                _not_given_in_files(urdf_parameters.PARAMETERS)),
+    )),
+    ParameterFile('urdf_sim.yaml', (
+        'Parameters of the simulator of any arm (executable urdf_sim_node, node name urdf_sim). '
+        'SI units. robot_description (required) and joint_names (default: the model\'s order) '
+        'are given on the command line or by a launch file, e.g.:\n'
+        '  urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p '
+        'robot_description:="$(cat arm.urdf)"\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section('/**', '"/**" matches the node in any namespace; a node-specific section '
+                '("/**/urdf_sim") would win over command-line -p values, which rcl treats as '
+                '"/**" too, so there is none.',
+                _not_given_in_files(urdf_parameters.SIM_PARAMETERS)),
     )),
 )
 
@@ -92,6 +108,7 @@ TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
     'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
     'urdf_dynamics': urdf_parameters.PARAMETERS,
+    'urdf_sim': urdf_parameters.SIM_PARAMETERS,
 }
 
 

@@ -71,15 +71,21 @@ MAX_DT = ParameterSpec('max_dt', 0.1,
 
 DYNAMICS_PARAMETERS = ARM_PARAMETERS + (MAX_DT,)
 
+# What every simulator declares (ppr_sim, urdf_sim), declared once.
+PUBLISH_CLOCK = ParameterSpec(
+    'publish_clock', True,
+    'Publish the simulation time on /clock (rosgraph_msgs/Clock), as simulators do: nodes '
+    'started with use_sim_time:=true then run on it.', '', read_only=True)
+PUBLISH_RATE = ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
+                             '> 0, finite, at most 1 / time_step', value_range=(0.0, INF),
+                             read_only=True)
+TIME_STEP = ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]',
+                          value_range=(0.0, simulation.MAX_TIME_STEP), read_only=True)
+
 SIM_PARAMETERS = ARM_PARAMETERS + (
-    ParameterSpec('publish_clock', True,
-                  'Publish the simulation time on /clock (rosgraph_msgs/Clock), as simulators '
-                  'do: nodes started with use_sim_time:=true then run on it.', '',
-                  read_only=True),
-    ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
-                  '> 0, finite, at most 1 / time_step', value_range=(0.0, INF), read_only=True),
-    ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]',
-                  value_range=(0.0, simulation.MAX_TIME_STEP), read_only=True),
+    PUBLISH_CLOCK,
+    PUBLISH_RATE,
+    TIME_STEP,
     ParameterSpec('initial_position', [0.0, 0.0, 0.0],
                   'Initial [d1 m, d2 m, theta3 rad]; applied at start-up.', '3 finite values',
                   read_only=True),
@@ -143,23 +149,22 @@ def build_dynamics_config(values) -> DynamicsConfig:
 
 
 class SimConfig:
-    """What the parameters of ppr_sim describe (validated on construction)."""
+    """
+    What the parameters of ppr_sim describe (validated on construction).
+
+    The attributes every simulator's configuration has (:mod:`kinodyn.sim_node`): ``arm``
+    (with ``joint_names``), ``time_step``, ``publish_rate``, ``initial_state`` (position,
+    velocity, effort), ``position_limits``, ``effort_limits``, ``velocity_limits``.
+    """
 
     def __init__(self, values):
         """Check ``values``; ValueError says why they describe no simulation."""
         self.arm = build_arm(values)
         self.time_step = simulation.check_time_step(values['time_step'])
-        rate = values['publish_rate']
-        if not (math.isfinite(rate) and 0.0 < rate <= 1.0 / self.time_step + 1e-9):
-            raise ValueError(f'publish_rate must be in (0, 1/time_step = '
-                             f'{1.0 / self.time_step:g}] Hz, got {rate}')
-        self.publish_rate = float(rate)
-        self.initial_state = []
-        for name in ('initial_position', 'initial_velocity', 'initial_effort'):
-            value = tuple(values[name])
-            if len(value) != 3 or not all(map(math.isfinite, value)):
-                raise ValueError(f'{name} must be 3 finite values, got {list(value)}')
-            self.initial_state.append(value)
+        self.publish_rate = simulation.check_publish_rate(values['publish_rate'], self.time_step)
+        self.initial_state = [simulation.check_initial(name, values[name], 3)
+                              for name in ('initial_position', 'initial_velocity',
+                                           'initial_effort')]
         lower, upper = values['position_lower_limits'], values['position_upper_limits']
         if len(lower) != 3 or len(upper) != 3:
             raise ValueError('position_lower_limits and position_upper_limits need 3 values each')

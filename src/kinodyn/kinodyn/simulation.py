@@ -21,7 +21,10 @@ Pure Python: no ROS imports. Units: m, rad, s, N, N·m; joint order that of the 
 import math
 from typing import Callable, List, NamedTuple, Sequence, Tuple
 
-from kinodyn import ppr
+from kinodyn import ppr, urdf
+
+# The functions for a rigid_body.RigidBodyArm take it as it is (duck-typed): importing
+# rigid_body here would load Pinocchio into ppr_sim too.
 
 Vector = Tuple[float, ...]
 Vec3 = Tuple[float, float, float]
@@ -91,6 +94,22 @@ def check_time_step(time_step: float) -> float:
     if not (math.isfinite(time_step) and 0.0 < time_step <= MAX_TIME_STEP):
         raise ValueError(f'time_step must be in (0, {MAX_TIME_STEP:g}] s, got {time_step}')
     return float(time_step)
+
+
+def check_publish_rate(rate: float, time_step: float) -> float:
+    """Return ``rate`` [Hz] as a float, or ValueError unless in (0, 1 / time_step]."""
+    if not (math.isfinite(rate) and 0.0 < rate <= 1.0 / time_step + 1e-9):
+        raise ValueError(f'publish_rate must be in (0, 1/time_step = '
+                         f'{1.0 / time_step:g}] Hz, got {rate}')
+    return float(rate)
+
+
+def check_initial(name: str, values: Sequence[float], count: int) -> Vector:
+    """Return ``count`` finite floats, or ValueError naming the parameter ``name``."""
+    values = tuple(values)
+    if len(values) != count or not all(map(math.isfinite, values)):
+        raise ValueError(f'{name} must be {count} finite values, got {list(values)}')
+    return tuple(float(v) for v in values)
 
 
 def rk4_step(dynamics: ForwardDynamics, q: Vector, qd: Vector, tau: Vector, dt: float):
@@ -217,6 +236,76 @@ class PPRSimulator(Simulator):
             return forward(params, q, qd, tau)
 
         super().__init__(dynamics, q, qd, time_step, position_limits, time, velocity_limits)
+
+
+class RigidBodyLimits(NamedTuple):
+    """The limits of a simulated arm, per independent joint in joint order."""
+
+    position: Limits
+    effort: Vector
+    velocity: Vector
+
+
+def rigid_body_limits(arm, joints: Sequence[urdf.ArmJoint]) -> RigidBodyLimits:
+    """
+    Return the hard stops and the effort and velocity limits of ``arm`` from its URDF joints.
+
+    A joint's ``<limit>`` values; where one gives no effort or velocity limit (or 0, which
+    urdfdom reads for a missing one), the default of its type (DEFAULT_EFFORT_LIMIT,
+    DEFAULT_VELOCITY_LIMIT). A mimic joint's limits bound its primary: its position range,
+    mapped through q = multiplier · q_primary + offset, narrows the primary's, and its velocity
+    limit over |multiplier| too.
+    """
+    by_name = {joint.name: joint for joint in joints}
+    position, effort, velocity = [], [], []
+    for name in arm.joint_names:
+        joint = by_name[name]
+        position.append([joint.lower, joint.upper])
+        effort.append(joint.effort if 0.0 < joint.effort < math.inf
+                      else DEFAULT_EFFORT_LIMIT[joint.kind])
+        velocity.append(joint.velocity if 0.0 < joint.velocity < math.inf
+                        else DEFAULT_VELOCITY_LIMIT[joint.kind])
+    for name, primary, multiplier, offset in arm.mimics:
+        joint = by_name[name]
+        if multiplier == 0.0:
+            continue                    # it does not move: nothing to bound
+        ends = sorted(((joint.lower - offset) / multiplier, (joint.upper - offset) / multiplier))
+        lower, upper = position[primary]
+        position[primary] = [max(lower, ends[0]), min(upper, ends[1])]
+        if 0.0 < joint.velocity < math.inf:
+            velocity[primary] = min(velocity[primary], joint.velocity / abs(multiplier))
+        if position[primary][0] > position[primary][1]:
+            raise ValueError(f'joint {name!r}: its position limits, as mimic of '
+                             f'{arm.joint_names[primary]!r}, leave no range')
+    return RigidBodyLimits(tuple(tuple(pair) for pair in position), tuple(effort),
+                           tuple(velocity))
+
+
+def rigid_body_damping(arm, joints: Sequence[urdf.ArmJoint]) -> Vector:
+    """
+    Return the viscous damping per independent joint [N.s/m or N.m.s/rad], from ``<dynamics>``.
+
+    A mimic joint's damping d acts on its velocity multiplier · q̇_primary: it adds
+    multiplier² · d to its primary's. Friction is not simulated.
+    """
+    by_name = {joint.name: joint for joint in joints}
+    damping = [by_name[name].damping for name in arm.joint_names]
+    for name, primary, multiplier, _ in arm.mimics:
+        damping[primary] += multiplier * multiplier * by_name[name].damping
+    return tuple(damping)
+
+
+def rigid_body_dynamics(arm, damping: Sequence[float] = ()) -> ForwardDynamics:
+    """Return the forward dynamics of ``arm`` with viscous ``damping`` (empty: none)."""
+    forward = arm.forward_dynamics
+    if not any(damping):
+        return lambda q, qd, tau: forward(q, qd, tau).tolist()
+    damping = tuple(damping)
+
+    def damped(q, qd, tau):
+        return forward(q, qd, [t - d * v for t, d, v in zip(tau, damping, qd)]).tolist()
+
+    return damped
 
 
 class Trajectory(NamedTuple):

@@ -27,8 +27,8 @@ CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr'
 ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'executors',
                'joint_states', 'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node',
                'ppr_parameters', 'ppr_sim_node', 'processes', 'qos', 'rclpy_compat',
-               'ros_client', 'rrp_ik_node', 'rrp_parameters', 'stop_signals',
-               'urdf_dynamics_node', 'urdf_parameters')
+               'ros_client', 'rrp_ik_node', 'rrp_parameters', 'sim_node', 'stop_signals',
+               'urdf_dynamics_node', 'urdf_parameters', 'urdf_sim_node')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator'}
 
