@@ -135,11 +135,19 @@ class ValidatedParameters(Generic[Model]):
 
     def _declare_typed(self, spec: ParameterSpec) -> None:
         """Declare a parameter of ``spec.value_type``: given a value, or else the default."""
-        self._node.declare_parameter(spec.name, spec.value_type, spec.descriptor())
+        descriptor = spec.descriptor()
+        # A read-only parameter cannot be set to its default after the declaration: it is
+        # declared writable and made read-only once it has its value.
+        descriptor.read_only = False
+        self._node.declare_parameter(spec.name, spec.value_type, descriptor)
         try:
             self._node.get_parameter(spec.name)
         except ParameterUninitializedException:      # no value given: the default
             self._node.set_parameters([Parameter(spec.name, spec.value_type, spec.default)])
+        if spec.read_only:
+            descriptor = spec.descriptor()
+            descriptor.type = spec.value_type.value
+            self._node.set_descriptor(spec.name, descriptor)
 
     def values(self) -> Dict[str, Any]:
         """Return the current values of the declared parameters, by name."""
