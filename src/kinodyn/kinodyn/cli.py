@@ -22,6 +22,9 @@ the nodes in namespace /arm1):
   kinodyn plot ik-path FILE.csv -o FILE.png
                                        theta1, theta2, d3 along the path, a line per branch
   kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
+  kinodyn plot gravity -o FILE.png [--description FILE.urdf] [--position Q ...]
+                                       an arm from its URDF (default: the UR5) simulated with
+                                       its gravity effort commanded, and without
   kinodyn urdf rrp|ppr [--params-file FILE] [-o FILE]
                                        the URDF of the arm a parameter file describes
 
@@ -62,7 +65,7 @@ from kinodyn.formatting import (diagnostics_dict, dynamics_answer_dict, efforts_
                                 json_number, numbers, read_poses_csv,
                                 status_name, vector)
 from kinodyn.parameters import read_parameter_file
-from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, GRAVITY_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
                                 seed_state, solve_ik, solve_ik_batch, wait_for_service)
@@ -326,6 +329,33 @@ def run_plot_dynamics(node, options) -> int:
     return EXIT_OK
 
 
+def run_plot_gravity(node, options) -> int:
+    from kinodyn import demo_motion, plot
+    from kinodyn.processes import description_file
+    path = options.description or description_file(demo_motion.UR5_DESCRIPTION)
+    try:
+        description = Path(path).read_text()
+    except OSError as exc:
+        raise UsageError(f'cannot read {path}: {exc}') from exc
+    position = options.position
+    if position is None:
+        position = demo_motion.UR5_HOLD_POSITION if options.description is None else ()
+    try:
+        if not position:
+            from kinodyn import rigid_body
+            position = (0.0,) * rigid_body.RigidBodyArm(description).n
+        data = plot.gravity_plot_data(description, position, options.duration,
+                                      options.time_step)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    width, height = options.size or GRAVITY_PLOT_SIZE
+    _draw(plot.draw_gravity, data, options.output, width, height)
+    print(f'wrote {options.output} ({width}x{height} px): {data.robot!r} from {path}, '
+          f'{options.duration:g} s from q0 = {list(data.q0)} with and without its gravity '
+          'effort commanded', flush=True)
+    return EXIT_OK
+
+
 def run_urdf(node, options) -> int:
     """Write the URDF of the arm that the parameter file describes (kinodyn.urdf)."""
     import yaml
@@ -518,7 +548,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='image size in pixels (default ik '
                              f'{IK_PLOT_SIZE[0]}x{IK_PLOT_SIZE[1]}, ik-path '
                              f'{IK_PATH_PLOT_SIZE[0]}x{IK_PATH_PLOT_SIZE[1]}, dynamics '
-                             f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]})')
+                             f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]}, gravity '
+                             f'{GRAVITY_PLOT_SIZE[0]}x{GRAVITY_PLOT_SIZE[1]})')
     pik = add(plots, 'ik', 'Draw the RRP arm in each IK branch for a pose: links, joints, the '
               'target, the reachable band for phi and the link-1 circle. The branches are what '
               "the running node's solve_ik service returns, and a1 is read from its "
@@ -550,6 +581,21 @@ def build_parser() -> argparse.ArgumentParser:
                       help='simulated time [s] (default 2.5)')
     pdyn.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
                       help='integration step [s] (default 0.001)')
+
+    pgrav = add(plots, 'gravity', 'Simulate an arm from its URDF offline, as urdf_sim does '
+                '(RK4, its limits and damping), from rest at a pose: with its gravity effort '
+                "G(q) commanded every 2 ms (urdf_dynamics' gravity_efforts closing the loop) and "
+                'with zero command, and draw the joint positions of both against time. Talks to '
+                'no node.', [output], run_plot_gravity, needs_ros=False)
+    pgrav.add_argument('--description', metavar='FILE.urdf',
+                       help='the URDF (default: the installed ur5.urdf)')
+    pgrav.add_argument('--position', type=float, nargs='+', metavar='Q',
+                       help='the start pose, one value per joint in the model order (default: '
+                            'the UR5 demo pose, or zero for another --description)')
+    pgrav.add_argument('--duration', type=_positive_seconds, default=2.0, metavar='S',
+                       help='simulated time [s] (default 2)')
+    pgrav.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
+                       help='integration step [s] (default 0.001)')
 
     urdf = add(commands, 'urdf', 'Write the URDF (robot description) of the RRP or PPR arm '
                'that a parameter file describes: its rrp_ik or ppr_dynamics section, found as '

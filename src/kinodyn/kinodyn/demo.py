@@ -2,6 +2,10 @@
 """
 ``make demo``: start the installed nodes, query them, print the answers, stop them.
 
+Three parts: rrp_ik's sample poses; ppr_sim driven by a controller while ppr_dynamics recovers
+the efforts; and the closed loop of urdf_dynamics' gravity_efforts onto urdf_sim's
+effort_commands holding the UR5 (the installed ur5.urdf) still.
+
 Run as ``python -m kinodyn.demo --ik-config config/rrp_ik.yaml
 --dynamics-config config/ppr_dynamics.yaml`` in a shell with the workspace sourced.
 """
@@ -10,13 +14,14 @@ from dataclasses import fields
 import math
 from pathlib import Path
 import sys
+import tempfile
 import time
 
 from kinodyn import demo_motion, plot, ppr
 from kinodyn.formatting import format_ik_answer, status_name
-from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, GRAVITY_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.ppr_parameters import SIM_NODE_NAME
-from kinodyn.processes import config_file, NodeProcess
+from kinodyn.processes import config_file, description_file, NodeProcess
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import call_service, fetch_ik_arm, get_parameters, NoAnswer, solve_ik
 from kinodyn.rrp_parameters import NODE_NAME as IK_NODE_NAME
@@ -26,6 +31,7 @@ import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+import yaml
 
 
 def ik_demo(node: Node, plot_dir: Path) -> None:
@@ -61,11 +67,12 @@ def ik_demo(node: Node, plot_dir: Path) -> None:
 
 
 def holding_effort(node: Node, q0) -> list:
-    """G(q0), the effort that holds the arm at rest at q0, asked of ppr_dynamics."""
+    """G(q0), the effort that holds the arm at rest at q0, asked of the dynamics node."""
     client = node.create_client(ComputeDynamics, 'compute_dynamics',
                                 qos_profile=SERVICE_CLIENT_QOS)
+    zero = [0.0] * len(q0)
     answer = call_service(node, client, ComputeDynamics.Request(
-        position=list(q0), velocity=[0.0] * 3, acceleration=[0.0] * 3))
+        position=list(q0), velocity=zero, acceleration=zero))
     node.destroy_client(client)
     if not answer.success:
         raise NoAnswer(f'compute_dynamics failed: {answer.message}')
@@ -141,6 +148,76 @@ def dynamics_demo(node: Node, duration: float = 1.0) -> ppr.PPRParams:
     return params
 
 
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def gravity_demo(node: Node, q0, duration: float = 5.0) -> None:
+    """
+    Watch urdf_sim hold the UR5 at q0 on urdf_dynamics' gravity_efforts, for ``duration`` s.
+
+    Simulated time, from the first command on: how many commands per state arrived, and how
+    far the arm moved from q0.
+    """
+    states, commands = [], []
+    sub = node.create_subscription(JointState, 'joint_states', states.append, TOPIC_QOS)
+    cmd = node.create_subscription(Float64MultiArray, 'effort_commands',
+                                   lambda msg: commands.append(len(states)), TOPIC_QOS)
+    deadline = time.monotonic() + 15.0
+    while not commands or not states:
+        if time.monotonic() > deadline:
+            raise NoAnswer(f'no command on effort_commands within 15 s ({len(states)} '
+                           'joint_states seen from urdf_sim)')
+        rclpy.spin_once(node, timeout_sec=0.05)
+    first = len(states) - 1
+    start = _stamp(states[first])
+    deadline = time.monotonic() + 4 * duration + 10.0
+    while _stamp(states[-1]) - start < duration:
+        if time.monotonic() > deadline:
+            raise NoAnswer(f'urdf_sim simulated {_stamp(states[-1]) - start:.2f} s of '
+                           f'{duration:g} s in {4 * duration + 10.0:g} s of wall time')
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(sub)
+    node.destroy_subscription(cmd)
+    window = states[first:]
+    received = sum(1 for index in commands if index > first)
+    moved = max(abs(a - b) for msg in window for a, b in zip(msg.position, q0))
+    names = ', '.join(window[0].name)
+    print(f'{len(window)} joint_states of {names} in {duration:g} s of simulated time from '
+          f'the first command; {received} gravity_efforts commands arrived '
+          f'({received / max(len(window) - 1, 1):.2f} per state); the arm moved at most '
+          f'{moved * 1e3:.3g} mrad from q0\n')
+
+
+def urdf_demo(node: Node, plot_dir: Path, codes: dict) -> None:
+    """Close the loop urdf_dynamics -> urdf_sim on the UR5; then plot it held and falling."""
+    path = description_file(demo_motion.UR5_DESCRIPTION)
+    description = Path(path).read_text()
+    q0 = list(demo_motion.UR5_HOLD_POSITION)
+    print(f'Any arm from its URDF: urdf_dynamics publishes gravity_efforts, remapped onto '
+          f'urdf_sim\'s effort_commands ({path}, q0 = {q0} rad)\n')
+    with tempfile.TemporaryDirectory() as tmp:
+        # a parameter file: the description's comments hold ': ', which -p would parse as YAML
+        dynamics_file = Path(tmp) / 'urdf_dynamics.yaml'
+        dynamics_file.write_text(yaml.safe_dump(
+            {'/**': {'ros__parameters': {'robot_description': description}}}))
+        with NodeProcess(['urdf_dynamics_node'], params_file=str(dynamics_file),
+                         ros_args=['-r', 'gravity_efforts:=effort_commands']) as dynamics:
+            hold = holding_effort(node, q0)     # at rest at q0 until the loop closes
+            sim_file = Path(tmp) / 'urdf_sim.yaml'
+            sim_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
+                'robot_description': description, 'initial_position': q0,
+                'initial_effort': hold}}}))
+            with NodeProcess(['urdf_sim_node'], params_file=str(sim_file)) as sim:
+                gravity_demo(node, q0)
+                codes['urdf_sim_node'] = sim.stop()
+            codes['urdf_dynamics_node'] = dynamics.stop()
+    out = plot_dir / 'gravity.png'
+    plot.draw_gravity(plot.gravity_plot_data(description, q0), out, *GRAVITY_PLOT_SIZE)
+    print(f'wrote {out}: the UR5 from q0, simulated offline as urdf_sim does, with its gravity '
+          'effort commanded and without\n')
+
+
 def main(args=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--ik-config', default=config_file('rrp_ik.yaml'),
@@ -149,7 +226,7 @@ def main(args=None) -> int:
                         help='parameter file of ppr_dynamics_node and ppr_sim_node '
                              '(default: the installed one)')
     parser.add_argument('--plot-dir', default='demo', type=Path,
-                        help='where the two plots are written (default: demo/)')
+                        help='where the plots are written (default: demo/)')
     options = parser.parse_args(args)
 
     options.plot_dir.mkdir(parents=True, exist_ok=True)
@@ -169,6 +246,7 @@ def main(args=None) -> int:
                 params = dynamics_demo(node)
                 codes['ppr_sim_node'] = sim_node.stop()
             codes['ppr_dynamics_node'] = dyn.stop()
+        urdf_demo(node, options.plot_dir, codes)
     except NoAnswer as exc:
         print(f'demo failed: {exc}', file=sys.stderr)
         return 1

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The demo motion of the PPR arm (``make demo``, ``kinodyn plot dynamics``).
+The demo motions: of the PPR arm (``make demo``, ``kinodyn plot dynamics``), and the UR5's pose.
 
 Gravity compensation plus a PD controller that tracks a sinusoid in each joint,
   tau = G(q) + Kp (q_ref(t) - q) + Kd (qd_ref(t) - qd),  q_ref = q0 + A sin(2 pi f t).
@@ -12,6 +12,11 @@ import math
 from typing import Callable, Sequence, Tuple
 
 from kinodyn import ppr
+
+# The UR5 held against gravity (make demo, kinodyn plot gravity): upper arm raised, forearm
+# and wrist reaching out, far from hanging down [rad].
+UR5_HOLD_POSITION = (0.3, -0.6, 0.8, -1.0, -1.2, 0.5)
+UR5_DESCRIPTION = 'ur5.urdf'                  # installed in share/kinodyn/urdf/
 
 REFERENCE_AMPLITUDE = (0.10, 0.05, 0.6)      # m, m, rad
 REFERENCE_FREQUENCY = (0.5, 0.8, 0.6)        # Hz

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion.
+Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion, an
+arm from its URDF held against gravity (and falling without).
 
 Each plot is split in two steps so that tests can check what is drawn without looking at
 pixels:
@@ -30,6 +31,7 @@ MIN_SIZE_PX = 100
 MAX_SIZE_PX = 10000
 IK_PLOT_SIZE = (1000, 900)           # default (width, height) [px] of kinodyn plot ik
 DYNAMICS_PLOT_SIZE = (1200, 900)     # and of kinodyn plot dynamics
+GRAVITY_PLOT_SIZE = (1200, 900)      # and of kinodyn plot gravity
 IK_PATH_PLOT_SIZE = (1200, 900)      # and of kinodyn plot ik-path
 
 
@@ -389,6 +391,82 @@ def draw_dynamics(data: DynamicsPlotData, path, width_px: int = 1200,
     ax.set_title('energies', fontsize='medium')
     ax.legend(loc='upper right', fontsize='small')
     ax.grid(True, linewidth=0.5, alpha=0.5)
+    _write_png(figure, path)
+
+
+# --------------------------------------------------------------------------------------------
+# Any arm from its URDF: holding it against gravity, and letting it fall
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class GravityPlotData:
+    """
+    An arm simulated from q0 at rest twice: with its gravity effort commanded, and with zero.
+
+    time (N,) [s], one sample per command period; held, fallen (N, n): the joint positions
+    [m or rad] in joint order with the command G(q) of the last sample, and with zero command.
+    """
+
+    robot: str
+    joint_names: Tuple[str, ...]
+    q0: Tuple[float, ...]
+    time: np.ndarray
+    held: np.ndarray
+    fallen: np.ndarray
+    description: str = ''
+
+
+def gravity_plot_data(description: str, q0: Sequence[float], duration: float = 2.0,
+                      time_step: float = 1e-3, command_rate: float = 500.0) -> GravityPlotData:
+    """
+    Simulate the closed loop of urdf_dynamics' gravity_efforts onto urdf_sim, and its absence.
+
+    As the nodes run it: RK4 at ``time_step`` with the URDF's limits and damping; every
+    1 / command_rate s the command becomes G(q) of the state just reached (or stays zero).
+    The simulator starts holding G(q0), as with initial_effort.
+    """
+    from kinodyn import rigid_body, urdf     # Pinocchio: only for this plot
+    if not (math.isfinite(duration) and 0.0 < duration <= 60.0):
+        raise ValueError(f'duration must be in (0, 60] s, got {duration}')
+    arm = rigid_body.RigidBodyArm(description)
+    joints = urdf.arm_joints(description)
+    limits = simulation.rigid_body_limits(arm, joints)
+    dynamics = simulation.rigid_body_dynamics(arm, simulation.rigid_body_damping(arm, joints))
+    q0 = simulation.check_initial('q0', q0, arm.n)
+    rate = simulation.check_publish_rate(command_rate, simulation.check_time_step(time_step))
+    runs = []
+    for compensated in (True, False):
+        sim = simulation.Simulator(dynamics, q0, (0.0,) * arm.n, time_step, limits.position,
+                                   velocity_limits=limits.velocity)
+        command = tuple(arm.gravity_effort(q0))
+        times, positions = [0.0], [sim.q]
+        for k in range(1, int(round(duration * rate)) + 1):
+            sim.advance_to(k / rate, command)
+            command = tuple(arm.gravity_effort(sim.q)) if compensated else (0.0,) * arm.n
+            times.append(sim.time)
+            positions.append(sim.q)
+        runs.append(np.array(positions))
+    return GravityPlotData(arm.robot_name, arm.joint_names, q0, np.array(times), runs[0],
+                           runs[1], f'RK4, step {time_step:g} s; a command every '
+                           f'{1.0 / rate:g} s')
+
+
+def draw_gravity(data: GravityPlotData, path, width_px: int = 1200,
+                 height_px: int = 900) -> None:
+    """Two stacked axes against time: the joint positions held by G(q), and falling."""
+    figure = _figure(width_px, height_px)
+    axes = figure.subplots(2, 1, sharex=True)
+    figure.suptitle(f'{data.robot}: gravity compensation closes the loop ({data.description})',
+                    fontsize='medium')
+    for ax, values, title in ((axes[0], data.held, 'with compensation: command G(q)'),
+                              (axes[1], data.fallen, 'without: command zero')):
+        for j, name in enumerate(data.joint_names):
+            ax.plot(data.time, values[:, j], label=name)
+        ax.set_ylabel('joint position [rad or m]')
+        ax.set_title(title, fontsize='medium')
+        ax.grid(True, linewidth=0.5, alpha=0.5)
+    axes[0].legend(loc='upper right', fontsize='small')
+    axes[-1].set_xlabel('time [s]')
     _write_png(figure, path)
 
 

@@ -32,6 +32,11 @@ def config_file(name: str, package: str = 'kinodyn') -> str:
     return str(Path(get_package_share_directory(package)) / 'config' / name)
 
 
+def description_file(name: str, package: str = 'kinodyn') -> str:
+    """Return the path of an installed robot description, e.g. ``description_file('ur5.urdf')``."""
+    return str(Path(get_package_share_directory(package)) / 'urdf' / name)
+
+
 class NodeProcess:
     """
     One node process: ``with NodeProcess(['rrp_ik_node'], params_file=...) as node: ...``.

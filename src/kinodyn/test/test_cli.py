@@ -364,6 +364,8 @@ def test_usage_errors_exit_2():
     ['plot', 'dynamics', '-o', 'x.png', '--size', '50x50'],
     ['plot', 'dynamics', '-o', 'x.png', '--mass-b', '0'],          # invalid PPR parameters
     ['plot', 'dynamics', '-o', 'x.png', '--params-file', '/nonexistent.yaml'],
+    ['plot', 'gravity', '-o', 'x.png', '--position', '1', '2'],      # the UR5 has 6 joints
+    ['plot', 'gravity', '-o', 'x.png', '--description', '/nonexistent.urdf'],
 ])
 def test_usage_errors_in_process(argv, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -19,7 +19,8 @@ import pytest
 
 FIXTURES = Path(__file__).resolve().parent / 'fixtures'
 PANDA = (FIXTURES / 'panda.urdf').read_text()
-UR5 = (FIXTURES / 'ur5.urdf').read_text()
+# the UR5 is the description kinodyn ships (make demo's arm); fixtures/ur5.urdf links to it
+UR5 = (Path(__file__).resolve().parents[1] / 'urdf' / 'ur5.urdf').read_text()
 RRBOT = (FIXTURES / 'rrbot.urdf').read_text()
 PANDA_JOINTS = tuple(f'fer_joint{i}' for i in range(1, 8)) + ('fer_finger_joint1',)
 TOL = {'rtol': 1e-10, 'atol': 1e-10}
@@ -181,10 +182,9 @@ def stripped(text: str) -> str:
     return ElementTree.tostring(root, encoding='unicode')
 
 
-@pytest.mark.parametrize('name', ['ur5', 'panda', 'rrbot'])
-def test_real_descriptions_give_the_dynamics_of_their_bare_tree(name):
+@pytest.mark.parametrize('text', [UR5, PANDA, RRBOT], ids=['ur5', 'panda', 'rrbot'])
+def test_real_descriptions_give_the_dynamics_of_their_bare_tree(text):
     """Check xacro output as robot_state_publisher gets it: the others' elements are ignored."""
-    text = (FIXTURES / f'{name}.urdf').read_text()
     root = ElementTree.fromstring(text)
     tags = {element.tag for element in root.iter()}
     meshes = [m.get('filename') for m in root.iter('mesh')]

@@ -14,7 +14,7 @@ import sys
 import time
 
 from helpers import config_arm, config_ppr_params, IK_CONFIG
-from kinodyn import demo_motion, plot, ppr, rrp, simulation
+from kinodyn import demo_motion, plot, ppr, rigid_body, rrp, simulation
 from kinodyn.processes import NodeProcess
 from matplotlib.path import Path as PolygonPath
 import numpy as np
@@ -135,6 +135,27 @@ def test_draw_dynamics_writes_a_png_of_the_stated_size(motion, tmp_path):
         path = tmp_path / f'dynamics_{size[0]}.png'
         plot.draw_dynamics(motion, path, *size)
         assert png_size(path) == size
+
+
+def test_gravity_plot_data_holds_with_compensation_and_falls_without(tmp_path):
+    """The closed loop offline: G(q) commanded every 2 ms holds the UR5; zero lets it fall."""
+    description = (Path(__file__).resolve().parents[1] / 'urdf' / 'ur5.urdf').read_text()
+    q0 = demo_motion.UR5_HOLD_POSITION
+    data = plot.gravity_plot_data(description, q0, duration=1.0)
+    assert data.time.shape == (501,) and data.time[-1] == pytest.approx(1.0, abs=1e-12)
+    assert data.held.shape == data.fallen.shape == (501, 6)
+    assert np.max(np.abs(data.held - np.array(q0))) < 1e-9
+    assert np.max(np.abs(data.fallen[-1] - np.array(q0))) > 0.05
+    # G(q0) held for the first command period (initial_effort), then zero: the fall starts
+    # at t1 = 2 ms as q̈ = M⁻¹(−G) from rest, q ≈ q0 + ½ q̈ (t − t1)² over the next 8 ms
+    arm = rigid_body.RigidBodyArm(description)
+    start = np.linalg.solve(arm.mass_matrix(q0), -arm.gravity_effort(q0))
+    np.testing.assert_array_equal(data.fallen[1], q0)
+    np.testing.assert_allclose(data.fallen[5] - q0, 0.5 * start * (data.time[5] - 0.002) ** 2,
+                               rtol=0.05, atol=1e-7)
+    path = tmp_path / 'gravity.png'
+    plot.draw_gravity(data, path, 800, 600)
+    assert png_size(path) == (800, 600)
 
 
 def test_parse_size():

@@ -27,7 +27,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 FIXTURES = Path(__file__).resolve().parent / 'fixtures'
-UR5 = (FIXTURES / 'ur5.urdf').read_text()
+# the UR5 is the description kinodyn ships (make demo's arm); fixtures/ur5.urdf links to it
+UR5 = (Path(__file__).resolve().parents[1] / 'urdf' / 'ur5.urdf').read_text()
 PANDA = (FIXTURES / 'panda.urdf').read_text()
 RRBOT = (FIXTURES / 'rrbot.urdf').read_text()
 PANDA_Q0 = [0.0, -0.3, 0.0, -2.0, 0.0, 2.0, 0.8, 0.02]

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 FIXTURES = Path(__file__).resolve().parent / 'fixtures'
-UR5 = (FIXTURES / 'ur5.urdf').read_text()
+# the UR5 is the description kinodyn ships (make demo's arm); fixtures/ur5.urdf links to it
+UR5 = (Path(__file__).resolve().parents[1] / 'urdf' / 'ur5.urdf').read_text()
 PANDA = (FIXTURES / 'panda.urdf').read_text()
 RRBOT = (FIXTURES / 'rrbot.urdf').read_text()
 
