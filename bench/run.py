@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """kinodyn benchmarks: ``. tools/env.sh && timeout -s KILL 600 python bench/run.py``.
 
-Runs the six sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
+Runs the seven sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
 pass/fail) and writes it, with the machine and the raw figures, to bench/results/ (git-ignored):
 ``latest.md`` (the table), ``latest.json`` (everything), ``*.log`` (the nodes' output).
 ``--update-doc`` also replaces the results section of BENCHMARKS.md with the new table.
 
 Options: ``--quick`` (smaller counts, ~1.5 min, for trying changes; not comparable with the
-full run), ``--only cores,services,topics,urdf`` (a subset). Exit code 0 whether or not bars pass
+full run), ``--only cores,services,topics,urdf,sim`` (a subset). Exit code 0 whether or not bars pass
 (this is a measurement, not a test); 1 when a section could not run.
 
 Isolation: a random ROS_DOMAIN_ID (or KINODYN_BENCH_DOMAIN) and
@@ -301,6 +301,30 @@ def urdf_rows(t: Table, r: dict, s: dict):
           f'{fmt(tr["p50_us"])} µs', tr['p50_us'] / ec['p50_us'])
 
 
+def sim_rows(t: Table, r: dict, s: dict):
+    u, p, loop = s['urdf_sim'], s['ppr_sim'], r['loop']
+    t.add('7', 'urdf_sim, 7-joint arm (Panda + mimic finger pair), 1 ms step: real-time factor '
+          'it can reach (simulated time / node CPU time; median of '
+          f'{r["reps"]} runs of {r["seconds"]:g} s)', fmt(u['capacity_rtf']),
+          f'ppr_sim {fmt(p["capacity_rtf"])}', u['capacity_rtf'] / p['capacity_rtf'], '≥ 1',
+          u['capacity_rtf'] >= 1.0)
+    t.add('7', 'urdf_sim, the same: node CPU per simulated step, µs (all threads; joint_states '
+          'at 500 Hz included)', fmt(u['cpu_us_per_step']),
+          f'ppr_sim {fmt(p["cpu_us_per_step"])} µs', u['cpu_us_per_step'] / p['cpu_us_per_step'])
+    t.add('7', '(info) real-time factor paced by the timer (simulated / wall time)',
+          fmt(u['paced_rtf']), f'ppr_sim {fmt(p["paced_rtf"])}')
+    core = r['core_us']
+    t.add('7', '(info) the simulation core alone, in process: µs per RK4 step (Panda, crba + '
+          'nle + solve ×4)', fmt(core['urdf']), f'PPR closed form {fmt(core["ppr"])} µs',
+          core['urdf'] / core['ppr'])
+    t.add('7', 'closed loop urdf_dynamics → urdf_sim (UR5) at 1 kHz, '
+          f'{loop["wall_s"]:.0f} s: states lost (counted by urdf_dynamics)',
+          f'{loop["dynamics_lost"]:,} of {loop["published"]:,} published',
+          f'{loop["dynamics_accepted"]:,} accepted from the first received on; '
+          f'{loop["commands_accepted"]:,} commands accepted by urdf_sim', None, '0',
+          loop['dynamics_lost'] == 0)
+
+
 def update_doc(table_md: str, header: str) -> None:
     path = common.ROOT / 'BENCHMARKS.md'
     text = path.read_text()
@@ -325,7 +349,7 @@ def watchdog(seconds: float):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--quick', action='store_true')
-    parser.add_argument('--only', default='cores,services,topics,urdf')
+    parser.add_argument('--only', default='cores,services,topics,urdf,sim')
     parser.add_argument('--update-doc', action='store_true')
     parser.add_argument('--deadline', type=float, default=1080.0)
     args = parser.parse_args()
@@ -388,6 +412,9 @@ def main() -> int:
         if 'urdf' in sections:
             import urdf
             section('urdf', lambda: urdf.run(args.quick))
+        if 'sim' in sections:
+            import sim
+            section('sim', lambda: sim.run(args.quick))
     finally:
         if caller is not None:
             caller.close()
@@ -412,6 +439,12 @@ def main() -> int:
             urdf_rows(table, results['urdf'], urdf.summarise(results['urdf']))
         except Exception:      # noqa: BLE001
             failed.append('urdf')
+            print(traceback.format_exc(), file=sys.stderr)
+    if 'sim' in results and 'sim' not in failed:
+        try:
+            sim_rows(table, results['sim'], sim.summarise(results['sim']))
+        except Exception:      # noqa: BLE001
+            failed.append('sim')
             print(traceback.format_exc(), file=sys.stderr)
     if 'topics' in results and 'topics' not in failed:
         results['topics_summary'] = topics.summarise(results['topics'])

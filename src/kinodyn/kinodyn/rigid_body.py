@@ -197,6 +197,7 @@ class RigidBodyArm:
         self.mimics = tuple((name, self.joint_names.index(mimics[name].joint),
                              mimics[name].multiplier, mimics[name].offset)
                             for name in loaded if name in mimics)
+        self._lower = np.tril_indices(self.n, -1)
         self._potential = (self._mimic_potential_energy if self.mimics
                            else self._pinocchio_potential_energy)
 
@@ -308,8 +309,8 @@ class RigidBodyArm:
         if not self.mimics:
             return pin.aba(model, data, config, self._tangent(qd),
                            self._tangent(tau))[self._v_index]
-        upper = pin.crba(model, data, config)
-        mass = np.triu(upper) + np.triu(upper, 1).T
+        mass = pin.crba(model, data, config).copy()
+        mass[self._lower] = mass.T[self._lower]          # crba's upper triangle mirrored
         rhs = self._tangent(tau) - pin.nonLinearEffects(model, data, config, self._tangent(qd))
         try:
             return np.linalg.solve(mass, rhs)[self._v_index]

@@ -94,6 +94,16 @@ class SimNode(Node):
     def simulator(self) -> simulation.Simulator:
         return self._sim
 
+    def destroy_node(self):
+        """Say how far the simulation ran and what it was commanded, then destroy the node."""
+        counts = self.counts
+        self.get_logger().info(
+            f'simulated {self._sim.time:.3f} s: {counts["states published"]} joint states '
+            f'published; effort commands {counts["commands accepted"]} accepted, '
+            f'{counts["commands rejected"]} rejected, {counts["saturated"]} saturated; '
+            f'{counts["refused steps"]} steps refused')
+        super().destroy_node()
+
     def _on_effort_array(self, msg: Float64MultiArray) -> None:
         data = tuple(msg.data)
         names = self._applied.arm.joint_names
@@ -154,6 +164,7 @@ class SimNode(Node):
         state.header.stamp.nanosec = min(int(round((sim.time - seconds) * 1e9)), 999_999_999)
         self._fill_state(state, sim, self._effort)
         self._publisher.publish(state)
+        self.counts['states published'] += 1
         if self._clock_publisher is not None:
             self._clock_publisher.publish(Clock(clock=state.header.stamp))
 
@@ -162,8 +173,9 @@ class SimNode(Node):
         grown = self._period_counts.since_last(self.counts)
         (wall, simulated), now = self._rate_mark, (time.monotonic(), self._sim.time)
         self._rate_mark = now
-        values = {key: self.counts[key] for key in ('commands accepted', 'commands rejected',
-                                                    'saturated', 'refused steps')}
+        values = {key: self.counts[key] for key in ('states published', 'commands accepted',
+                                                    'commands rejected', 'saturated',
+                                                    'refused steps')}
         values['real-time factor'] = ((now[1] - simulated) / (now[0] - wall)
                                       if now[0] > wall else float('nan'))
         values['simulated time [s]'] = now[1]
