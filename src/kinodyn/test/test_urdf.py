@@ -132,7 +132,7 @@ def test_shipped_files_are_the_generated_ones():
     assert shipped('ppr_arm.urdf') == urdf.ppr_urdf(config_ppr_params(), config_ppr_names())
 
 
-@pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf'))
+@pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf', 'ur5.urdf'))
 def test_shipped_files_are_installed(name):
     installed = Path(get_package_share_directory('kinodyn')) / 'urdf' / name
     assert installed.read_text() == shipped(name)
