@@ -434,18 +434,13 @@ def main() -> int:
     if 'services' in results and 'topics' in results and not failed:
         memory_rows(table, results['services'].get('memory', {}),
                     results['topics'].get('memory', {}))
-    if 'urdf' in results and 'urdf' not in failed:
-        try:
-            urdf_rows(table, results['urdf'], urdf.summarise(results['urdf']))
-        except Exception:      # noqa: BLE001
-            failed.append('urdf')
-            print(traceback.format_exc(), file=sys.stderr)
-    if 'sim' in results and 'sim' not in failed:
-        try:
-            sim_rows(table, results['sim'], sim.summarise(results['sim']))
-        except Exception:      # noqa: BLE001
-            failed.append('sim')
-            print(traceback.format_exc(), file=sys.stderr)
+    for name, rows in (('urdf', urdf_rows), ('sim', sim_rows)):
+        if name in results and name not in failed:
+            try:
+                rows(table, results[name], sys.modules[name].summarise(results[name]))
+            except Exception:      # noqa: BLE001
+                failed.append(name)
+                print(traceback.format_exc(), file=sys.stderr)
     if 'topics' in results and 'topics' not in failed:
         results['topics_summary'] = topics.summarise(results['topics'])
     if 'urdf' in results and 'urdf' not in failed:

@@ -41,7 +41,8 @@ Exit codes:
        INVALID_INPUT; ik-path a pose not SOLVED or the request refused; fk / dynamics
        success false (missing joint name, non-finite value)
   2    usage error: bad arguments or options (argparse), an unreadable path CSV, or
-       invalid parameters for plot dynamics or urdf
+       invalid parameters for plot dynamics or urdf, or a description plot gravity cannot
+       read or model
   3    no node answered within --timeout
   4    the plot could not be written (matplotlib missing, file not writable), or the
        URDF (urdf -o FILE), or the solutions (ik-path -o FILE)
@@ -316,12 +317,9 @@ def ppr_params_from_options(options):
 def run_plot_dynamics(node, options) -> int:
     from kinodyn import plot
     params = ppr_params_from_options(options)
-    try:
-        data = plot.dynamics_plot_data(params, options.duration, options.time_step)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    width, height = options.size or DYNAMICS_PLOT_SIZE
-    _draw(plot.draw_dynamics, data, options.output, width, height)
+    _, (width, height) = _plot(lambda: plot.dynamics_plot_data(params, options.duration,
+                                                               options.time_step),
+                               plot.draw_dynamics, DYNAMICS_PLOT_SIZE, options)
     print(f'wrote {options.output} ({width}x{height} px): {options.duration:g} s simulated '
           f'with mass_a={params.mass_a:g} kg, mass_b={params.mass_b:g} kg, '
           f'mass_c={params.mass_c:g} kg, a3={params.a3:g} m, gravity={params.gravity:g} m/s^2',
@@ -340,16 +338,13 @@ def run_plot_gravity(node, options) -> int:
     position = options.position
     if position is None:
         position = demo_motion.UR5_HOLD_POSITION if options.description is None else ()
-    try:
-        if not position:
-            from kinodyn import rigid_body
-            position = (0.0,) * rigid_body.RigidBodyArm(description).n
-        data = plot.gravity_plot_data(description, position, options.duration,
-                                      options.time_step)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    width, height = options.size or GRAVITY_PLOT_SIZE
-    _draw(plot.draw_gravity, data, options.output, width, height)
+
+    def data():
+        from kinodyn import rigid_body
+        start = position or (0.0,) * rigid_body.RigidBodyArm(description).n
+        return plot.gravity_plot_data(description, start, options.duration, options.time_step)
+
+    data, (width, height) = _plot(data, plot.draw_gravity, GRAVITY_PLOT_SIZE, options)
     print(f'wrote {options.output} ({width}x{height} px): {data.robot!r} from {path}, '
           f'{options.duration:g} s from q0 = {list(data.q0)} with and without its gravity '
           'effort commanded', flush=True)
@@ -387,6 +382,17 @@ def run_urdf(node, options) -> int:
     except OSError as exc:
         raise NotWritten(f'cannot write {options.output}: {exc}') from exc
     return EXIT_OK
+
+
+def _plot(make_data, draw, default_size, options):
+    """Compute a plot's data (ValueError: a usage error) and draw it; (data, (width, height))."""
+    try:
+        data = make_data()
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    size = options.size or default_size
+    _draw(draw, data, options.output, *size)
+    return data, size
 
 
 def _draw(draw, data, path, width, height) -> None:
@@ -445,6 +451,14 @@ def _size(text: str):
         return parse_size(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _simulation_options(parser, duration: float) -> None:
+    """Add --duration (default ``duration`` s) and --time-step to a plot that simulates."""
+    parser.add_argument('--duration', type=_positive_seconds, default=duration, metavar='S',
+                        help=f'simulated time [s] (default {duration:g})')
+    parser.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
+                        help='integration step [s] (default 0.001)')
 
 
 def _epilog() -> str:
@@ -577,10 +591,7 @@ def build_parser() -> argparse.ArgumentParser:
                        ('gravity', 'm/s^2')):
         pdyn.add_argument(f'--{name.replace("_", "-")}', dest=name, type=float, metavar='V',
                           help=f'{name} [{unit}] (default: from the parameter file)')
-    pdyn.add_argument('--duration', type=_positive_seconds, default=2.5, metavar='S',
-                      help='simulated time [s] (default 2.5)')
-    pdyn.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
-                      help='integration step [s] (default 0.001)')
+    _simulation_options(pdyn, 2.5)
 
     pgrav = add(plots, 'gravity', 'Simulate an arm from its URDF offline, as urdf_sim does '
                 '(RK4, its limits and damping), from rest at a pose: with its gravity effort '
@@ -592,10 +603,7 @@ def build_parser() -> argparse.ArgumentParser:
     pgrav.add_argument('--position', type=float, nargs='+', metavar='Q',
                        help='the start pose, one value per joint in the model order (default: '
                             'the UR5 demo pose, or zero for another --description)')
-    pgrav.add_argument('--duration', type=_positive_seconds, default=2.0, metavar='S',
-                       help='simulated time [s] (default 2)')
-    pgrav.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
-                       help='integration step [s] (default 0.001)')
+    _simulation_options(pgrav, 2.0)
 
     urdf = add(commands, 'urdf', 'Write the URDF (robot description) of the RRP or PPR arm '
                'that a parameter file describes: its rrp_ik or ppr_dynamics section, found as '

@@ -194,8 +194,8 @@ def urdf_demo(node: Node, plot_dir: Path, codes: dict) -> None:
     path = description_file(demo_motion.UR5_DESCRIPTION)
     description = Path(path).read_text()
     q0 = list(demo_motion.UR5_HOLD_POSITION)
-    print(f'Any arm from its URDF: urdf_dynamics publishes gravity_efforts, remapped onto '
-          f'urdf_sim\'s effort_commands ({path}, q0 = {q0} rad)\n')
+    print('Any arm from its URDF: urdf_dynamics publishes gravity_efforts, remapped onto '
+          f"urdf_sim's effort_commands ({path}, q0 = {q0} rad)\n")
     with tempfile.TemporaryDirectory() as tmp:
         # a parameter file: the description's comments hold ': ', which -p would parse as YAML
         dynamics_file = Path(tmp) / 'urdf_dynamics.yaml'

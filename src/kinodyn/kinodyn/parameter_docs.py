@@ -89,7 +89,7 @@ FILES = (
     )),
     ParameterFile('urdf_sim.yaml', (
         'Parameters of the simulator of any arm (executable urdf_sim_node, node name urdf_sim). '
-        'SI units. robot_description (required) and joint_names (default: the model\'s order) '
+        "SI units. robot_description (required) and joint_names (default: the model's order) "
         'are given on the command line or by a launch file, e.g.:\n'
         '  urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p '
         'robot_description:="$(cat arm.urdf)"\n'

@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Pictures of what the numbers mean: the RRP arm in its IK branches, a simulated PPR motion, an
-arm from its URDF held against gravity (and falling without).
+Pictures of what the numbers mean: IK branches, simulated motions, an arm held against gravity.
+
+The RRP arm in its IK branches, a simulated PPR motion, and an arm from its URDF held by its
+gravity effort (and falling without it).
 
 Each plot is split in two steps so that tests can check what is drawn without looking at
 pixels:

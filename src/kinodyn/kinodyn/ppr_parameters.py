@@ -76,7 +76,8 @@ PUBLISH_CLOCK = ParameterSpec(
     'publish_clock', True,
     'Publish the simulation time on /clock (rosgraph_msgs/Clock), as simulators do: nodes '
     'started with use_sim_time:=true then run on it.', '', read_only=True)
-PUBLISH_RATE = ParameterSpec('publish_rate', 500.0, 'Rate of joint_states, in simulated time [Hz].',
+PUBLISH_RATE = ParameterSpec('publish_rate', 500.0,
+                             'Rate of joint_states, in simulated time [Hz].',
                              '> 0, finite, at most 1 / time_step', value_range=(0.0, INF),
                              read_only=True)
 TIME_STEP = ParameterSpec('time_step', 0.001, 'Fixed integration step of RK4 [s].', '(0, 0.1]',

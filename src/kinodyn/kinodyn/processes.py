@@ -33,7 +33,7 @@ def config_file(name: str, package: str = 'kinodyn') -> str:
 
 
 def description_file(name: str, package: str = 'kinodyn') -> str:
-    """Return the path of an installed robot description, e.g. ``description_file('ur5.urdf')``."""
+    """Return the path of an installed robot description (a file of share/kinodyn/urdf/)."""
     return str(Path(get_package_share_directory(package)) / 'urdf' / name)
 
 

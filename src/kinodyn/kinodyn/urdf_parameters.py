@@ -12,8 +12,8 @@ from kinodyn import rigid_body, simulation, urdf
 from kinodyn.diagnostics import PERIOD_PARAMETER
 from kinodyn.estimation import check_max_dt
 from kinodyn.parameters import ParameterSpec, ROBOT_DESCRIPTION
-import numpy as np
 from kinodyn.ppr_parameters import MAX_DT, PUBLISH_CLOCK, PUBLISH_RATE, TIME_STEP
+import numpy as np
 from rclpy.parameter import Parameter
 
 NODE_NAME = 'urdf_dynamics'
