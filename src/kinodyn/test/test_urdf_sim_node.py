@@ -13,7 +13,7 @@ from pathlib import Path
 import re
 from xml.etree import ElementTree
 
-from helpers import spin_until, stamp_ns
+from helpers import set_parameters, spin_until, stamp_ns
 from kinodyn.parameters import InvalidParameters
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.urdf_dynamics_node import URDFDynamicsNode
@@ -105,6 +105,28 @@ def test_commands_by_name_saturation_and_bad_commands(executor, ros_context, pro
     assert all(list(m.effort) == expected for m in states[count:])         # still held
     probe.commands.publish(Float64MultiArray(data=[0.0] * 8))
     assert spin_until(executor, lambda: list(states[-1].effort) == [0.0] * 9, 10.0)
+
+
+def test_run_time_changes_keep_the_state_or_are_refused(executor, ros_context, probe):
+    sim = sim_node(ros_context, RRBOT, initial_position=[2.5, -0.4])
+    executor.add_node(sim)
+    states = probe.states
+    assert spin_until(executor, lambda: len(states) >= 20, timeout=20.0)
+    for changes, reason in [({'gravity': [0.0, -9.81]}, 'gravity must be 3 finite'),
+                            ({'robot_description': UR5}, 'read-only'),
+                            ({'initial_position': [0.0, 0.0]}, 'read-only')]:
+        (result,) = set_parameters(executor, 'urdf_sim', probe, changes)
+        assert not result.successful and reason in result.reason, (changes, result.reason)
+    results = set_parameters(executor, 'urdf_sim', probe, {'damping': False,
+                                                            'gravity': [0.0, 0.0, 0.0]})
+    assert all(result.successful for result in results)
+    count = len(states)
+    assert spin_until(executor, lambda: len(states) >= count + 30, timeout=20.0)
+    # no gravity, no damping: from here on the kinetic energy stays what it was
+    arm = sim._applied.arm
+    kinetic = [arm.dynamics_terms(m.position, m.velocity, (0.0, 0.0)).kinetic_energy
+               for m in states[count + 2:]]
+    assert kinetic[0] > 0.01 and max(kinetic) - min(kinetic) < 1e-9 * kinetic[0]
 
 
 def _massless_joint2(root):
