@@ -14,10 +14,12 @@ import re
 from xml.etree import ElementTree
 
 from helpers import set_parameters, spin_until, stamp_ns
+from kinodyn import rigid_body
 from kinodyn.parameters import InvalidParameters
 from kinodyn.qos import TOPIC_QOS
 from kinodyn.urdf_dynamics_node import URDFDynamicsNode
 from kinodyn.urdf_sim_node import URDFSimNode
+from kinodyn_interfaces.msg import DynamicsTerms
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -117,8 +119,8 @@ def test_run_time_changes_keep_the_state_or_are_refused(executor, ros_context, p
                             ({'initial_position': [0.0, 0.0]}, 'read-only')]:
         (result,) = set_parameters(executor, 'urdf_sim', probe, changes)
         assert not result.successful and reason in result.reason, (changes, result.reason)
-    results = set_parameters(executor, 'urdf_sim', probe, {'damping': False,
-                                                            'gravity': [0.0, 0.0, 0.0]})
+    changes = {'damping': False, 'gravity': [0.0, 0.0, 0.0]}
+    results = set_parameters(executor, 'urdf_sim', probe, changes)
     assert all(result.successful for result in results)
     count = len(states)
     assert spin_until(executor, lambda: len(states) >= count + 30, timeout=20.0)
@@ -127,6 +129,30 @@ def test_run_time_changes_keep_the_state_or_are_refused(executor, ros_context, p
     kinetic = [arm.dynamics_terms(m.position, m.velocity, (0.0, 0.0)).kinetic_energy
                for m in states[count + 2:]]
     assert kinetic[0] > 0.01 and max(kinetic) - min(kinetic) < 1e-9 * kinetic[0]
+
+
+def test_urdf_dynamics_ignores_the_mimic_joint_of_a_state(executor, ros_context, probe):
+    """Check a JointState with the mimic finger in it (as urdf_sim sends): its value is ignored."""
+    dynamics = URDFDynamicsNode(context=ros_context, parameter_overrides=[
+        Parameter('robot_description', value=PANDA)])
+    executor.add_node(dynamics)
+    terms = []
+    probe.create_subscription(DynamicsTerms, 'dynamics_terms', terms.append, TOPIC_QOS)
+    states = probe.create_publisher(JointState, 'joint_states', TOPIC_QOS)
+    names = [f'fer_joint{i}' for i in range(1, 8)] + ['fer_finger_joint1', 'fer_finger_joint2']
+    assert spin_until(executor, lambda: states.get_subscription_count() > 0, timeout=10.0)
+    for k, finger2 in enumerate((0.02, 0.5, -3.0)):        # its own value: ignored
+        msg = JointState(name=names, position=PANDA_Q0 + [finger2], velocity=[0.1] * 9)
+        msg.header.stamp.sec = 1 + k
+        states.publish(msg)
+        assert spin_until(executor, lambda: len(terms) > k, timeout=10.0)
+    arm = rigid_body.RigidBodyArm(PANDA)
+    expected = arm.dynamics_terms(PANDA_Q0, [0.1] * 8, [0.0] * 8)
+    for msg in terms:
+        assert list(msg.joint_names) == names[:8]
+        assert list(msg.gravity_effort) == pytest.approx(expected.gravity_effort, abs=1e-12)
+        assert msg.potential_energy == pytest.approx(expected.potential_energy, abs=1e-12)
+        assert msg.kinetic_energy == pytest.approx(expected.kinetic_energy, abs=1e-12)
 
 
 def _massless_joint2(root):
