@@ -245,3 +245,25 @@ def test_gravity_compensation_closes_the_loop_and_holds_the_ur5(executor, ros_co
                       timeout=20.0)
     fallen = max(abs(a - b) for a, b in zip(states[-1].position, UR5_Q0))
     assert fallen > 0.05, fallen
+
+
+@pytest.mark.timeout(60)
+def test_the_executable_on_the_shipped_config_stops_on_sigterm(executor, probe, tmp_path):
+    import signal
+    import yaml
+    from helpers import CONFIG_DIR
+    from kinodyn.processes import NodeProcess
+    params = tmp_path / 'panda.yaml'      # a block scalar: the fixture's comments hold ': '
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': PANDA}}}))
+    process = NodeProcess(['urdf_sim_node'], params_file=str(CONFIG_DIR / 'urdf_sim.yaml'),
+                          ros_args=['--params-file', str(params)],
+                          log_path=str(tmp_path / 'node.log'))
+    try:
+        assert spin_until(executor, lambda: len(probe.states) >= 20, timeout=30.0)
+        assert len(probe.states[-1].name) == 9
+    finally:
+        code = process.stop(timeout=10.0, sig=signal.SIGTERM)
+    output = process.output()
+    assert code == 0, output
+    assert 'Traceback' not in output and "ready: robot 'fer'" in output, output
+    assert 'joint states published' in output, output
