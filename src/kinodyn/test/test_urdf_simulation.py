@@ -9,6 +9,7 @@ power the damping takes, ∫ Σ d q̇² dt. Limits come from the description.
 import math
 from pathlib import Path
 
+from hypothesis import given, settings, strategies as st
 from kinodyn import rigid_body, simulation, urdf
 import numpy as np
 import pytest
@@ -104,3 +105,28 @@ def test_a_closing_gripper_stops_at_its_limit():
         sim.step(squeeze)
     assert sim.q[7] == 0.0 and sim.qd[7] == 0.0
     np.testing.assert_allclose(sim.q[:7], q0[:7], atol=1e-3)
+
+
+PANDA_ARM = rigid_body.RigidBodyArm(PANDA)
+PANDA_JOINTS = urdf.arm_joints(PANDA)
+PANDA_LIMITS = simulation.rigid_body_limits(PANDA_ARM, PANDA_JOINTS)
+PANDA_DYNAMICS = simulation.rigid_body_dynamics(
+    PANDA_ARM, simulation.rigid_body_damping(PANDA_ARM, PANDA_JOINTS))
+COMMAND = st.lists(st.floats(-1e12, 1e12), min_size=8, max_size=8)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(COMMAND, min_size=1, max_size=4))
+def test_any_commands_keep_the_panda_finite_and_inside_its_limits(commands):
+    """As urdf_sim applies them: saturated to the URDF's effort limits, held 10 steps each."""
+    sim = simulation.Simulator(PANDA_DYNAMICS, (0.0, -0.3, 0.0, -2.0, 0.0, 2.0, 0.8, 0.02),
+                               (0.0,) * 8, 1e-3, PANDA_LIMITS.position,
+                               velocity_limits=PANDA_LIMITS.velocity)
+    for command in commands:
+        effort, _ = simulation.saturate(command, PANDA_LIMITS.effort)
+        for _ in range(10):
+            sim.step(effort)
+            assert all(map(math.isfinite, sim.q + sim.qd))
+            assert all(lower <= v <= upper
+                       for v, (lower, upper) in zip(sim.q, PANDA_LIMITS.position))
+            assert all(abs(v) <= limit for v, limit in zip(sim.qd, PANDA_LIMITS.velocity))
