@@ -31,10 +31,12 @@ help:
 	@echo 'make clean  remove build/, install/, log/ (make distclean also removes .venv/)'
 
 venv: $(DEPS_STAMP)
-$(DEPS_STAMP): requirements.txt requirements-test.txt constraints.txt tools/repair_wheel_cmake.py
+$(DEPS_STAMP): requirements.txt requirements-test.txt requirements-nodeps.txt constraints.txt tools/repair_wheel_cmake.py
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check \
 	    -c constraints.txt -r requirements.txt -r requirements-test.txt
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check --no-deps \
+	    -c constraints.txt -r requirements-nodeps.txt
 	$(VENV)/bin/python tools/repair_wheel_cmake.py
 	touch $@
 
