@@ -33,6 +33,7 @@ setup(
             'ppr_dynamics_node = kinodyn.entry_points:ppr_dynamics_node',
             'ppr_sim_node = kinodyn.entry_points:ppr_sim_node',
             'urdf_dynamics_node = kinodyn.entry_points:urdf_dynamics_node',
+            'urdf_ik_node = kinodyn.entry_points:urdf_ik_node',
             'kinodyn = kinodyn.cli:main',
             'kinodyn_demo = kinodyn.demo:main',
         ],

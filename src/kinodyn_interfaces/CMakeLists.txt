@@ -16,6 +16,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ComputeFK.srv"
   "srv/ComputeDynamics.srv"
   "srv/ComputeTrajectoryEfforts.srv"
+  "srv/SolvePoseIK.srv"
+  "srv/SolvePoseIKBatch.srv"
+  "srv/ComputePoseFK.srv"
   DEPENDENCIES geometry_msgs sensor_msgs std_msgs trajectory_msgs
 )
 

@@ -366,6 +366,13 @@ class ChainIK:
 
     # ----------------------------------------------------------------------------------------
 
+    def with_own_data(self) -> 'ChainIK':
+        """Return this solver with Pinocchio data of its own (for another thread)."""
+        twin = object.__new__(ChainIK)
+        twin.__dict__.update(self.__dict__)
+        twin._data = self._model.createData()
+        return twin
+
     def _probe_values(self) -> Sequence[float]:
         return [_PROBE_ANGLES[k % 2] for k in range(len(self._free_index))]
 

@@ -2,7 +2,8 @@
 """
 The nodes' executables: the stop signals first, then the (slow) imports of the node.
 
-``rrp_ik_node``, ``ppr_dynamics_node``, ``urdf_dynamics_node`` and ``ppr_sim_node`` start here
+``rrp_ik_node``, ``ppr_dynamics_node``, ``urdf_dynamics_node``, ``urdf_ik_node`` and
+``ppr_sim_node`` start here
 rather than in the node modules, because importing a node module (rclpy, the message types,
 numpy) takes a few hundred milliseconds: installing the handlers of :mod:`kinodyn.stop_signals`
 before that makes a SIGINT or SIGTERM during those imports a clean exit 0 too (the node stops
@@ -45,3 +46,8 @@ def ppr_sim_node() -> int:
 def urdf_dynamics_node() -> int:
     """Run the ``urdf_dynamics`` node (see :mod:`kinodyn.urdf_dynamics_node`)."""
     return run('urdf_dynamics_node')
+
+
+def urdf_ik_node() -> int:
+    """Run the ``urdf_ik`` node (see :mod:`kinodyn.urdf_ik_node`)."""
+    return run('urdf_ik_node')

@@ -84,3 +84,18 @@ class BackgroundGroupExecutor(Executor):
         self._handlers.put(None)
         self._worker.join()
         return super().shutdown(timeout_sec)
+
+
+def holding(lock: threading.Lock, callback):
+    """
+    Return ``callback`` (a service callback) that runs with ``lock`` held.
+
+    A SetParameters call sets its parameters one at a time (it is not atomic): wrapping the
+    parameter services lets a background callback that takes the lock read the node's model
+    only between two whole parameter calls.
+    """
+    def locked(request, response):
+        with lock:
+            return callback(request, response)
+    return locked
+

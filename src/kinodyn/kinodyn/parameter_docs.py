@@ -3,7 +3,7 @@
 The README's parameter tables and config/*.yaml, generated from the parameter declarations.
 
 The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`,
-:mod:`kinodyn.urdf_parameters`) are the one
+:mod:`kinodyn.urdf_parameters`, :mod:`kinodyn.urdf_ik_parameters`) are the one
 source of every parameter's name, default, description, range and read-only flag. Run
 ``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
 test suite fails while README.md or config/ differ from what this module generates.
@@ -16,7 +16,7 @@ import sys
 import textwrap
 from typing import Dict, NamedTuple, Sequence, Tuple
 
-from kinodyn import ppr_parameters, rrp_parameters, urdf_parameters
+from kinodyn import ppr_parameters, rrp_parameters, urdf_ik_parameters, urdf_parameters
 from kinodyn.parameters import ParameterSpec
 
 WIDTH = 99
@@ -83,6 +83,19 @@ FILES = (
                 tuple(spec for spec in urdf_parameters.PARAMETERS
                       if spec.name not in ('robot_description', 'joint_names'))),
     )),
+    ParameterFile('urdf_ik.yaml', (
+        'Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name '
+        'urdf_ik). SI units: metres and radians. robot_description and tip_link (both '
+        'required) are given on the command line or by a launch file, e.g.:\n'
+        '  urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat '
+        'arm.urdf)" -p tip_link:=tool0\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section('/**', '"/**" matches the node in any namespace; a node-specific section '
+                '("/**/urdf_ik") would win over command-line -p values, which rcl treats '
+                'as "/**" too, so there is none.',
+                tuple(spec for spec in urdf_ik_parameters.PARAMETERS
+                      if spec.name not in ('robot_description', 'tip_link'))),
+    )),
 )
 
 # README.md: each table between <!-- parameters NAME --> and <!-- end parameters NAME -->.
@@ -92,6 +105,7 @@ TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
     'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
     'urdf_dynamics': urdf_parameters.PARAMETERS,
+    'urdf_ik': urdf_ik_parameters.PARAMETERS,
 }
 
 

@@ -17,7 +17,7 @@ import threading
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.executors import BackgroundGroupExecutor
+from kinodyn.executors import BackgroundGroupExecutor, holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
@@ -67,7 +67,7 @@ class RRPIKNode(Node):
         self._arm_lock = threading.Lock()
         for service in self.services:
             if service.srv_type in (SetParameters, SetParametersAtomically):
-                service.callback = _holding(self._arm_lock, service.callback)
+                service.callback = holding(self._arm_lock, service.callback)
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -218,14 +218,6 @@ def _seed(seed: JointState, arm: rrp.RRPArm):
 def _append(values: array, numbers: np.ndarray) -> None:
     """Append ``numbers`` (of the array's item type) to ``values``: one copy of the bytes."""
     values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
-
-
-def _holding(lock: threading.Lock, callback):
-    """Return ``callback`` (a service callback) that runs with ``lock`` held."""
-    def locked(request, response):
-        with lock:
-            return callback(request, response)
-    return locked
 
 
 def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:

@@ -21,16 +21,17 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 
 # Pure Python over numpy (matplotlib, imported only to draw; Pinocchio for rigid_body): usable
 # without a middleware.
-CORE_MODULES = ('demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr', 'reasons',
-                'rigid_body', 'rrp', 'simulation', 'urdf')
+CORE_MODULES = ('chain_ik', 'demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr',
+                'reasons', 'rigid_body', 'rrp', 'simulation', 'urdf')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
 ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'executors',
                'joint_states', 'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node',
                'ppr_parameters', 'ppr_sim_node', 'processes', 'qos', 'rclpy_compat',
                'ros_client', 'rrp_ik_node', 'rrp_parameters', 'stop_signals',
-               'urdf_dynamics_node', 'urdf_parameters')
+               'urdf_dynamics_node', 'urdf_ik_node', 'urdf_ik_parameters', 'urdf_parameters')
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
-                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator'}
+                    'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator',
+                    'eaik'}
 
 
 def imported_modules(path: Path):

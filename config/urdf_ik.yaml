@@ -1,0 +1,26 @@
+# Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name urdf_ik). SI
+# units: metres and radians. robot_description and tip_link (both required) are given on the
+# command line or by a launch file, e.g.:
+#   urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)" -p
+#   tip_link:=tool0
+# Generated from the declarations: python -m kinodyn.parameter_docs --write
+
+# "/**" matches the node in any namespace; a node-specific section ("/**/urdf_ik") would win over
+# command-line -p values, which rcl treats as "/**" too, so there is none.
+/**:
+  ros__parameters:
+    # The frame of the requested pose; empty: the URDF's root link. Valid: empty, or a link of the
+    # URDF above tip_link.
+    base_link: ''
+    # For chains of more than six joints: the joints whose value the request's seed gives (IKFast's
+    # free parameters); they stay in joint_names and in every solution with the seed's value. A
+    # 7-joint chain with none named is refused, naming the joints that would give a closed form.
+    # Valid: joints of the chain, each once.
+    free_joints: []
+    # How far [m, rad] an axis may be from a family's ideal geometry (parallel or meeting axes) and
+    # still be solved through it; each solution is then refined on the real chain until it passes
+    # the FK check (1e-9 m, 1e-9 rad). Valid: in [0, 0.1).
+    geometry_tolerance: 0.001
+    # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
+    # it off. Valid: >= 0, finite. Read-only (start-up only).
+    diagnostics_period: 1.0
