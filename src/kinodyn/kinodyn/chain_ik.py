@@ -20,8 +20,9 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
   ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
   and is reported only if it then passes. EAIK's own flag of least-squares branches decides
-  nothing (it flags exact solutions at singular poses); it tells only that a subproblem was
-  degenerate, and an exact branch so flagged makes the pose *singular*.
+  nothing (it flags exact solutions at singular poses). A pose is *singular* when the
+  Jacobian of the solved joints is rank deficient at one of its solutions
+  (SINGULAR_TOLERANCE): there may be a continuum of solutions there.
 - The answer: as :func:`kinodyn.rrp.solve_ik`'s wherever it can be: each angle the
   2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
   larger: :func:`kinodyn.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
@@ -61,7 +62,7 @@ QUATERNION_TOLERANCE = 1e-6
 # chain's branches miss by about the idealisation, and each step squares the error).
 NEWTON_STEPS = 8
 # A pose is singular where the Jacobian of the solved joints at an exact solution has a
-# singular value below this fraction of its largest (and EAIK found a subproblem degenerate).
+# singular value below this fraction of its largest.
 SINGULAR_TOLERANCE = 1e-7
 DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
@@ -310,6 +311,7 @@ class ChainIK:
         self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
         self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
         self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
+        self._solved_index = [k for k in range(self.n) if k not in self._free_index]
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
         data = self._data
@@ -357,10 +359,12 @@ class ChainIK:
                            + self._free_joint_advice(H, P))
             raise InvalidDescription(reason)
         self.family = probe.getKinematicFamily()
-        # How far [m, rad] a branch may miss and still be refined: EAIK's rounding, plus
-        # what the idealisation moved, over the chain's reach.
+        # How far [m, rad] a branch may miss and still be refined: EAIK's rounding, plus what
+        # the idealisation may move (EAIK's own family tests are looser than exact), over the
+        # chain's reach.
         reach = float(np.linalg.norm(P, axis=1).sum())
-        self._refine_radius = 1e-6 + 10.0 * self.idealised * (1.0 + reach)
+        self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
+            1.0 + reach)
         self._solver_h, self._solver_p = solver_h, solver_p
         self._robot = probe if not self.free_joints else None
 
@@ -426,7 +430,9 @@ class ChainIK:
             raise ValueError(f'forward kinematics needs {self.n} finite joint angles '
                              f'{listed(self.joint_names, 7)}, got {q.tolist()!r:.200}')
         placement = self._base.actInv(self._tip_placement(q))
-        return placement.translation.copy(), pin.Quaternion(placement.rotation).coeffs().copy()
+        # (the quaternion kept in a name: coeffs() is a view of it, not a copy)
+        quaternion = pin.Quaternion(placement.rotation)
+        return placement.translation.copy(), quaternion.coeffs().copy()
 
     def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
         """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
@@ -435,32 +441,40 @@ class ChainIK:
         turn = pin.log3(error.rotation)
         return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
 
-    def _singular(self, q) -> bool:
-        """Whether the Jacobian of the solved joints at ``q`` is rank deficient."""
-        jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
-                                            self._tip, pin.LOCAL)
+    def _singular(self, branches: np.ndarray) -> bool:
+        """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
+        model, data, tip = self._model, self._data, self._tip
+        jacobians = np.array([pin.computeFrameJacobian(model, data, self._configuration(q),
+                                                       tip, pin.LOCAL) for q in branches])
         if self.free_joints:
-            jacobian = np.delete(jacobian, self._free_index, axis=1)
-        values = np.linalg.svd(jacobian, compute_uv=False)
-        return bool(values[-1] <= SINGULAR_TOLERANCE * values[0]) or len(values) < 6
+            jacobians = jacobians[:, :, self._solved_index]
+        if jacobians.shape[2] < 6:
+            return False            # fewer joints than a pose has: no singularity of rank 6
+        values = np.linalg.svd(jacobians, compute_uv=False)
+        return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
     def _refine(self, q: np.ndarray, target: pin.SE3):
         """Gauss-Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
         model, data, tip = self._model, self._data, self._tip
-        square = self.n == MAX_JOINTS
+        previous = math.inf
         for _ in range(NEWTON_STEPS):
             config = self._configuration(q)
             # (computeFrameJacobian runs the forward kinematics of the joints too)
             jacobian = pin.computeFrameJacobian(model, data, config, tip, pin.LOCAL)
-            error = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target)).vector
-            if not np.isfinite(error).all():
+            if self.free_joints:                    # the free joints keep the seed's values
+                jacobian = jacobian[:, self._solved_index]
+            # (the Motion kept in a name: .vector is a view of it, not a copy)
+            motion = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target))
+            error = motion.vector.copy()
+            size = float(error @ error)
+            if not size < 0.25 * previous:  # not converging (or not finite): no solution
                 return None
-            try:
-                step = (np.linalg.solve(jacobian, error) if square
-                        else np.linalg.lstsq(jacobian, error, rcond=None)[0])
-            except np.linalg.LinAlgError:           # singular: the least-squares step
-                step = np.linalg.lstsq(jacobian, error, rcond=None)[0]
-            q = q + step
+            previous = size
+            # least squares: at a singular branch the Jacobian is rank deficient (solve would
+            # return a step of rounding noise); the minimal step keeps the branch's neighbours
+            step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            q = q.copy()
+            q[self._solved_index] += step
             errors = self._check(q, target)
             if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
                 return q, errors
@@ -518,24 +532,24 @@ class ChainIK:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
         target = _placement(position, quaternion)
         solution = self._robot_for(seed).IK(self._eaik_pose(target))
-        return self._answer(solution.Q, solution.is_LS, self._base.act(target), seed)
+        return self._answer(solution.Q, self._base.act(target), seed)
 
-    def _answer(self, branches, approximate, target: pin.SE3, seed) -> PoseIKResult:
+    def _answer(self, branches, target: pin.SE3, seed) -> PoseIKResult:
         """The checked, limited, ordered answer for EAIK's ``branches`` at ``target`` (root)."""
-        exact, errors, singular, closest = [], [], False, None
-        for q, flagged in zip(branches, approximate):
+        exact, errors, closest = [], [], None
+        for q in branches:
             error = self._check(q, target)
             if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
-                # Refined only when near: a least-squares approximation far off is none.
+                # Refined only when the tip is near (at a singular pose EAIK can return
+                # branches with the position exact and the orientation far off, e.g. a UR
+                # wrist's q6 = 0 where only q4 + q6 is fixed).
                 refined = (self._refine(q, target) if error[0] <= self._refine_radius
-                           and error[1] <= self._refine_radius else None)
+                           else None)
                 if refined is None:
                     if math.isfinite(error[0]) and (closest is None or error < closest):
                         closest = error
                     continue
                 q, error = refined
-            if flagged and not singular:    # a degenerate subproblem: is the pose singular?
-                singular = self._singular(q)
             exact.append(q)
             errors.append(error)
         if not exact:
@@ -546,6 +560,7 @@ class ChainIK:
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
         values = np.array(exact)
+        singular = self._singular(values)
         if self.free_joints:             # exactly the seed's values (EAIK's are copies)
             values[:, self._free_index] = [seed[k] for k in self._free_index]
         if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
@@ -609,7 +624,7 @@ class ChainIK:
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
-            result = self._answer(answer.Q, answer.is_LS, self._base.act(target), current)
+            result = self._answer(answer.Q, self._base.act(target), current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular

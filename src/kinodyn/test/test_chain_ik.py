@@ -1,0 +1,355 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.chain_ik (the core of urdf_ik) on three real arms, against Pinocchio called directly.
+
+The arms, from their makers' published figures: a UR5 (fixtures/ur5.urdf: three parallel axes,
+limits of ±2π, wider than a turn), a KUKA KR 6 R900 (fixtures/kr6r900.urdf: a spherical wrist,
+an rpy rounded to 1.5708 that the idealisation absorbs, limits narrower than a turn) and a
+Franka Panda with its hand (fixtures/panda.urdf: seven joints, joint 7 free, mimic fingers
+outside the chain). The oracles: the forward kinematics of Pinocchio's full model of the URDF,
+built here (every other joint at 0), and for the solution counts a dense numerical search
+(Newton steps on that model from hundreds of starts), independent of EAIK.
+"""
+import math
+from pathlib import Path
+import re
+
+from kinodyn import chain_ik
+from kinodyn.chain_ik import ChainIK
+from kinodyn.rrp import IKStatus
+from kinodyn.urdf import InvalidDescription
+import numpy as np
+import pinocchio as pin
+import pytest
+
+FIXTURES = Path(__file__).resolve().parent / 'fixtures'
+UR5 = (FIXTURES / 'ur5.urdf').read_text()
+KR6 = (FIXTURES / 'kr6r900.urdf').read_text()
+PANDA = (FIXTURES / 'panda.urdf').read_text()
+TWO_PI = 2.0 * math.pi
+# Random configurations per arm (2·10³: 10⁴ would take some 40 s here).
+ROUND_TRIPS = 2000
+
+
+class Oracle:
+    """Pinocchio's model of the whole URDF: FK of the tip in the base link, Newton IK."""
+
+    def __init__(self, text, joints, tip, base=None):
+        self.model = pin.buildModelFromXML(text)
+        self.data = self.model.createData()
+        self.joints = [self.model.getJointId(name) for name in joints]
+        self.tip = self.model.getFrameId(tip)
+        self.base = None if base is None else self.model.getFrameId(base)
+
+    def config(self, q):
+        config = pin.neutral(self.model)
+        for joint, value in zip(self.joints, q):
+            index = self.model.joints[joint].idx_q
+            if self.model.joints[joint].nq == 2:
+                config[index:index + 2] = math.cos(value), math.sin(value)
+            else:
+                config[index] = value
+        return config
+
+    def fk(self, q) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, self.config(q))
+        tip = pin.SE3(self.data.oMf[self.tip])
+        return tip if self.base is None else self.data.oMf[self.base].actInv(tip)
+
+    def pose(self, q):
+        placement = self.fk(q)
+        # (the quaternion kept in a name: coeffs() is a view of it, not a copy)
+        quaternion = pin.Quaternion(placement.rotation)
+        return placement.translation.copy(), quaternion.coeffs().copy()
+
+    def errors(self, q, target: pin.SE3):
+        error = target.actInv(self.fk(q))
+        return (float(np.linalg.norm(error.translation)),
+                float(np.linalg.norm(pin.log3(error.rotation))))
+
+    def jacobian(self, q, columns):
+        config = self.config(q)
+        full = pin.computeFrameJacobian(self.model, self.data, config, self.tip, pin.LOCAL)
+        return full[:, [self.model.joints[j].idx_v for j in columns]]
+
+    def search(self, target: pin.SE3, fixed, rng, starts=250, steps=40):
+        """Every solution Newton's method finds from ``starts`` random starts (mod 2π)."""
+        free = [k for k in range(len(self.joints)) if k not in fixed]
+        found = []
+        for _ in range(starts):
+            q = rng.uniform(-math.pi, math.pi, len(self.joints))
+            for k, value in fixed.items():
+                q[k] = value
+            for _ in range(steps):
+                motion = pin.log6(self.fk(q).actInv(target))
+                error = motion.vector.copy()
+                if np.linalg.norm(error) < 1e-12:
+                    break
+                step = np.linalg.lstsq(self.jacobian(q, [self.joints[k] for k in free]), error,
+                                       rcond=None)[0]
+                q[free] += np.clip(step, -0.5, 0.5)
+            if max(self.errors(q, target)) < 1e-10 and not any(same(q, s) for s in found):
+                found.append(q.copy())
+        return found
+
+
+def same(a, b, tolerance=1e-6) -> bool:
+    """Two configurations equal modulo 2π in every joint."""
+    return bool(np.all(np.abs(np.remainder(np.subtract(a, b) + math.pi, TWO_PI) - math.pi)
+                       <= tolerance))
+
+
+def placement(position, quaternion) -> pin.SE3:
+    x, y, z, w = quaternion
+    return pin.SE3(pin.Quaternion(w, x, y, z).normalized().toRotationMatrix(),
+                   np.asarray(position, dtype=float))
+
+
+ARMS = {
+    'ur5': (UR5, 'tool0', (), 'base_link'),
+    'kr6': (KR6, 'tool0', (), None),
+    'panda': (PANDA, 'fer_hand_tcp', ('fer_joint7',), None),
+}
+
+
+@pytest.fixture(scope='module', params=sorted(ARMS))
+def arm(request):
+    text, tip, free, base = ARMS[request.param]
+    ik = ChainIK(text, tip, base or '', free)
+    return request.param, ik, Oracle(text, ik.joint_names, tip, base)
+
+
+def random_configurations(ik, oracle, rng, count):
+    """``count`` configurations inside the limits, away from singular ones."""
+    lower = np.array([max(lower, -TWO_PI) for lower, _ in ik.limits])
+    upper = np.array([min(upper, TWO_PI) for _, upper in ik.limits])
+    solved = [k for k, name in enumerate(ik.joint_names) if name not in ik.free_joints]
+    out = []
+    while len(out) < count:
+        q = rng.uniform(lower, upper)
+        values = np.linalg.svd(oracle.jacobian(q, [oracle.joints[k] for k in solved]),
+                               compute_uv=False)
+        if values[-1] > 1e-3 * values[0]:      # a branch is then an isolated point
+            out.append(q)
+    return np.array(out)
+
+
+def test_round_trips_find_the_original_branch_and_only_exact_solutions(arm):
+    name, ik, oracle = arm
+    rng = np.random.default_rng(18)
+    configurations = random_configurations(ik, oracle, rng, ROUND_TRIPS)
+    poses = np.array([np.concatenate(oracle.pose(q)) for q in configurations])
+    seed = configurations[0] if ik.free_joints else None
+    if ik.free_joints:                 # the free joint at the seed's value in every pose
+        k = ik.joint_names.index(ik.free_joints[0])
+        configurations[:, k] = seed[k]
+        poses = np.array([np.concatenate(oracle.pose(q)) for q in configurations])
+    answer = ik.solve_batch(poses, seed)
+    assert (answer.status == IKStatus.SOLVED).all()
+    starts = np.concatenate([[0], np.cumsum(answer.count.astype(np.intp))])
+    target_q = np.zeros(ik.n) if seed is None else seed
+    for i, q in enumerate(configurations):
+        solutions = answer.positions[starts[i]:starts[i + 1]]
+        assert any(same(q, s) for s in solutions), (name, i, q)
+        target = placement(poses[i, :3], poses[i, 3:])
+        for s in solutions:
+            position, orientation = oracle.errors(s, target)
+            assert position <= 1e-9 and orientation <= 1e-9, (name, i, s)
+        for a in range(len(solutions)):            # one of each
+            assert not any(same(solutions[a], solutions[b], 1e-9) for b in range(a))
+        distance = np.abs(solutions - target_q).sum(axis=1)
+        assert (np.diff(distance) >= 0).all()
+    # the reported errors are the FK check's
+    assert (answer.position_error <= 1e-9).all() and (answer.orientation_error <= 1e-9).all()
+
+
+@pytest.mark.parametrize('name', sorted(ARMS))
+def test_counts_equal_a_dense_numerical_search(name):
+    text, tip, free, base = ARMS[name]
+    ik = ChainIK(text, tip, base or '', free)
+    oracle = Oracle(text, ik.joint_names, tip, base)
+    rng = np.random.default_rng(7)
+    for q in random_configurations(ik, oracle, rng, 2):
+        fixed = {ik.joint_names.index(j): q[ik.joint_names.index(j)] for j in ik.free_joints}
+        position, quaternion = oracle.pose(q)
+        target = placement(position, quaternion)
+        found = oracle.search(target, fixed, rng)
+        # the search's solutions that have an equivalent within the limits
+        lower, upper = np.array(ik.limits).T
+        within = [s for s in found if all(
+            any(lo - 1e-12 <= v + k * TWO_PI <= hi + 1e-12 for k in range(-2, 3))
+            for v, lo, hi in zip(s, lower, upper))]
+        result = ik.solve(position, quaternion, seed=q if free else None)
+        assert len(result.solutions) == len(within), (name, q, result.message)
+        for s in within:
+            assert any(same(s, mine) for mine in result.solutions)
+
+
+def test_the_equivalent_closest_to_the_seed_within_limits_wider_than_a_turn():
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    q = np.array([-1.0, -1.2, 1.1, -0.4, 0.8, 2.5])
+    position, quaternion = oracle.pose(q)
+    plain = ik.solve(position, quaternion)
+    assert any(np.allclose(s, q, atol=1e-9) for s in plain.solutions)   # closest to 0
+    seed = q + np.array([TWO_PI - 0.1, 0.0, 0.0, 0.0, 0.0, -TWO_PI + 0.2])
+    seeded = ik.solve(position, quaternion, seed=seed)
+    first = np.array(seeded.solutions[0])
+    assert first == pytest.approx(q + np.array([TWO_PI, 0, 0, 0, 0, -TWO_PI]), abs=1e-9)
+    # every reported angle: its 2π-equivalents within the limits are no closer to the seed
+    for s in seeded.solutions:
+        for value, target, (lower, upper) in zip(s, seed, ik.limits):
+            others = [value + k * TWO_PI for k in range(-3, 4)
+                      if lower <= value + k * TWO_PI <= upper]
+            assert all(abs(value - target) <= abs(o - target) + 1e-12 for o in others)
+    assert len(seeded.solutions) == len(plain.solutions)
+
+
+def test_limits_narrower_than_a_turn_drop_branches_and_name_them():
+    ik = ChainIK(KR6, 'tool0')
+    oracle = Oracle(KR6, ik.joint_names, 'tool0')
+    q = np.array([0.2, -1.3, 1.0, 0.5, 0.9, -0.3])
+    position, quaternion = oracle.pose(q)
+    result = ik.solve(position, quaternion)
+    assert result.status == IKStatus.SOLVED
+    for s in result.solutions:
+        assert all(lo - 1e-12 <= v <= hi + 1e-12 for v, (lo, hi) in zip(s, ik.limits))
+    # joint a1 limited to [0.1, 0.3]: the other shoulder branches (a1 + π) break it; and
+    # limited to [0.5, 0.6], every branch does
+    for lower, upper, status in ((0.1, 0.3, IKStatus.SOLVED),
+                                 (0.5, 0.6, IKStatus.OUT_OF_LIMITS)):
+        narrow = KR6.replace('lower="-2.96705972839" upper="2.96705972839"',
+                             f'lower="{lower}" upper="{upper}"')
+        answer = ChainIK(narrow, 'tool0').solve(position, quaternion)
+        assert answer.status == status
+        assert all(lower <= s[0] <= upper for s in answer.solutions)
+        assert re.search(r'joint_a1 = [-\d.]+ rad outside \[' + str(lower), answer.message)
+
+
+def test_a_continuous_joint_has_no_limits_and_one_value_per_branch():
+    text = UR5.replace('<joint name="wrist_3_joint" type="revolute">',
+                       '<joint name="wrist_3_joint" type="continuous">')
+    text = re.sub(r'(<joint name="wrist_3_joint".*?<limit[^>]*?)lower="[^"]*" upper="[^"]*"',
+                  r'\1lower="-0.1" upper="0.1"', text, flags=re.DOTALL)
+    ik = ChainIK(text, 'tool0')
+    assert ik.continuous == (False,) * 5 + (True,)
+    oracle = Oracle(text, ik.joint_names, 'tool0')
+    q = np.array([0.3, -1.2, 1.1, -0.4, 0.8, 2.5])
+    position, quaternion = oracle.pose(q)
+    seed = q.copy()
+    seed[5] = 2.5 + 3 * TWO_PI + 0.2
+    result = ik.solve(position, quaternion, seed=seed)
+    first = result.solutions[0]
+    assert first[5] == pytest.approx(2.5 + 3 * TWO_PI, abs=1e-9)   # beyond the ignored limit
+    assert all(abs(s[5] - seed[5]) <= math.pi for s in result.solutions)
+
+
+def test_singular_poses_are_solved_and_said_singular():
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    # the zero configuration (arm stretched out) and a wrist singularity (wrist 2 at 0)
+    for q in (np.zeros(6), np.array([0.4, -1.0, 1.3, 0.2, 0.0, 0.7])):
+        position, quaternion = oracle.pose(q)
+        result = ik.solve(position, quaternion)
+        assert result.status == IKStatus.SOLVED and result.singular
+        assert 'singular' in result.message
+        target = placement(position, quaternion)
+        # the original's branch: the same shoulder and wrist 2 (the rest may be on the
+        # continuum through the original)
+        assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-9) for s in result.solutions)
+        for s in result.solutions:
+            assert max(oracle.errors(s, target)) <= 1e-9
+    kr6 = ChainIK(KR6, 'tool0')
+    oracle = Oracle(KR6, kr6.joint_names, 'tool0')
+    q = np.array([0.2, -1.3, 1.0, 0.5, 0.0, -0.3])      # A5 = 0: A4 and A6 in line
+    position, quaternion = oracle.pose(q)
+    result = kr6.solve(position, quaternion)
+    assert result.singular and result.solutions
+    for s in result.solutions:
+        assert max(oracle.errors(s, placement(position, quaternion))) <= 1e-9
+
+
+def test_unreachable_and_invalid_poses():
+    ik = ChainIK(UR5, 'tool0')
+    far = ik.solve((3.0, 0.0, 0.5), (0.0, 0.0, 0.0, 1.0))
+    assert far.status == IKStatus.UNREACHABLE and far.solutions == ()
+    assert 'unreachable' in far.message
+    for position, quaternion, reason in (
+            ((0.3, 0.1, 0.2), (0.0, 0.0, 0.0, 1.1), 'norm'),
+            ((math.nan, 0.1, 0.2), (0.0, 0.0, 0.0, 1.0), 'non-finite'),
+            ((0.3, 0.1, 0.2), (0.0, math.inf, 0.0, 1.0), 'non-finite')):
+        result = ik.solve(position, quaternion)
+        assert result.status == IKStatus.INVALID_INPUT and reason in result.message
+    assert ik.solve((0.3, 0.1, 0.2), (0, 0, 0, 1), seed=[0.0] * 5).status == \
+        IKStatus.INVALID_INPUT
+    assert ik.solve((0.3, 0.1, 0.2), (0, 0, 0, 1 + 5e-7)).status != IKStatus.INVALID_INPUT
+
+
+def test_the_panda_with_joint_7_free_takes_its_value_from_the_seed():
+    ik = ChainIK(PANDA, 'fer_hand_tcp', free_joints=['fer_joint7'])
+    assert ik.n == 7 and ik.free_joints == ('fer_joint7',)
+    oracle = Oracle(PANDA, ik.joint_names, 'fer_hand_tcp')
+    q = np.array([0.3, -0.4, 0.2, -2.0, 0.3, 1.8, 0.6])
+    position, quaternion = oracle.pose(q)
+    result = ik.solve(position, quaternion, seed=q)
+    assert any(same(q, s, 1e-9) for s in result.solutions)
+    assert all(s[6] == q[6] for s in result.solutions)
+    no_seed = ik.solve(position, quaternion)
+    assert no_seed.status == IKStatus.INVALID_INPUT and 'fer_joint7' in no_seed.message
+
+
+@pytest.mark.parametrize('text, tip, base, free, reason', [
+    (PANDA, 'fer_hand_tcp', '', (),
+     r"7 to solve.*one of \['fer_joint4', 'fer_joint5', 'fer_joint6', 'fer_joint7'\]"),
+    (PANDA, 'fer_rightfinger', '', ('fer_joint7',), r"fer_finger_joint2'.*mimic"),
+    (PANDA, 'fer_leftfinger', '', ('fer_joint7',), r"fer_finger_joint1'.*prismatic"),
+    (UR5, 'base_link', 'tool0', (), 'not below'),
+    (UR5, 'no_such_link', '', (), 'no such link'),
+    (UR5, 'tool0', '', ('nope',), 'free_joints'),
+    ('<robot name="r"><link name="a"/></robot>', 'a', '', (), '0 to solve'),
+    ('not xml', 'a', '', (), 'XML'),
+])
+def test_refusals_say_why(text, tip, base, free, reason):
+    with pytest.raises(ValueError, match=reason):
+        ChainIK(text, tip, base, free)
+
+
+def test_a_chain_of_no_known_family_is_refused_naming_the_families():
+    # the UR5 with its elbow axis turned by 0.3 rad: no two of its axes parallel any more
+    text = UR5.replace('<origin rpy="0 0 0" xyz="-0.425 0 0"/>',
+                       '<origin rpy="0.3 0.2 0" xyz="-0.425 0 0"/>')
+    with pytest.raises(InvalidDescription, match='no known decomposition.*EAIK looked for'):
+        ChainIK(text, 'tool0')
+
+
+def test_rounded_angles_are_idealised_and_the_solutions_refined():
+    ik = ChainIK(KR6, 'tool0')
+    assert 1e-6 < ik.idealised < 1e-5               # axis 2's 3.7e-6 rad
+    assert ik.family == '6R-SPHERICAL_SECOND_TWO_PARALLEL'
+    # a UR5 rounded harder (rpy 1.5708 for pi/2): still within the default tolerance
+    rounded = UR5.replace('1.570796327 0 0', '1.5708 0 0')
+    ik = ChainIK(rounded, 'tool0')
+    assert ik.idealised > 1e-6
+    oracle = Oracle(rounded, ik.joint_names, 'tool0')
+    q = np.array([0.3, -1.2, 1.1, -0.4, 0.8, 2.5])
+    position, quaternion = oracle.pose(q)
+    result = ik.solve(position, quaternion)
+    assert any(same(q, s, 1e-9) for s in result.solutions) and len(result.solutions) == 8
+    # not idealised (EAIK's own family test is looser): still exact, refined
+    ik = ChainIK(rounded, 'tool0', geometry_tolerance=0.0)
+    assert ik.idealised == 0.0
+    again = ik.solve(position, quaternion)
+    assert len(again.solutions) == 8 and max(again.position_error) <= 1e-9
+
+
+def test_forward_kinematics_is_pinocchios():
+    ik = ChainIK(UR5, 'tool0', 'base_link')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0', 'base_link')
+    q = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
+    position, quaternion = ik.forward_kinematics(q)
+    expected = oracle.fk(q)
+    assert position == pytest.approx(expected.translation, abs=1e-12)
+    assert placement(position, quaternion).rotation == pytest.approx(expected.rotation, abs=1e-12)
+    with pytest.raises(ValueError):
+        ik.forward_kinematics([0.0] * 5)
+    assert chain_ik.POSITION_TOLERANCE == 1e-9
