@@ -615,7 +615,8 @@ class ChainIK:
         counts = np.zeros(count, np.uint8)
         singular = np.zeros(count, bool)
         valid = np.isfinite(poses).all(axis=1)
-        valid &= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) <= QUATERNION_TOLERANCE
+        with np.errstate(over='ignore', invalid='ignore'):     # huge values: refused below
+            valid &= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) <= QUATERNION_TOLERANCE
         status[~valid] = IKStatus.INVALID_INPUT
         targets = [_placement(row[:3], row[3:]) for row in poses[valid]]
         eaik_poses = [self._eaik_pose(target) for target in targets]
