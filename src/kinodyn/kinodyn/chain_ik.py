@@ -39,7 +39,7 @@ joints left to solve, and axes of no family EAIK knows, even idealised.
 Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
 """
 import math
-from typing import List, NamedTuple, Optional, Sequence, Tuple
+from typing import NamedTuple, Optional, Sequence, Tuple
 from xml.etree import ElementTree
 
 from eaik.IK_HP import HPRobot
@@ -72,7 +72,7 @@ _PROBE_ANGLES = (0.4137, -1.1291)
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
     'JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned'}
 FAMILIES_LOOKED_FOR = ('three consecutive axes that meet in one point (a spherical wrist or '
-                       'shoulder) or three consecutive parallel axes (as a UR arm\'s), with the '
+                       "shoulder) or three consecutive parallel axes (as a UR arm's), with the "
                        'other axes in any of the arrangements EAIK solves')
 
 
@@ -381,7 +381,7 @@ class ChainIK:
         return [_PROBE_ANGLES[k % 2] for k in range(len(self._free_index))]
 
     def _solver(self, H, P, free_values: Sequence[float]) -> HPRobot:
-        """EAIK's robot for ``H``, ``P`` with the free joints locked at ``free_values``."""
+        """Return EAIK's robot for ``H``, ``P``, the free joints locked at ``free_values``."""
         return HPRobot(H, P, fixed_axes=list(zip(self._free_index, map(float, free_values))))
 
     def _free_joint_advice(self, H, P) -> str:
@@ -413,7 +413,7 @@ class ChainIK:
         return out
 
     def _tip_placement(self, q) -> pin.SE3:
-        """The tip's placement in the root link's frame at joint angles ``q``."""
+        """Return the tip's placement in the root link's frame at joint angles ``q``."""
         config = self._configuration(q)
         pin.forwardKinematics(self._model, self._data, config)
         return pin.updateFramePlacement(self._model, self._data, self._tip)
@@ -508,7 +508,7 @@ class ChainIK:
         return None
 
     def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
-        """EAIK's pose for a tip pose in base_link: its tool frame is the tip's at q = 0."""
+        """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
         pose = np.eye(4)
         pose[:3, :3] = target_base.rotation @ self._tip_rotation0.T
         pose[:3, 3] = target_base.translation
@@ -535,7 +535,7 @@ class ChainIK:
         return self._answer(solution.Q, self._base.act(target), seed)
 
     def _answer(self, branches, target: pin.SE3, seed) -> PoseIKResult:
-        """The checked, limited, ordered answer for EAIK's ``branches`` at ``target`` (root)."""
+        """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
         for q in branches:
             error = self._check(q, target)
@@ -556,7 +556,7 @@ class ChainIK:
             if closest is None:
                 message = 'unreachable: EAIK finds no branch for the pose'
             else:
-                message = (f'unreachable: no exact solution (the closest of EAIK\'s '
+                message = (f"unreachable: no exact solution (the closest of EAIK's "
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
         values = np.array(exact)
@@ -585,7 +585,7 @@ class ChainIK:
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
-                        'which these are the closed form\'s')
+                        "which these are the closed form's")
         return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
                             tuple(errors[i][1] for i in order), singular, message)
 
@@ -641,14 +641,14 @@ class ChainIK:
 
 
 def _single_free_joints(names, H, P) -> Tuple[str, ...]:
-    """The joints of a 7-joint chain that, locked alone, leave six joints EAIK solves."""
+    """Return the joints of a 7-joint chain that, locked alone, leave six EAIK solves."""
     return tuple(name for k, name in enumerate(names)
                  if all(HPRobot(H, P, fixed_axes=[(k, angle)]).hasKnownDecomposition()
                         for angle in _PROBE_ANGLES))
 
 
 def _placement(position, quaternion) -> pin.SE3:
-    """The SE3 of a position and a (x, y, z, w) quaternion (normalised)."""
+    """Return the SE3 of a position and a (x, y, z, w) quaternion (normalised)."""
     x, y, z, w = (float(v) for v in quaternion)
     rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
     return pin.SE3(rotation, np.array([float(v) for v in position]))

@@ -8,6 +8,9 @@ the nodes in namespace /arm1):
   kinodyn ik X Y PHI [--seed T1 T2 D3] [--json]
                                        SolveIK on solve_ik: every branch (theta1, theta2, d3),
                                        with a seed the closest first
+  kinodyn ik-pose X Y Z QX QY QZ QW [--seed Q1 Q2 ...] [--json]
+                                       SolvePoseIK on solve_ik (urdf_ik): every branch of a
+                                       URDF chain for a pose, with the FK check of each
   kinodyn ik-path FILE.csv [--follow-path] [--seed T1 T2 D3] [-o OUT.csv]
                                        SolveIKBatch on solve_ik_batch: the solutions of the
                                        x, y, theta rows of FILE.csv, as CSV
@@ -30,11 +33,11 @@ then for its answer (for ``efforts``: for a publisher of joint_efforts to appear
 after ``--ros-args`` goes to ROS (remapping, namespace, ...).
 
 Exit codes:
-  0    the call succeeded: ik status SOLVED, ik-path every pose SOLVED, fk / dynamics
+  0    the call succeeded: ik and ik-pose status SOLVED, ik-path every pose SOLVED, fk / dynamics
        success true, efforts got
        --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED),
        URDF written
-  1    the node answered, but the call did not succeed: ik UNREACHABLE, OUT_OF_LIMITS or
+  1    the node answered, but the call did not succeed: ik (ik-pose) UNREACHABLE, OUT_OF_LIMITS or
        INVALID_INPUT; ik-path a pose not SOLVED or the request refused; fk / dynamics
        success false (missing joint name, non-finite value)
   2    usage error: bad arguments or options (argparse), an unreadable path CSV, or
@@ -58,14 +61,15 @@ from typing import List, Optional, Sequence
 from kinodyn import ppr, ppr_parameters, rrp_parameters
 from kinodyn.formatting import (diagnostics_dict, dynamics_answer_dict, efforts_dict,
                                 format_diagnostics, format_dynamics_answer, format_efforts,
-                                format_ik_answer, format_ik_path_csv, ik_answer_dict, IK_UNITS,
-                                json_number, numbers, read_poses_csv,
-                                status_name, vector)
+                                format_ik_answer, format_ik_path_csv, format_pose_ik_answer,
+                                ik_answer_dict, IK_UNITS, json_number, numbers,
+                                pose_ik_answer_dict, read_poses_csv, status_name, vector)
 from kinodyn.parameters import read_parameter_file
 from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
-                                seed_state, solve_ik, solve_ik_batch, wait_for_service)
+                                seed_state, solve_ik, solve_ik_batch, solve_pose_ik,
+                                wait_for_service)
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
@@ -115,6 +119,16 @@ def run_ik(node, options) -> int:
         _print_json(ik_answer_dict(pose, answer))
     else:
         print(format_ik_answer(pose, answer), flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_ik_pose(node, options) -> int:
+    pose = (options.x, options.y, options.z, options.qx, options.qy, options.qz, options.qw)
+    answer = solve_pose_ik(node, pose, options.timeout, seed=options.seed)
+    if options.json:
+        _print_json(pose_ik_answer_dict(pose, answer))
+    else:
+        print(format_pose_ik_answer(pose, answer), flush=True)
     return EXIT_OK if answer.success else EXIT_FAILED
 
 
@@ -425,9 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog='kinodyn',
         description=textwrap.fill(
-            'Call the running kinodyn nodes (rrp_ik, ppr_dynamics) and draw plots. Names are '
-            'relative: --ros-args -r __ns:=/arm1 talks to the nodes in /arm1. ROS arguments '
-            'go after --ros-args.', 79),
+            'Call the running kinodyn nodes (rrp_ik, urdf_ik, ppr_dynamics) and draw plots. '
+            'Names are relative: --ros-args -r __ns:=/arm1 talks to the nodes in /arm1. ROS '
+            'arguments go after --ros-args.', 79),
         epilog=_epilog())
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument('--timeout', type=_positive_seconds, default=DEFAULT_TIMEOUT,
@@ -459,6 +473,20 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument('x', type=float, metavar='X', help='target Px [m]')
     ik.add_argument('y', type=float, metavar='Y', help='target Py [m]')
     ik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
+
+    ikpose = add(commands, 'ik-pose', 'Solve the inverse kinematics of a URDF chain (the urdf_ik '
+                 'node: service solve_ik, kinodyn_interfaces/srv/SolvePoseIK) for a pose of '
+                 'tip_link in base_link and print every branch as a table, with the FK check '
+                 'of each.', [common, as_json], run_ik_pose)
+    for name, text in (('x', 'position x [m]'), ('y', 'position y [m]'),
+                       ('z', 'position z [m]'), ('qx', 'orientation quaternion x'),
+                       ('qy', 'orientation quaternion y'), ('qz', 'orientation quaternion z'),
+                       ('qw', 'orientation quaternion w (the quaternion of unit norm)')):
+        ikpose.add_argument(name, type=float, metavar=name.upper(), help=text)
+    ikpose.add_argument('--seed', type=float, nargs='+', metavar='Q',
+                        help='seed joint values [rad], one per joint of the chain in the '
+                             "node's joint order (as MoveIt's ik_seed_state): the angles "
+                             'closest to them, the closest branch first')
 
     path_options = argparse.ArgumentParser(add_help=False)
     path_options.add_argument('file', metavar='FILE.csv',

@@ -98,4 +98,3 @@ def holding(lock: threading.Lock, callback):
         with lock:
             return callback(request, response)
     return locked
-

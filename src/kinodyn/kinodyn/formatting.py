@@ -71,6 +71,49 @@ def ik_answer_dict(pose: Sequence[float], answer) -> dict:
     }
 
 
+POSE_FIELDS = ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw')
+
+
+def format_pose_ik_answer(pose: Sequence[float], answer) -> str:
+    """Format a SolvePoseIK answer as text: status, message, a table of the solutions."""
+    x, y, z, qx, qy, qz, qw = pose
+    lines = [f'solve_ik  position ({x:.9g}, {y:.9g}, {z:.9g}) m, orientation (x y z w) '
+             f'({qx:.9g}, {qy:.9g}, {qz:.9g}, {qw:.9g})',
+             f'status         {status_name(answer.status)} (success: '
+             f'{str(bool(answer.success)).lower()})',
+             f'message        {answer.message}']
+    if not answer.solutions:
+        lines.append('solutions      none')
+        return '\n'.join(lines)
+    headers = (['branch'] + [f'{n} [rad]' for n in answer.joint_names]
+               + ['position error [m]', 'orientation error [rad]'])
+    widths = [max(len(h), 13) for h in headers]
+    widths[0] = len(headers[0])
+    lines.append('  '.join(h.rjust(w) for h, w in zip(headers, widths)))
+    for i, (solution, position, orientation) in enumerate(zip(
+            answer.solutions, answer.position_error, answer.orientation_error), 1):
+        cells = ([str(i)] + [f'{v:+.9f}' for v in solution.position]
+                 + [f'{position:.3g}', f'{orientation:.3g}'])
+        lines.append('  '.join(c.rjust(w) for c, w in zip(cells, widths)))
+    return '\n'.join(lines)
+
+
+def pose_ik_answer_dict(pose: Sequence[float], answer) -> dict:
+    """Return a SolvePoseIK answer as a JSON-ready dict (non-finite numbers as None)."""
+    return {
+        'pose': dict(zip(POSE_FIELDS, numbers(pose))),
+        'status': int(answer.status),
+        'status_name': status_name(answer.status),
+        'success': bool(answer.success),
+        'message': answer.message,
+        'joint_names': list(answer.joint_names),
+        'solutions': [{'name': list(s.name), 'position': numbers(s.position)}
+                      for s in answer.solutions],
+        'position_error': numbers(answer.position_error),
+        'orientation_error': numbers(answer.orientation_error),
+    }
+
+
 IK_PATH_COLUMNS = ('pose', 'x', 'y', 'theta', 'status', 'branch')
 
 

@@ -8,10 +8,10 @@ not answer raises NoAnswer with a message that says which service was waited for
 from array import array
 from typing import Any, List, Optional, Sequence
 
-from geometry_msgs.msg import Pose2D
+from geometry_msgs.msg import Point, Pose, Pose2D, Quaternion
 from kinodyn import rrp, rrp_parameters
 from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
+from kinodyn_interfaces.srv import SolveIK, SolveIKBatch, SolvePoseIK
 from rcl_interfaces.srv import GetParameters
 import rclpy
 from rclpy.node import Node
@@ -85,6 +85,30 @@ def solve_ik(node: Node, pose: Sequence[float], timeout: float = 5.0, client=Non
     if seed is not None:
         request.seed = seed
     return call_service(node, client, request, timeout)
+
+
+def solve_pose_ik(node: Node, pose: Sequence[float], timeout: float = 5.0,
+                  seed: Optional[Sequence[float]] = None):
+    """
+    Call SolvePoseIK on ``solve_ik`` for pose (x, y, z [m], qx, qy, qz, qw); the response.
+
+    ``seed``: None, or the chain's joint values in the node's joint order, which a first call
+    without a seed reads from the answer's joint_names.
+    """
+    client = node.create_client(SolvePoseIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
+    x, y, z, qx, qy, qz, qw = (float(v) for v in pose)
+    request = SolvePoseIK.Request(pose=Pose(position=Point(x=x, y=y, z=z),
+                                            orientation=Quaternion(x=qx, y=qy, z=qz, w=qw)))
+    try:
+        if seed is not None:
+            names = list(call_service(node, client, request, timeout).joint_names)
+            if len(names) != len(seed):
+                raise BadAnswer(f"--seed gives {len(seed)} value(s), the node's chain has "
+                                f'{len(names)} joints {names}')
+            request.seed = seed_state(names, seed)
+        return call_service(node, client, request, timeout)
+    finally:
+        node.destroy_client(client)
 
 
 def solve_ik_batch(node: Node, poses: Sequence[Sequence[float]], timeout: float = 5.0,

@@ -68,7 +68,7 @@ class URDFIKNode(Node):
             f'{ik.n} joints {list(ik.joint_names)}{free}; EAIK family {ik.family}{idealised}')
 
     def _seed(self, seed: JointState, ik: ChainIK):
-        """The seed's joint values (None for an empty name); JointStateError says why not."""
+        """Return the seed's joint values (None for no name); JointStateError says why not."""
         if not seed.name:
             return None
         (values,) = select_joints(seed, ik.joint_names, ('position',))

@@ -32,7 +32,7 @@ PARAMETERS = (
                   '(fingers, mimic pairs, other arms) are ignored.',
                   'a link of the URDF below base_link', required=True),
     ParameterSpec('free_joints', [],
-                  'For chains of more than six joints: the joints whose value the request\'s '
+                  "For chains of more than six joints: the joints whose value the request's "
                   "seed gives (IKFast's free parameters); they stay in joint_names and in "
                   "every solution with the seed's value. A 7-joint chain with none named is "
                   'refused, naming the joints that would give a closed form.',

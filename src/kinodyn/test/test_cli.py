@@ -18,11 +18,13 @@ import time
 
 from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG, IK_CONFIG
 from kinodyn import cli, ppr, rrp
+from kinodyn.chain_ik import ChainIK
 from kinodyn.parameters import read_parameter_file
 from kinodyn.processes import NodeProcess
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from test_chain_ik import UR5
 import yaml
 
 IK_JOINTS = ['shoulder', 'elbow', 'slide']
@@ -458,3 +460,49 @@ def test_ik_path_writes_the_solutions_of_every_row(nodes, tmp_path):
     assert bad.returncode == 2 and 'row 2' in bad.stderr
     assert plotted.returncode == 1, plotted.stderr
     assert 'wrote' in plotted.stdout and (tmp_path / 'path.png').stat().st_size > 0
+
+
+# --------------------------------------------------------------------------------------------
+# ik-pose (urdf_ik)
+# --------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def pose_node(tmp_path_factory):
+    """urdf_ik_node on the UR5 fixture, in namespace /arm2."""
+    from test_urdf_ik_node import params_file
+    folder = tmp_path_factory.mktemp('cli_pose_node')
+    node = NodeProcess(['urdf_ik_node'], params_file=params_file(folder, UR5, 'tool0'),
+                       ros_args=['-r', '__ns:=/arm2'], log_path=str(folder / 'urdf_ik.log'))
+    try:
+        wait_ready(node)
+        yield node
+        assert node.poll() is None, node.output()
+    finally:
+        node.stop(timeout=15.0)
+
+
+def test_ik_pose_prints_every_branch_and_takes_a_seed(pose_node):
+    q = [0.3, -1.2, 1.1, -0.4, 0.8, 2.5]
+    ik = ChainIK(UR5, 'tool0')
+    position, quaternion = ik.forward_kinematics(q)
+    pose = [*position.tolist(), *quaternion.tolist()]
+    seed = [v + 0.01 for v in q]
+    table, as_json, far = kinodyn_all(
+        ('ik-pose', *pose, *WAIT, '--ros-args', '-r', '__ns:=/arm2'),
+        ('ik-pose', *pose, '--seed', *seed, '--json', *WAIT, '--ros-args', '-r', '__ns:=/arm2'),
+        ('ik-pose', 3, 0, 0, 0, 0, 0, 1, *WAIT, '--ros-args', '-r', '__ns:=/arm2'))
+    assert table.returncode == 0, table.stderr
+    expected = ik.solve(position, quaternion)
+    number = r'[+-]\d+\.\d+'
+    rows = [[float(v) for v in re.findall(number, line)[:6]] for line in table.stdout.splitlines()
+            if re.match(rf'^\s*\d+\s+{number}', line)]
+    assert rows == [pytest.approx(s, abs=2e-9) for s in expected.solutions]
+    assert 'shoulder_pan_joint [rad]' in table.stdout and 'SOLVED' in table.stdout
+    assert as_json.returncode == 0, as_json.stderr
+    answer = json.loads(as_json.stdout)
+    seeded = ik.solve(position, quaternion, seed=seed)
+    assert [s['position'] for s in answer['solutions']] == [
+        pytest.approx(s, abs=1e-12) for s in seeded.solutions]
+    assert answer['solutions'][0]['position'] == pytest.approx(q, abs=1e-9)
+    assert max(answer['position_error']) <= 1e-9
+    assert far.returncode == 1 and 'UNREACHABLE' in far.stdout

@@ -138,7 +138,8 @@ def test_solve_ik_batch_answers_as_solve_ik_pose_by_pose(executor, rig):
     assert offset == len(response.position_error) == len(response.positions) // 6
     refused = call(executor, clients['solve_ik_batch'],
                    SolvePoseIKBatch.Request(poses=[0.0] * 8))
-    assert not refused.success and '7 values per pose' in refused.message and list(refused.status) == []
+    assert not refused.success and '7 values per pose' in refused.message
+    assert list(refused.status) == []
     empty = call(executor, clients['solve_ik_batch'], SolvePoseIKBatch.Request())
     assert empty.success and empty.message == '0 poses'
 
@@ -160,8 +161,8 @@ def test_run_time_changes_refused_with_the_reason_or_applied(executor, rig):
     (result,) = set_parameters(executor, 'urdf_ik', client, {'tip_link': 'nowhere'})
     assert not result.successful and 'no such link' in result.reason
     assert server._config.model.ik.tip_link == 'tool0'
-    results = set_parameters(executor, 'urdf_ik', client, {'robot_description': PANDA,
-                                                            'tip_link': 'fer_hand_tcp'})
+    results = set_parameters(executor, 'urdf_ik', client,
+                             {'robot_description': PANDA, 'tip_link': 'fer_hand_tcp'})
     assert not results[0].successful                 # the UR5 has no fer_hand_tcp
     (result,) = set_parameters(executor, 'urdf_ik', client, {'tip_link': 'wrist_3_link'})
     assert result.successful
@@ -169,7 +170,7 @@ def test_run_time_changes_refused_with_the_reason_or_applied(executor, rig):
 
 
 def params_file(directory, description: str, tip: str) -> str:
-    """A parameter file with the URDF as a block scalar (-p would parse it as YAML)."""
+    """Write a parameter file with the URDF as a block scalar (-p would parse it as YAML)."""
     path = directory / f'{tip}.yaml'
     path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {
         'robot_description': description, 'tip_link': tip}}}))
