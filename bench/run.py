@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """kinodyn benchmarks: ``. tools/env.sh && timeout -s KILL 600 python bench/run.py``.
 
-Runs the six sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
+Runs the seven sections of BENCHMARKS.md, prints the table (figure, baseline, ratio, bar,
 pass/fail) and writes it, with the machine and the raw figures, to bench/results/ (git-ignored):
 ``latest.md`` (the table), ``latest.json`` (everything), ``*.log`` (the nodes' output).
 ``--update-doc`` also replaces the results section of BENCHMARKS.md with the new table.
 
 Options: ``--quick`` (smaller counts, ~1.5 min, for trying changes; not comparable with the
-full run), ``--only cores,services,topics,urdf`` (a subset). Exit code 0 whether or not bars pass
+full run), ``--only cores,services,topics,urdf,pose_ik`` (a subset). Exit code 0 whether or not bars pass
 (this is a measurement, not a test); 1 when a section could not run.
 
 Isolation: a random ROS_DOMAIN_ID (or KINODYN_BENCH_DOMAIN) and
@@ -301,6 +301,26 @@ def urdf_rows(t: Table, r: dict, s: dict):
           f'{fmt(tr["p50_us"])} µs', tr['p50_us'] / ec['p50_us'])
 
 
+def pose_ik_rows(t: Table, r: dict):
+    c = r['core']
+    t.add('7', f'urdf_ik core `ChainIK.solve`, UR5, µs/pose ({c["poses"]:,} poses; EAIK, the '
+          'FK check of every branch, limits, order)', fmt(c['solve_us']),
+          f'EAIK\'s own call {fmt(c["eaik_us"])} µs', c['solve_us'] / c['eaik_us'], '≤ 30 µs',
+          c['solve_us'] <= 30.0)
+    t.add('7', '(info) urdf_ik core `ChainIK.solve_batch`, µs/pose', fmt(c['batch_us']),
+          f'`solve` {fmt(c["solve_us"])} µs', c['batch_us'] / c['solve_us'])
+    ik, rp = r['ik'], r['replay']
+    t.add('7', f'`solve_ik` (urdf_ik, UR5) round trip p50, µs ({ik["calls"]:,} calls interleaved '
+          'one by one with the replay server)', fmt(ik['p50_us']),
+          f'replay (`serve.py replay_pose_ik node`) {fmt(rp["p50_us"])} µs', r['ratio'],
+          'ratio ≤ 1.1', r['ratio'] <= 1.1)
+    b = r['batch']
+    t.add('7', f'`solve_ik_batch` round trip of {b["poses"]:,} poses, s ({b["rounds"]} rounds '
+          'interleaved with the core)', f'{b["service_s"]:.3f}',
+          f'core `solve_batch` of the same poses in-process {b["core_s"]:.3f} s', b['ratio'],
+          '≤ 1.5×', b['ratio'] <= 1.5)
+
+
 def update_doc(table_md: str, header: str) -> None:
     path = common.ROOT / 'BENCHMARKS.md'
     text = path.read_text()
@@ -325,7 +345,7 @@ def watchdog(seconds: float):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--quick', action='store_true')
-    parser.add_argument('--only', default='cores,services,topics,urdf')
+    parser.add_argument('--only', default='cores,services,topics,urdf,pose_ik')
     parser.add_argument('--update-doc', action='store_true')
     parser.add_argument('--deadline', type=float, default=1080.0)
     args = parser.parse_args()
@@ -388,6 +408,9 @@ def main() -> int:
         if 'urdf' in sections:
             import urdf
             section('urdf', lambda: urdf.run(args.quick))
+        if 'pose_ik' in sections:
+            import pose_ik
+            section('pose_ik', lambda: pose_ik.run(args.quick))
     finally:
         if caller is not None:
             caller.close()
@@ -412,6 +435,12 @@ def main() -> int:
             urdf_rows(table, results['urdf'], urdf.summarise(results['urdf']))
         except Exception:      # noqa: BLE001
             failed.append('urdf')
+            print(traceback.format_exc(), file=sys.stderr)
+    if 'pose_ik' in results and 'pose_ik' not in failed:
+        try:
+            pose_ik_rows(table, results['pose_ik'])
+        except Exception:      # noqa: BLE001
+            failed.append('pose_ik')
             print(traceback.format_exc(), file=sys.stderr)
     if 'topics' in results and 'topics' not in failed:
         results['topics_summary'] = topics.summarise(results['topics'])

@@ -18,6 +18,9 @@ KIND:
                 to the benchmark's requests, made at start-up: the interface's cost (the
                 messages, the node's entities) without the solving and the message filling
   ppr_dynamics  kinodyn's PPRDynamicsNode (idem, installed ``ppr_dynamics_node``)
+  replay_pose_ik  baseline: URDFIKNode (urdf_ik) with solve_ik answering from a table of its own
+                answers to bench/pose_ik.py's requests, made at start-up (parameters as the
+                installed urdf_ik_node's: robot_description, tip_link)
   trajectory_echo  baseline: a kinodyn_interfaces/srv/ComputeTrajectoryEfforts server
                 (``compute_trajectory_efforts``) that answers the request's trajectory
                 unchanged, success true: what the messages of 1,000 points cost without the work
@@ -28,7 +31,7 @@ EXECUTOR:
   events        rclpy.experimental.EventsExecutor()
   node          the executor the installed node's main spins on (rrp_ik and replay_ik:
                 kinodyn.rrp_ik_node.make_executor: solve_ik_batch on a worker thread, the
-                rest in the spinning thread)
+                rest in the spinning thread; replay_pose_ik: urdf_ik_node.make_executor)
 
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
@@ -118,6 +121,32 @@ def make_replay_ik() -> Node:
     return ReplayIKNode()
 
 
+def make_replay_pose_ik() -> Node:
+    from kinodyn_interfaces.srv import SolvePoseIK
+
+    from kinodyn.urdf_ik_node import URDFIKNode
+    from pose_ik import pose_ik_requests
+
+    class ReplayPoseIKNode(URDFIKNode):
+        def __init__(self):
+            super().__init__()
+            self._answers = {}
+            for request in pose_ik_requests():
+                response = URDFIKNode._solve_ik(self, request, SolvePoseIK.Response())
+                self._answers[_pose_key(request.pose)] = response
+
+        def _solve_ik(self, request, response):
+            # A pose not in the table is a benchmark bug: fail loudly.
+            return self._answers[_pose_key(request.pose)]
+
+    return ReplayPoseIKNode()
+
+
+def _pose_key(pose):
+    p, o = pose.position, pose.orientation
+    return p.x, p.y, p.z, o.x, o.y, o.z, o.w
+
+
 def make_ppr_dynamics() -> Node:
     from kinodyn.ppr_dynamics_node import PPRDynamicsNode
     return PPRDynamicsNode()
@@ -139,7 +168,8 @@ def make_trajectory_echo() -> Node:
 
 KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
          'echo3': make_echo3, 'rrp_ik': make_rrp_ik, 'replay_ik': make_replay_ik,
-         'ppr_dynamics': make_ppr_dynamics, 'trajectory_echo': make_trajectory_echo}
+         'ppr_dynamics': make_ppr_dynamics, 'trajectory_echo': make_trajectory_echo,
+         'replay_pose_ik': make_replay_pose_ik}
 
 
 def main() -> int:
@@ -155,6 +185,9 @@ def main() -> int:
     if executor == 'node':
         if kind in ('rrp_ik', 'replay_ik'):
             from kinodyn.rrp_ik_node import make_executor
+            return run_node(make_node, make_executor=make_executor)
+        if kind == 'replay_pose_ik':
+            from kinodyn.urdf_ik_node import make_executor
             return run_node(make_node, make_executor=make_executor)
         return run_node(make_node)
     if executor == 'events':

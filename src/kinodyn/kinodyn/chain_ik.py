@@ -20,9 +20,10 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
   ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
   and is reported only if it then passes. EAIK's own flag of least-squares branches decides
-  nothing (it flags exact solutions at singular poses). A pose is *singular* when the
-  Jacobian of the solved joints is rank deficient at one of its solutions
-  (SINGULAR_TOLERANCE): there may be a continuum of solutions there.
+  nothing (it flags exact solutions at singular poses), but where it flags a branch (a
+  degenerate subproblem) or a branch needed refining, the Jacobians of the solved joints at
+  the solutions are checked: the pose is *singular* when one is rank deficient
+  (SINGULAR_TOLERANCE), and there may be a continuum of solutions there.
 - The answer: as :func:`kinodyn.rrp.solve_ik`'s wherever it can be: each angle the
   2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
   larger: :func:`kinodyn.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
@@ -532,11 +533,14 @@ class ChainIK:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
         target = _placement(position, quaternion)
         solution = self._robot_for(seed).IK(self._eaik_pose(target))
-        return self._answer(solution.Q, self._base.act(target), seed)
+        return self._answer(solution.Q, solution.is_LS, self._base.act(target), seed)
 
-    def _answer(self, branches, target: pin.SE3, seed) -> PoseIKResult:
+    def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
         """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
+        # EAIK flags a branch as least squares where a subproblem is degenerate: only then
+        # (or after a refinement) can the pose be singular, and the Jacobians are checked.
+        suspect = bool(flagged.any())
         for q in branches:
             error = self._check(q, target)
             if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
@@ -550,6 +554,7 @@ class ChainIK:
                         closest = error
                     continue
                 q, error = refined
+                suspect = True
             exact.append(q)
             errors.append(error)
         if not exact:
@@ -560,7 +565,7 @@ class ChainIK:
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
         values = np.array(exact)
-        singular = self._singular(values)
+        singular = suspect and self._singular(values)
         if self.free_joints:             # exactly the seed's values (EAIK's are copies)
             values[:, self._free_index] = [seed[k] for k in self._free_index]
         if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
@@ -625,7 +630,7 @@ class ChainIK:
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
-            result = self._answer(answer.Q, self._base.act(target), current)
+            result = self._answer(answer.Q, answer.is_LS, self._base.act(target), current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
