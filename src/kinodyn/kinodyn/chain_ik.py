@@ -10,7 +10,7 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
 - The geometry the solver needs: each chain joint's axis ``H[i]`` (a unit vector) and the
   offsets ``P`` between points of consecutive axes (``P[0]`` from ``base_link``'s origin to
   the first axis, ``P[n]`` from the last axis to ``tip_link``'s origin), read at q = 0 in
-  ``base_link``'s frame from Pinocchio's joint placements (docs/robots.md, section 3).
+  ``base_link``'s frame from Pinocchio's joint placements (docs/robots.md, section 4).
 - The solver: EAIK (subproblem decomposition; Ostermeier et al., RA-L 2025), which recognises
   the chain's kinematic family from ``H`` and ``P`` and returns its closed-form branches. When
   it recognises none, axes that are parallel or that meet to within ``geometry_tolerance``
@@ -323,7 +323,7 @@ class ChainIK:
         self._base = base_frame
         tip0 = base_frame.actInv(data.oMf[self._tip])
         self._tip_rotation0 = tip0.rotation.copy()
-        # H and P at q = 0 in base_link's frame (docs/robots.md, section 3)
+        # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
         H, points = [], []
         for i in range(1, model.njoints):
             placement = base_frame.actInv(data.oMi[i])
