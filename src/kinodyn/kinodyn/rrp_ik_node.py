@@ -159,11 +159,8 @@ class RRPIKNode(Node):
             _append(positions, answer.solutions[_SLOTS < answer.count[:, np.newaxis]])
             _append(discriminant, answer.discriminant)
             singular += answer.singular.tolist()
-        counts = np.bincount(np.frombuffer(status, np.uint8), minlength=len(rrp.IKStatus))
         self.counts['batch poses'] += len(status)
-        response.success = bool(counts[SOLVED] == len(status))
-        parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
-        response.message = f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else '')
+        response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
         response.joint_names = list(arm.joint_names)
         response.status, response.solution_count = status, count
         response.positions, response.discriminant = positions, discriminant
@@ -172,19 +169,7 @@ class RRPIKNode(Node):
 
     def _report(self, period: float):
         """Return the /diagnostics status: counts since start, the request rate, the level."""
-        grown = self._period_counts.since_last(self.counts)
-        values = {'requests': self.counts['requests'],
-                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
-                  'fk requests': self.counts['fk requests'],
-                  'fk refused': self.counts['fk refused'],
-                  'batch requests': self.counts['batch requests'],
-                  'batch refused': self.counts['batch refused'],
-                  'batch poses': self.counts['batch poses'],
-                  'request rate [Hz]': grown.get('requests', 0) / period}
-        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
-                'batch refused', 0):
-            return WARN, 'invalid input in the last period', values
-        return OK, 'ok', values
+        return ik_report(self.counts, self._period_counts, period)
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
@@ -207,6 +192,36 @@ class RRPIKNode(Node):
         response.message = 'ok'
         response.pose = Pose2D(x=x, y=y, theta=theta)
         return response
+
+
+def ik_report(counts: Counter, period_counts: PeriodCounts, period: float):
+    """
+    Return an IK node's /diagnostics status (rrp_ik, urdf_ik): the counts, the rate, the level.
+
+    ``counts``: the node's counts by key (STATUS_KEYS' values, 'requests', 'fk requests',
+    'fk refused', 'batch requests', 'batch refused', 'batch poses').
+    """
+    grown = period_counts.since_last(counts)
+    values = {'requests': counts['requests'],
+              **{key: counts[key] for key in STATUS_KEYS.values()},
+              'fk requests': counts['fk requests'],
+              'fk refused': counts['fk refused'],
+              'batch requests': counts['batch requests'],
+              'batch refused': counts['batch refused'],
+              'batch poses': counts['batch poses'],
+              'request rate [Hz]': grown.get('requests', 0) / period}
+    if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
+            'batch refused', 0):
+        return WARN, 'invalid input in the last period', values
+    return OK, 'ok', values
+
+
+def batch_outcome(status: np.ndarray):
+    """Return (success, message) of a batch answer from its per-pose statuses (uint8)."""
+    counts = np.bincount(status, minlength=len(rrp.IKStatus))
+    parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
+    return (bool(counts[SOLVED] == len(status)),
+            f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else ''))
 
 
 def _seed(seed: JointState, arm: rrp.RRPArm):

@@ -17,13 +17,13 @@ import threading
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 from kinodyn.chain_ik import ChainIK
-from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
+from kinodyn.diagnostics import DiagnosticsUpdater, PeriodCounts
 from kinodyn.executors import BackgroundGroupExecutor, holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
 from kinodyn.rrp import IKStatus
-from kinodyn.rrp_ik_node import STATUS_KEYS
+from kinodyn.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
 from kinodyn.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
 import numpy as np
@@ -128,12 +128,8 @@ class URDFIKNode(Node):
             response.message = reason
             return response
         answer = ik.solve_batch(poses.reshape(-1, POSE_VALUES), seed, request.follow_path)
-        counts = np.bincount(answer.status, minlength=len(IKStatus))
-        n = len(answer.status)
-        self.counts['batch poses'] += n
-        response.success = bool(counts[IKStatus.SOLVED] == n)
-        parts = [f'{k} {IKStatus(s).name}' for s, k in enumerate(counts.tolist()) if k]
-        response.message = f'{n} poses' + (': ' + ', '.join(parts) if parts else '')
+        self.counts['batch poses'] += len(answer.status)
+        response.success, response.message = batch_outcome(answer.status)
         response.joint_names = list(ik.joint_names)
         # array.array: rclpy converts it with one copy (a list element by element)
         response.status = array('B', answer.status.tobytes())
@@ -171,19 +167,7 @@ class URDFIKNode(Node):
 
     def _report(self, period: float):
         """Return the /diagnostics status: counts since start, the request rate, the level."""
-        grown = self._period_counts.since_last(self.counts)
-        values = {'requests': self.counts['requests'],
-                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
-                  'fk requests': self.counts['fk requests'],
-                  'fk refused': self.counts['fk refused'],
-                  'batch requests': self.counts['batch requests'],
-                  'batch refused': self.counts['batch refused'],
-                  'batch poses': self.counts['batch poses'],
-                  'request rate [Hz]': grown.get('requests', 0) / period}
-        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
-                'batch refused', 0):
-            return WARN, 'invalid input in the last period', values
-        return OK, 'ok', values
+        return ik_report(self.counts, self._period_counts, period)
 
 
 def make_executor(node: URDFIKNode) -> BackgroundGroupExecutor:
