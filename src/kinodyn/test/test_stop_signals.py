@@ -19,9 +19,12 @@ import time
 from helpers import DYNAMICS_CONFIG, IK_CONFIG
 from kinodyn.processes import NodeProcess
 import pytest
+from test_chain_ik import UR5
+from test_urdf_ik_node import params_file as params_file_of
 
+# urdf_ik_node: None, its parameter file (the UR5 fixture's URDF) is written per test
 NODES = {'rrp_ik_node': IK_CONFIG, 'ppr_dynamics_node': DYNAMICS_CONFIG,
-         'ppr_sim_node': DYNAMICS_CONFIG}
+         'ppr_sim_node': DYNAMICS_CONFIG, 'urdf_ik_node': None}
 # 16 tries per node: (moment, signals to send)
 PLAN = ([('handlers', (signal.SIGTERM,))] * 4
         + [('random', (signal.SIGTERM,))] * 7
@@ -52,9 +55,9 @@ def wait_for(predicate, timeout: float, period: float = 0.0005) -> bool:
     return True
 
 
-def stop_try(name: str, moment: str, signals, delay: float, log_path) -> dict:
+def stop_try(name: str, moment: str, signals, delay: float, log_path, params_file) -> dict:
     """Start ``name``, signal it at ``moment`` (+ ``delay`` s); what happened."""
-    node = NodeProcess([name], params_file=str(NODES[name]), log_path=str(log_path))
+    node = NodeProcess([name], params_file=str(params_file), log_path=str(log_path))
     started = time.monotonic()
     try:
         handlers = wait_for(lambda: caught_signals(node.pid) & (1 << (signal.SIGTERM - 1))
@@ -82,9 +85,10 @@ def test_sigterm_at_any_moment_exits_0(name, tmp_path):
     tries = [(moment, signals, 0.0 if moment == 'handlers' else
               rng.uniform(0.0, 0.3) if moment == 'ready' else rng.uniform(0.0, 1.5))
              for moment, signals in PLAN]
+    params_file = NODES[name] or params_file_of(tmp_path, UR5, 'tool0')
     with ThreadPoolExecutor(4) as pool:
-        results = list(pool.map(lambda k: stop_try(name, *tries[k], tmp_path / f'{k}.log'),
-                                range(len(tries))))
+        results = list(pool.map(lambda k: stop_try(name, *tries[k], tmp_path / f'{k}.log',
+                                                   params_file), range(len(tries))))
     failed = [r for r in results if r['code'] != 0 or 'Traceback' in r['output']]
     assert not failed, '\n\n'.join(
         f"{r['moment']} at {r['after_start']:.3f} s (handlers after {r['handlers']} s): "
