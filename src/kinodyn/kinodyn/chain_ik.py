@@ -569,17 +569,23 @@ class ChainIK:
         if self.free_joints:             # exactly the seed's values (EAIK's are copies)
             values[:, self._free_index] = [seed[k] for k in self._free_index]
         if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
-            apart = np.abs(np.remainder(values[:, np.newaxis] - values + math.pi, TWO_PI)
-                           - math.pi).max(axis=2) > DUPLICATE_TOLERANCE
-            unique = [i for i in range(len(values)) if apart[i, :i].all()]
-            if len(unique) < len(values):
+            difference = values[:, np.newaxis] - values
+            difference += math.pi
+            np.remainder(difference, TWO_PI, out=difference)
+            difference -= math.pi
+            same = np.abs(difference, out=difference).max(axis=2) <= DUPLICATE_TOLERANCE
+            # a branch goes when it is the same as an earlier one
+            repeated = np.tril(same, -1).any(axis=1)
+            if repeated.any():
+                unique = np.flatnonzero(~repeated).tolist()
                 values = values[unique]
                 errors = [errors[i] for i in unique]
         target_q = 0.0 if seed is None else np.asarray(seed, dtype=float)
         placed, ok = angles_within(values, self._lower, self._upper, target=target_q)
         within = ok.all(axis=1)
         distance = np.abs(placed - target_q).sum(axis=1)
-        order = [i for i in np.argsort(distance, kind='stable').tolist() if within[i]]
+        distance[~within] = math.inf                # (last, then cut off)
+        order = np.argsort(distance, kind='stable')[:int(within.sum())].tolist()
         solutions = tuple(map(tuple, placed[order].tolist()))
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
