@@ -12,10 +12,11 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   the first axis, ``P[n]`` from the last axis to ``tip_link``'s origin), read at q = 0 in
   ``base_link``'s frame from Pinocchio's joint placements (docs/robots.md, section 4).
 - The solver: EAIK (subproblem decomposition; Ostermeier et al., RA-L 2025), which recognises
-  the chain's kinematic family from ``H`` and ``P`` and returns its closed-form branches. When
-  it recognises none, axes that are parallel or that meet to within ``geometry_tolerance``
-  [rad, m] (real URDFs round their angles: ``rpy="1.5708 0 0"``) are made exactly so, and
-  the *idealised* chain is solved instead.
+  the chain's kinematic family from ``H`` and ``P`` and returns its closed-form branches. Axes
+  that are parallel or that meet to within ``geometry_tolerance`` [rad, m] (real URDFs round
+  their angles: ``rpy="1.5708 0 0"``) are first made exactly so, and EAIK is given this
+  *idealised* chain (for the real axes it may find a slower, more general family, or none);
+  only when the idealised chain has no family is the real one tried.
 - The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
   real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
   ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
