@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Section 7: the simulators: urdf_sim on a 7-joint arm against ppr_sim, and the closed loop.
+"""Section 8: the simulators: urdf_sim on a 7-joint arm against ppr_sim, and the closed loop.
 
 Processes (each its own, in its own namespace): the installed ``urdf_sim_node`` on the Panda test
 fixture (``src/kinodyn/test/fixtures/panda.urdf``: 7 joints and the hand's finger pair, one of
