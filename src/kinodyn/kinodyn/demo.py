@@ -183,9 +183,9 @@ def gravity_demo(node: Node, q0, duration: float = 5.0) -> None:
     received = sum(1 for index in commands if index > first)
     moved = max(abs(a - b) for msg in window for a, b in zip(msg.position, q0))
     names = ', '.join(window[0].name)
-    print(f'{len(window)} joint_states of {names} in {duration:g} s of simulated time from '
-          f'the first command; {received} gravity_efforts commands arrived '
-          f'({received / max(len(window) - 1, 1):.2f} per state); the arm moved at most '
+    print(f'{len(window)} joint_states of {names} seen here in {duration:g} s of simulated '
+          f'time from the first command; {received} gravity_efforts commands seen '
+          f'({received / max(len(window) - 1, 1):.2f} per state seen); the arm moved at most '
           f'{moved * 1e3:.3g} mrad from q0\n')
 
 
