@@ -21,6 +21,7 @@ from kinodyn.executors import holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
+from kinodyn.qos import SERVICE_QOS
 from kinodyn.rclpy_compat import lean_executor
 from kinodyn.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
                                     PARAMETERS)
@@ -55,8 +56,8 @@ class RRPIKNode(Node):
         self._diagnostics = DiagnosticsUpdater(
             self, 'inverse kinematics', self._report,
             self.get_parameter('diagnostics_period').value)
-        self.create_service(SolveIK, 'solve_ik', self._solve_ik)
-        self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        self.create_service(SolveIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
+        self.create_service(ComputeFK, 'compute_fk', self._compute_fk, qos_profile=SERVICE_QOS)
         # A callback group of its own, which the node's executor runs on a worker thread
         # (make_executor): while a batch runs (solving, and rclpy converting and sending its
         # answer), the default group (solve_ik, compute_fk, the parameter services,
