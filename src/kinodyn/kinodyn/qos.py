@@ -54,7 +54,7 @@ SERVICE_CLIENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL,
 # delivers every answer to every client and keeps the last `depth` of them; with rclpy's
 # default of 10, a client process slow to acknowledge (a loaded machine) while the node
 # answered another client at ~300/s lost its answer (one call in each of 3 runs of the
-# benchmark's probe during a 10^6-pose batch; none in a run with a deep history). Not for
+# benchmark's probe during a 10^6-pose batch; none in two runs with a deep history). Not for
 # services whose answers are large (solve_ik_batch, compute_trajectory_efforts): each kept
 # answer is memory.
 SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
