@@ -23,6 +23,7 @@ from kinodyn.dynamics_node import DynamicsNode
 from kinodyn.node_main import run_node
 from kinodyn.ppr_parameters import (build_dynamics_config, DYNAMICS_DESCRIPTION,
                                     DYNAMICS_NODE_NAME, DYNAMICS_PARAMETERS, DynamicsConfig)
+from kinodyn.rclpy_compat import lean_executor
 
 
 class PPRArmDynamics:
@@ -39,6 +40,10 @@ class PPRArmDynamics:
     def dynamics_terms(self, q, qd, qdd) -> ppr.DynamicsTerms:
         """Return ppr.dynamics_terms of the state."""
         return ppr.dynamics_terms(self.params, q, qd, qdd)
+
+    def gravity_effort(self, q) -> ppr.Vec3:
+        """Return ppr.gravity_effort of the configuration."""
+        return ppr.gravity_effort(self.params, q)
 
     def inverse_dynamics_batch(self, q, qd, qdd):
         """Return ppr.inverse_dynamics_batch of the states, shape (N, 3)."""
@@ -63,7 +68,7 @@ class PPRDynamicsNode(DynamicsNode):
 
 
 def main(args=None):
-    return run_node(PPRDynamicsNode, args)
+    return run_node(PPRDynamicsNode, args, lean_executor)
 
 
 if __name__ == '__main__':

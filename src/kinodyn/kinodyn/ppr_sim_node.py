@@ -22,6 +22,7 @@ arm's closed-form forward dynamics (:mod:`kinodyn.ppr`).
 from kinodyn import simulation
 from kinodyn.node_main import run_node
 from kinodyn.ppr_parameters import SIM_DESCRIPTION, SIM_NODE_NAME, SIM_PARAMETERS, SimConfig
+from kinodyn.rclpy_compat import lean_executor
 from kinodyn.sim_node import SimNode
 
 
@@ -43,7 +44,7 @@ class PPRSimNode(SimNode):
 
 
 def main(args=None):
-    return run_node(PPRSimNode, args)
+    return run_node(PPRSimNode, args, lean_executor)
 
 
 if __name__ == '__main__':
