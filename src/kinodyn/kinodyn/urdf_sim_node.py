@@ -19,6 +19,7 @@ damping may change at run time, the state kept.
 """
 from kinodyn import simulation
 from kinodyn.node_main import run_node
+from kinodyn.rclpy_compat import lean_executor
 from kinodyn.sim_node import SimNode
 from kinodyn.urdf_parameters import SIM_NODE_NAME, SIM_PARAMETERS, URDFSimConfig
 from sensor_msgs.msg import JointState
@@ -60,7 +61,7 @@ class URDFSimNode(SimNode):
 
 
 def main(args=None):
-    return run_node(URDFSimNode, args)
+    return run_node(URDFSimNode, args, lean_executor)
 
 
 if __name__ == '__main__':

@@ -6,10 +6,11 @@ The node tests elsewhere spin on rclpy's SingleThreadedExecutor (conftest's ``ex
 the lean loop's fallback). Here a selection of them runs again, unchanged, with ``executor`` a
 LeanExecutor carrying the node and its peer nodes (their clients, subscriptions, parameter
 calls): the stream, both dynamics services and the trajectory service, the parameter services
-with run-time changes accepted and refused, the IK services, the simulator's timer, and the
-/diagnostics timers. Then what the loop itself does, on both executors where both can: QoS
-events, entities that come and go while it spins, queued messages taken in one wake-up, the
-outputs built only for subscribers (a subscriber that appears mid-stream), the fallback.
+with run-time changes accepted and refused, the IK services, both simulators' timers and
+commands, and the /diagnostics timers. Then what the loop itself does, on both executors where
+both can: QoS events, entities that come and go while it spins, queued messages taken in one
+wake-up, the outputs built only for subscribers (a subscriber that appears mid-stream), the
+fallback.
 The background group: test_executors.py; stop signals at any moment: test_stop_signals.py
 (the installed nodes spin on this loop).
 """
@@ -51,6 +52,9 @@ from test_urdf_dynamics_node import (  # noqa: F401
     ARM6, pair, test_a_description_change_restarts_the_stream_and_a_bad_one_is_refused,
     test_arm6_stream_matches_pinocchio, test_trajectory_efforts_agree_with_ppr_dynamics,
     urdf_node)
+from test_urdf_sim_node import (probe,  # noqa: F401 - a fixture
+                                test_commands_by_name_saturation_and_bad_commands,
+                                test_panda_states_name_every_joint_and_the_mimic_follows)
 
 LOOPS = ('lean', 'rclpy')
 

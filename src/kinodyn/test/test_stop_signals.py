@@ -21,10 +21,23 @@ from kinodyn.processes import NodeProcess
 import pytest
 from test_chain_ik import UR5
 from test_urdf_ik_node import params_file as params_file_of
+import yaml
 
-# urdf_ik_node: None, its parameter file (the UR5 fixture's URDF) is written per test
-NODES = {'rrp_ik_node': IK_CONFIG, 'ppr_dynamics_node': DYNAMICS_CONFIG,
-         'ppr_sim_node': DYNAMICS_CONFIG, 'urdf_ik_node': None}
+
+def description_file(directory) -> str:
+    """Write a parameter file: the UR5's URDF as robot_description (-p parses it as YAML)."""
+    path = directory / 'ur5.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': UR5}}}))
+    return str(path)
+
+
+# Each node's parameter file, from the test's directory: the URDF nodes get the UR5's.
+NODES = {'rrp_ik_node': lambda directory: IK_CONFIG,
+         'ppr_dynamics_node': lambda directory: DYNAMICS_CONFIG,
+         'ppr_sim_node': lambda directory: DYNAMICS_CONFIG,
+         'urdf_dynamics_node': description_file,
+         'urdf_ik_node': lambda directory: params_file_of(directory, UR5, 'tool0'),
+         'urdf_sim_node': description_file}
 # 16 tries per node: (moment, signals to send)
 PLAN = ([('handlers', (signal.SIGTERM,))] * 4
         + [('random', (signal.SIGTERM,))] * 7
@@ -85,7 +98,7 @@ def test_sigterm_at_any_moment_exits_0(name, tmp_path):
     tries = [(moment, signals, 0.0 if moment == 'handlers' else
               rng.uniform(0.0, 0.3) if moment == 'ready' else rng.uniform(0.0, 1.5))
              for moment, signals in PLAN]
-    params_file = NODES[name] or params_file_of(tmp_path, UR5, 'tool0')
+    params_file = NODES[name](tmp_path)
     with ThreadPoolExecutor(4) as pool:
         results = list(pool.map(lambda k: stop_try(name, *tries[k], tmp_path / f'{k}.log',
                                                    params_file), range(len(tries))))
