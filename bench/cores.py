@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Sections 1 and 2: the math cores, in this process (no ROS).
 
-1. IK: kinodyn.rrp.solve_ik (scalar) and solve_ik_batch (vectorised) over 10^6 random poses
+1. IK: kinodyn.rrp.solve_ik (scalar) and kinodyn.rrp_batch.solve_ik_batch (vectorised) over 10^6 random poses
    with the service's default arm (a1 = 1 m, theta limits [-pi, pi], d3 in [0, 2] m,
    tolerance 1e-9): half of them the forward kinematics of random joint values within the
    limits (reachable), half uniform in the box |x|, |y| <= 3 m, phi in [-pi, pi) (mostly
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from common import median
-from kinodyn import ppr, rrp
+from kinodyn import ppr, rrp, rrp_batch
 from kinodyn.parameters import read_parameter_file
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
@@ -69,7 +69,7 @@ def _scalar_pass(fn, arm, poses, keep=False):
         gc.enable()
 
 
-def compare_ik(results, batch: rrp.IKBatch, tol: float = 1e-9) -> dict:
+def compare_ik(results, batch: rrp_batch.IKBatch, tol: float = 1e-9) -> dict:
     """Pose-by-pose comparison of scalar IKResults with a batch answer."""
     n = len(results)
     status = np.fromiter((r.status for r in results), np.uint8, n)
@@ -109,7 +109,7 @@ def bench_ik(n: int, reps: int) -> dict:
     out = {'n': n}
     # Pass 0 keeps the results for the comparison (and warms up).
     _, results = _scalar_pass(rrp.solve_ik, arm, poses, keep=True)
-    batch = rrp.solve_ik_batch(arm, px, py, phi)
+    batch = rrp_batch.solve_ik_batch(arm, px, py, phi)
     out['compare'] = compare_ik(results, batch)
     del results
     scalar, scalar_reach, scalar_box, noop, batch_t, cos_t = [], [], [], [], [], []
@@ -122,7 +122,7 @@ def bench_ik(n: int, reps: int) -> dict:
         tn, _ = _scalar_pass(_noop, arm, poses)
         noop.append(tn / n * 1e6)
         t = time.perf_counter()
-        rrp.solve_ik_batch(arm, px, py, phi, out=batch)
+        rrp_batch.solve_ik_batch(arm, px, py, phi, out=batch)
         batch_t.append((time.perf_counter() - t) / n * 1e9)
         t = time.perf_counter()
         np.cos(phi)

@@ -47,7 +47,8 @@ from xml.etree import ElementTree
 from eaik.IK_HP import HPRobot
 from kinodyn.reasons import listed
 # rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.rrp import _angles_within as angles_within, ANGLE_TOLERANCE, IKStatus, TWO_PI
+from kinodyn.rrp import ANGLE_TOLERANCE, IKStatus, TWO_PI
+from kinodyn.rrp_batch import angles_within
 from kinodyn.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin

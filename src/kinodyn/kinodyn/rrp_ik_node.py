@@ -15,7 +15,7 @@ import math
 import threading
 
 from geometry_msgs.msg import Pose2D
-from kinodyn import rrp
+from kinodyn import rrp, rrp_batch
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.executors import holding
 from kinodyn.joint_states import JointStateError, select_joints
@@ -161,7 +161,7 @@ class RRPIKNode(Node):
         # would be converted element by element). bool[] is a list in rclpy.
         status, count, positions, discriminant = array('B'), array('B'), array('d'), array('d')
         singular = []
-        for _, answer in rrp.iter_solve_ik_batch(
+        for _, answer in rrp_batch.iter_solve_ik_batch(
                 arm, np.frombuffer(x, float), np.frombuffer(y, float),
                 np.frombuffer(theta, float), seed, request.follow_path, BATCH_CHUNK):
             _append(status, answer.status)

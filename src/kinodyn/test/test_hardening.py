@@ -12,7 +12,7 @@ import time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
-from kinodyn import ppr, rrp, simulation
+from kinodyn import ppr, rrp, rrp_batch, simulation
 from kinodyn.dynamics_node import NON_FINITE_OUTPUT
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
@@ -140,7 +140,8 @@ def test_a_pose_exactly_on_a_limit_is_solved_and_reported_unmoved():
     assert result.status is rrp.IKStatus.SOLVED, result.message
     d3 = [branch[2] for branch in result.solutions]
     assert min(d3) < 0.0 and min(d3) > -1e-12        # -6e-17, below 0 by rounding, unmoved
-    batch = rrp.solve_ik_batch(arm, np.array([-1.0]), np.array([0.0]), np.array([math.pi / 2]))
+    batch = rrp_batch.solve_ik_batch(arm, np.array([-1.0]), np.array([0.0]),
+                                     np.array([math.pi / 2]))
     assert batch.status[0] == rrp.IKStatus.SOLVED and batch.count[0] == len(result.solutions)
     # beyond the tolerance it is a violation again
     tolerance = rrp.LIMIT_TOLERANCE * (arm.a1 + 2.0)
@@ -152,7 +153,7 @@ def test_the_discriminant_of_a_pose_far_out_is_finite():
     result = rrp.solve_ik(rrp.RRPArm(1.0), 1e200, 1e200, 0.3)
     assert result.status is rrp.IKStatus.UNREACHABLE
     assert result.discriminant == rrp.MOST_NEGATIVE
-    batch = rrp.solve_ik_batch(rrp.RRPArm(1.0), [1e200], [1e200], [0.3])
+    batch = rrp_batch.solve_ik_batch(rrp.RRPArm(1.0), [1e200], [1e200], [0.3])
     assert batch.discriminant[0] == rrp.MOST_NEGATIVE
 
 

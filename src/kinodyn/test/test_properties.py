@@ -12,7 +12,7 @@ import math
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
 from hypothesis import assume, example, given, HealthCheck, settings, strategies as st
-from kinodyn import ppr, rrp, simulation
+from kinodyn import ppr, rrp, rrp_batch, simulation
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.ppr_sim_node import PPRSimNode
 from kinodyn.rrp_ik_node import RRPIKNode
@@ -61,7 +61,7 @@ def test_solve_ik_answers_every_pose(arm, x, y, phi):
         assert not finite((x, y, phi)) and math.isnan(result.discriminant)
     else:
         assert math.isfinite(result.discriminant)
-    batch = rrp.solve_ik_batch(arm, [x], [y], [phi])
+    batch = rrp_batch.solve_ik_batch(arm, [x], [y], [phi])
     assert batch.status[0] == result.status and batch.count[0] == len(result.solutions)
 
 
@@ -70,7 +70,7 @@ def test_solve_ik_answers_every_pose(arm, x, y, phi):
        st.lists(st.tuples(VALUE, VALUE, VALUE), min_size=1, max_size=40))
 def test_solve_ik_batch_answers_as_the_scalar(arm, poses):
     x, y, phi = (np.array(column, dtype=float) for column in zip(*poses))
-    batch = rrp.solve_ik_batch(arm, x, y, phi)
+    batch = rrp_batch.solve_ik_batch(arm, x, y, phi)
     for i, pose in enumerate(poses):
         scalar = rrp.solve_ik(arm, *pose)
         assert batch.status[i] == scalar.status and batch.count[i] == len(scalar.solutions)

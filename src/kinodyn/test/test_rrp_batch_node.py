@@ -11,7 +11,7 @@ import time
 
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
-from kinodyn import rrp
+from kinodyn import rrp, rrp_batch
 from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn.rrp_ik_node import make_executor, RRPIKNode
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
@@ -302,7 +302,7 @@ def test_a_batch_never_sees_half_of_a_set_parameters_call(on_node_executor):
     changes = [[Parameter('a1', value=0.5), Parameter('d3_limits', value=[0.5, 1.5])],
                [Parameter('a1', value=1.0), Parameter('d3_limits', value=[0.0, 2.0])]]
     poses = rng.uniform([-2, -2, -PI], [2, 2, PI], (3000, 3))
-    expected = {name: rrp.solve_ik_batch(arm, *poses.T) for name, arm in arms.items()}
+    expected = {name: rrp_batch.solve_ik_batch(arm, *poses.T) for name, arm in arms.items()}
     batch_client = client.create_client(SolveIKBatch, 'solve_ik_batch',
                                         qos_profile=SERVICE_CLIENT_QOS)
     parameters = client.create_client(SetParameters, '/rrp_ik/set_parameters',

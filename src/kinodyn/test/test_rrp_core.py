@@ -7,7 +7,8 @@ Also round trips and a numerical scan that knows nothing of the closed form.
 import math
 
 from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, solve_ik,
-                         solve_ik_batch, wrap_to_pi)
+                         wrap_to_pi)
+from kinodyn.rrp_batch import solve_ik_batch
 import numpy as np
 import pytest
 

@@ -8,9 +8,10 @@ orders the branches by |theta1 - s1| + |theta2 - s2| + |d3 - s3| (a tie keeps + 
 """
 import math
 
-from kinodyn import rrp
-from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, iter_solve_ik_batch,
-                         RRPArm, seed_distance, solve_ik, solve_ik_batch)
+from kinodyn import rrp_batch
+from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, seed_distance,
+                         solve_ik)
+from kinodyn.rrp_batch import iter_solve_ik_batch, solve_ik_batch
 import numpy as np
 import pytest
 
@@ -49,7 +50,7 @@ def scalar_answers(arm, poses, seeds=None, seed=None, follow_path=False):
             solutions[i, slot] = branch
         if follow_path and result.solutions:
             current = result.solutions[0]
-    return rrp.IKBatch(status, count, solutions, discriminant, singular)
+    return rrp_batch.IKBatch(status, count, solutions, discriminant, singular)
 
 
 def assert_same_answers(expected, got, tol=1e-9):
@@ -148,7 +149,7 @@ def test_limits_without_plus_pi_report_minus_pi():
 @pytest.mark.parametrize('arm', ARMS)
 def test_seeded_answers_follow_the_rule(arm):
     """Against the rule written out: the equivalents, then the order by seed distance."""
-    checked = rrp.RRPArm.checked_limits.func(arm)
+    checked = RRPArm.checked_limits.func(arm)
     for pose, seed in zip(random_poses(arm, 3000).tolist(),
                           rng.uniform([-7, -7, -1], [7, 7, 3], (3000, 3)).tolist()):
         unseeded = solve_ik(arm, *pose)
@@ -282,7 +283,7 @@ def test_follow_path_after_the_vectorised_passes_is_solved_pose_by_pose(monkeypa
     arm = ARMS[2]
     poses = random_poses(arm, 5000)
     expected = scalar_answers(arm, poses, seed=(1.0, 1.0, 1.0), follow_path=True)
-    monkeypatch.setattr(rrp, '_PATH_PASSES', 1)
+    monkeypatch.setattr(rrp_batch, '_PATH_PASSES', 1)
     assert_same_answers(expected, solve_ik_batch(arm, *poses.T, seed=(1.0, 1.0, 1.0),
                                                  follow_path=True))
 
@@ -297,8 +298,8 @@ def test_chunks_answer_as_one_call(follow_path):
     parts = list(iter_solve_ik_batch(arm, *poses.T, seed=seed, follow_path=follow_path,
                                      chunk=999))
     assert [start for start, _ in parts] == list(range(0, 10000, 999))
-    joined = rrp.IKBatch(*(np.concatenate([getattr(part, name) for _, part in parts])
-                           for name in rrp.IKBatch._fields))
+    joined = rrp_batch.IKBatch(*(np.concatenate([getattr(part, name) for _, part in parts])
+                                 for name in rrp_batch.IKBatch._fields))
     assert_same_answers(whole, joined, tol=1e-12)
 
 
