@@ -368,7 +368,7 @@ def run_plot_gravity(node, options) -> int:
 def run_urdf(node, options) -> int:
     """Write the URDF of the arm that the parameter file describes (kinodyn.urdf)."""
     import yaml
-    from kinodyn import rrp, urdf
+    from kinodyn import rrp, urdf_writer
     node_name, config = ((IK_NODE, 'rrp_ik.yaml') if options.arm == 'rrp'
                          else (DYNAMICS_NODE, 'ppr_dynamics.yaml'))
     path = options.params_file
@@ -380,11 +380,11 @@ def run_urdf(node, options) -> int:
     try:
         values = read_parameter_file(path, node_name)
         if options.arm == 'rrp':
-            text = urdf.rrp_urdf(rrp.RRPArm.from_parameters(values))
+            text = urdf_writer.rrp_urdf(rrp.RRPArm.from_parameters(values))
         else:
-            text = urdf.ppr_urdf(ppr.PPRParams.from_parameters(values),
-                                 ppr_parameters.check_joint_names(
-                                     values.get('joint_names', ppr.JOINT_NAMES)))
+            text = urdf_writer.ppr_urdf(ppr.PPRParams.from_parameters(values),
+                                        ppr_parameters.check_joint_names(
+                                            values.get('joint_names', ppr.JOINT_NAMES)))
     except (ValueError, TypeError, yaml.YAMLError) as exc:
         raise UsageError(f'{path}: invalid {node_name} parameters: {exc}') from exc
     if options.output is None:

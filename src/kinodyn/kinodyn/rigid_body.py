@@ -44,8 +44,8 @@ Units: SI; angles in rad. No ROS import here: only numpy, Pinocchio and :mod:`ki
 
 Examples
 --------
->>> from kinodyn import ppr, urdf
->>> arm = RigidBodyArm(urdf.ppr_urdf(ppr.PPRParams(2.0, 1.5, 0.5, 0.4)))
+>>> from kinodyn import ppr, urdf_writer
+>>> arm = RigidBodyArm(urdf_writer.ppr_urdf(ppr.PPRParams(2.0, 1.5, 0.5, 0.4)))
 >>> arm.joint_names, arm.continuous
 (('d1', 'd2', 'theta3'), (False, False, True))
 >>> [round(float(v), 9) for v in arm.dynamics_terms([0.0] * 3, [0.0] * 3, [0.0] * 3).effort]

@@ -22,7 +22,8 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 # Pure Python over numpy (matplotlib, imported only to draw; Pinocchio for rigid_body): usable
 # without a middleware.
 CORE_MODULES = ('chain_ik', 'demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr',
-                'reasons', 'rigid_body', 'rrp', 'rrp_batch', 'simulation', 'urdf')
+                'reasons', 'rigid_body', 'rrp', 'rrp_batch', 'simulation', 'urdf',
+                'urdf_writer')
 # The ROS side: nodes, their helpers, and the tools that talk to nodes.
 ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'executors',
                'joint_states', 'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node',
@@ -81,7 +82,7 @@ def test_nothing_points_outside_the_repository():
 
 
 @pytest.mark.parametrize('core', ('rrp', 'rrp_batch', 'ppr', 'estimation', 'loss', 'reasons',
-                                  'rigid_body', 'urdf'))
+                                  'rigid_body', 'urdf', 'urdf_writer'))
 def test_core_examples_run(core):
     result = doctest.testmod(importlib.import_module(f'kinodyn.{core}'))
     assert result.attempted > 0 and result.failed == 0

@@ -11,7 +11,7 @@ import math
 
 from geometry_msgs.msg import Pose2D
 from helpers import IK_CONFIG
-from kinodyn import ppr, rrp, urdf
+from kinodyn import ppr, rrp, urdf_writer
 from kinodyn.parameters import InvalidParameters
 from kinodyn.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.ppr_sim_node import PPRSimNode
@@ -64,7 +64,7 @@ def nodes(ros_context):
 
 def test_rrp_from_a_description_answers_as_from_parameters(nodes):
     described = nodes(RRPIKNode, parameter_overrides=overrides(
-        robot_description=urdf.rrp_urdf(ARM)))
+        robot_description=urdf_writer.rrp_urdf(ARM)))
     given = nodes(RRPIKNode, parameter_overrides=arm_parameters(ARM))
     assert described.get_parameter('a1').value == pytest.approx(ARM.a1, abs=1e-12)
     assert described.get_parameter('joint_names').value == list(ARM.joint_names)
@@ -80,13 +80,14 @@ def test_rrp_from_a_description_answers_as_from_parameters(nodes):
 
 
 def test_described_parameters_are_fixed_until_the_description_is_emptied(nodes):
-    node = nodes(RRPIKNode, parameter_overrides=overrides(robot_description=urdf.rrp_urdf(ARM)))
+    node = nodes(RRPIKNode,
+                 parameter_overrides=overrides(robot_description=urdf_writer.rrp_urdf(ARM)))
     (refused,) = node.set_parameters([Parameter('a1', value=2.0)])
     assert not refused.successful and 'robot_description' in refused.reason
     assert node.get_parameter('a1').value == pytest.approx(ARM.a1)
     other = rrp.RRPArm(0.8, d3_limits=(0.0, 1.5))
     (accepted,) = node.set_parameters([Parameter('robot_description',
-                                                 value=urdf.rrp_urdf(other))])
+                                                 value=urdf_writer.rrp_urdf(other))])
     assert accepted.successful
     assert node.get_parameter('a1').value == pytest.approx(0.8)
     assert node.get_parameter('joint_names').value == list(rrp.DEFAULT_JOINT_NAMES)
@@ -99,8 +100,8 @@ def test_described_parameters_are_fixed_until_the_description_is_emptied(nodes):
 
 @pytest.mark.parametrize('text, element', [
     ('<robot name="x"><link', 'XML'),
-    (urdf.rrp_urdf(ARM).replace('type="prismatic"', 'type="revolute"'), 'slide'),
-    (urdf.ppr_urdf(PARAMS), "joint 'd1'"),             # the other arm
+    (urdf_writer.rrp_urdf(ARM).replace('type="prismatic"', 'type="revolute"'), 'slide'),
+    (urdf_writer.ppr_urdf(PARAMS), "joint 'd1'"),             # the other arm
 ])
 def test_a_description_that_is_not_the_arm_is_refused(nodes, text, element):
     with pytest.raises(InvalidParameters, match=element):
@@ -114,7 +115,7 @@ def test_a_description_that_is_not_the_arm_is_refused(nodes, text, element):
 
 def test_the_installed_node_exits_2_on_a_bad_description(tmp_path):
     log = tmp_path / 'rrp_ik.log'
-    bad = urdf.rrp_urdf(ARM).replace('type="prismatic"', 'type="revolute"')
+    bad = urdf_writer.rrp_urdf(ARM).replace('type="prismatic"', 'type="revolute"')
     path = tmp_path / 'bad.yaml'
     path.write_text('/**:\n  ros__parameters:\n    robot_description: |\n'
                     + ''.join(f'      {line}\n' for line in bad.splitlines()))
@@ -134,7 +135,7 @@ def dynamics_answer(node, q, qd, qdd):
 
 
 def test_ppr_dynamics_from_a_description_answers_as_from_parameters(nodes):
-    text = urdf.ppr_urdf(PARAMS, joint_names=PPR_NAMES)
+    text = urdf_writer.ppr_urdf(PARAMS, joint_names=PPR_NAMES)
     described = nodes(PPRDynamicsNode, parameter_overrides=overrides(robot_description=text))
     given = nodes(PPRDynamicsNode, parameter_overrides=overrides(
         mass_a=1.0, mass_b=2.0, mass_c=0.7, a3=0.6, joint_names=list(PPR_NAMES)))
@@ -150,10 +151,11 @@ def test_ppr_dynamics_from_a_description_answers_as_from_parameters(nodes):
 
 
 def test_ppr_sim_from_a_description_moves_as_from_parameters(nodes):
-    limits = (urdf.JointLimit(-0.5, 0.5, 500.0, 20.0), urdf.JointLimit(-1.0, 0.05, 500.0, 20.0),
-              urdf.JointLimit(-math.inf, math.inf, 50.0, 20.0))
+    limits = (urdf_writer.JointLimit(-0.5, 0.5, 500.0, 20.0),
+              urdf_writer.JointLimit(-1.0, 0.05, 500.0, 20.0),
+              urdf_writer.JointLimit(-math.inf, math.inf, 50.0, 20.0))
     described = nodes(PPRSimNode, parameter_overrides=overrides(
-        robot_description=urdf.ppr_urdf(PARAMS, limits=limits)))
+        robot_description=urdf_writer.ppr_urdf(PARAMS, limits=limits)))
     given = nodes(PPRSimNode, parameter_overrides=overrides(
         mass_a=1.0, mass_b=2.0, mass_c=0.7, a3=0.6, position_lower_limits=[-0.5, -1.0, -math.inf],
         position_upper_limits=[0.5, 0.05, math.inf], effort_limits=[500.0, 500.0, 50.0],

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The robot descriptions (kinodyn.urdf): Pinocchio built from each URDF against the closed forms.
+Descriptions (kinodyn.urdf_writer, kinodyn.urdf): Pinocchio built from each, against closed forms.
 
 Pinocchio (``pin.buildModelFromXML``, its default gravity (0, 0, -9.81) unless the parameters
 say otherwise) is the oracle: the RRP ``tool`` frame against ``rrp.forward_kinematics`` and the
@@ -22,7 +22,7 @@ from xml.etree import ElementTree
 from ament_index_python.packages import get_package_share_directory
 from helpers import (config_arm, config_ppr_params, configuration, DYNAMICS_CONFIG,
                      IK_CONFIG, in_order, tangent)
-from kinodyn import ppr, rrp, urdf
+from kinodyn import ppr, rrp, urdf, urdf_writer
 from kinodyn.parameters import read_parameter_file
 import numpy as np
 import pinocchio as pin
@@ -128,8 +128,8 @@ def rotation_z(angle):
 # --------------------------------------------------------------------------------------------
 
 def test_shipped_files_are_the_generated_ones():
-    assert shipped('rrp_arm.urdf') == urdf.rrp_urdf(config_arm())
-    assert shipped('ppr_arm.urdf') == urdf.ppr_urdf(config_ppr_params(), config_ppr_names())
+    assert shipped('rrp_arm.urdf') == urdf_writer.rrp_urdf(config_arm())
+    assert shipped('ppr_arm.urdf') == urdf_writer.ppr_urdf(config_ppr_params(), config_ppr_names())
 
 
 @pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf', 'ur5.urdf'))
@@ -169,12 +169,12 @@ def test_shipped_files_read_back_as_config():
 
 def test_generation_is_deterministic_and_full_precision():
     arm = rrp.RRPArm(a1=math.pi / 3, theta1_limits=(-0.1, 2 / 3), d3_limits=(0.1, 1 / 7))
-    text = urdf.rrp_urdf(arm)
-    assert text == urdf.rrp_urdf(arm)
+    text = urdf_writer.rrp_urdf(arm)
+    assert text == urdf_writer.rrp_urdf(arm)
     assert '1.5707963267948966' in text and repr(math.pi / 3) in text
     values = urdf.rrp_parameters_from_urdf(text)
     assert values['a1'] == arm.a1 and values['d3_limits'] == [0.1, 1 / 7]
-    assert '1.5707963267948966' in urdf.ppr_urdf(config_ppr_params())
+    assert '1.5707963267948966' in urdf_writer.ppr_urdf(config_ppr_params())
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,7 +196,7 @@ def rrp_arms():
 
 def rrp_variants(arm: rrp.RRPArm):
     """(label, URDF text, joint names) of descriptions of ``arm``."""
-    text = urdf.rrp_urdf(arm)
+    text = urdf_writer.rrp_urdf(arm)
     names = list(arm.joint_names)
     rng = np.random.default_rng(len(text))
     n1, n2, n3 = names
@@ -223,13 +223,13 @@ def rrp_variants(arm: rrp.RRPArm):
 @pytest.mark.parametrize('index', range(8))
 def test_rrp_round_trip(index):
     arm = rrp_arms()[index]
-    values = urdf.rrp_parameters_from_urdf(urdf.rrp_urdf(arm))
+    values = urdf.rrp_parameters_from_urdf(urdf_writer.rrp_urdf(arm))
     assert values['a1'] == arm.a1
     for name in ('theta1_limits', 'theta2_limits', 'd3_limits'):
         assert values[name] == list(getattr(arm, name))
     assert values['joint_names'] == list(arm.joint_names)
-    assert values['effort_limits'] == [urdf.DEFAULT_EFFORT] * 3
-    assert values['velocity_limits'] == [urdf.DEFAULT_VELOCITY] * 3
+    assert values['effort_limits'] == [urdf_writer.DEFAULT_EFFORT] * 3
+    assert values['velocity_limits'] == [urdf_writer.DEFAULT_VELOCITY] * 3
     assert values['tool_link'] == 'tool'
     assert rrp.RRPArm.from_parameters(values) == arm
 
@@ -263,7 +263,7 @@ def test_rrp_matches_pinocchio(index):
 
 
 def test_rrp_continuous_joints_have_every_angle():
-    text = edit(urdf.rrp_urdf(config_arm()),
+    text = edit(urdf_writer.rrp_urdf(config_arm()),
                 lambda r: element(r, 'joint', 'theta1').set('type', 'continuous'))
     values = urdf.rrp_parameters_from_urdf(text)
     assert values['theta1_limits'] == [-math.pi, math.pi]
@@ -276,24 +276,25 @@ def test_rrp_continuous_joints_have_every_angle():
 def ppr_cases():
     """(params, joint names, limits) for the shipped file and random ones."""
     rng = np.random.default_rng(2)
-    cases = [(config_ppr_params(), config_ppr_names(), urdf.PPR_DEFAULT_LIMITS),
-             (ppr.PPRParams(0.0, 1.3, 0.7, 0.9, 9.81), ['x', 'y', 'rz'], urdf.PPR_DEFAULT_LIMITS)]
+    cases = [(config_ppr_params(), config_ppr_names(), urdf_writer.PPR_DEFAULT_LIMITS),
+             (ppr.PPRParams(0.0, 1.3, 0.7, 0.9, 9.81), ['x', 'y', 'rz'],
+              urdf_writer.PPR_DEFAULT_LIMITS)]
     while len(cases) < 8:
         params = ppr.PPRParams(*map(float, (rng.uniform(0.0, 5.0), rng.uniform(0.1, 5.0),
                                             rng.uniform(0.1, 5.0), rng.uniform(0.05, 2.0),
                                             rng.uniform(-15.0, 15.0))))
-        limits = [urdf.JointLimit(*sorted(map(float, rng.uniform(-3, 3, 2))),
-                                  float(rng.uniform(1, 50)), float(rng.uniform(1, 5)))
+        limits = [urdf_writer.JointLimit(*sorted(map(float, rng.uniform(-3, 3, 2))),
+                                         float(rng.uniform(1, 50)), float(rng.uniform(1, 5)))
                   for _ in range(3)]
         if len(cases) % 2:
-            limits[2] = urdf.JointLimit(-math.inf, math.inf, 7.0, 3.0)
+            limits[2] = urdf_writer.JointLimit(-math.inf, math.inf, 7.0, 3.0)
         cases.append((params, [f'd1_{len(cases)}', 'd2', 'theta3'], limits))
     return cases
 
 
 def ppr_variants(params: ppr.PPRParams, names, limits):
     """(label, URDF text, joint names, height of frame 0 above the root [m])."""
-    text = urdf.ppr_urdf(params, names, limits)
+    text = urdf_writer.ppr_urdf(params, names, limits)
     n1, n2, n3 = names
     rng = np.random.default_rng(len(text))
 
@@ -326,7 +327,7 @@ def ppr_variants(params: ppr.PPRParams, names, limits):
 @pytest.mark.parametrize('index', range(8))
 def test_ppr_round_trip(index):
     params, names, limits = ppr_cases()[index]
-    values = urdf.ppr_parameters_from_urdf(urdf.ppr_urdf(params, names, limits))
+    values = urdf.ppr_parameters_from_urdf(urdf_writer.ppr_urdf(params, names, limits))
     for name in ('mass_a', 'mass_b', 'mass_c', 'a3'):
         assert math.isclose(values[name], getattr(params, name), rel_tol=1e-12), name
     assert values['joint_names'] == list(names)
@@ -378,8 +379,9 @@ def test_ppr_matches_pinocchio(index):
 
 
 def test_ppr_revolute_theta3_limits_are_hard_stops():
-    limits = list(urdf.PPR_DEFAULT_LIMITS[:2]) + [urdf.JointLimit(-1.0, 2.5, 3.0, 4.0)]
-    text = urdf.ppr_urdf(config_ppr_params(), ppr.JOINT_NAMES, limits)
+    limits = (list(urdf_writer.PPR_DEFAULT_LIMITS[:2])
+              + [urdf_writer.JointLimit(-1.0, 2.5, 3.0, 4.0)])
+    text = urdf_writer.ppr_urdf(config_ppr_params(), ppr.JOINT_NAMES, limits)
     assert '<joint name="theta3" type="revolute">' in text
     values = urdf.ppr_parameters_from_urdf(text)
     assert values['position_lower_limits'][2] == -1.0
@@ -390,13 +392,13 @@ def test_ppr_revolute_theta3_limits_are_hard_stops():
 
 def test_ppr_generator_refuses_what_a_urdf_cannot_say():
     params = config_ppr_params()
-    infinite = urdf.JointLimit(-math.inf, math.inf, 1.0, 1.0)
+    infinite = urdf_writer.JointLimit(-math.inf, math.inf, 1.0, 1.0)
     with pytest.raises(ValueError, match='finite range'):
-        urdf.ppr_urdf(params, ppr.JOINT_NAMES, [infinite] * 3)
+        urdf_writer.ppr_urdf(params, ppr.JOINT_NAMES, [infinite] * 3)
     with pytest.raises(ValueError, match='fixed joints'):
-        urdf.ppr_urdf(params, ['d1', 'mass_a_joint', 'theta3'])
+        urdf_writer.ppr_urdf(params, ['d1', 'mass_a_joint', 'theta3'])
     with pytest.raises(ValueError, match='distinct'):
-        urdf.ppr_urdf(params, ['d1', 'd1', 'theta3'])
+        urdf_writer.ppr_urdf(params, ['d1', 'd1', 'theta3'])
 
 
 # --------------------------------------------------------------------------------------------
@@ -561,7 +563,7 @@ def _refused(text: str, change) -> str:
 @pytest.mark.parametrize('case', sorted(RRP_REFUSALS))
 def test_rrp_refusals_name_the_element(case):
     change, expected = RRP_REFUSALS[case]
-    bad = _refused(urdf.rrp_urdf(config_arm()), change)
+    bad = _refused(urdf_writer.rrp_urdf(config_arm()), change)
     with pytest.raises(urdf.InvalidDescription) as refusal:
         urdf.rrp_parameters_from_urdf(bad)
     reason = str(refusal.value)
@@ -573,7 +575,7 @@ def test_rrp_refusals_name_the_element(case):
 @pytest.mark.parametrize('case', sorted(PPR_REFUSALS))
 def test_ppr_refusals_name_the_element(case):
     change, expected = PPR_REFUSALS[case]
-    bad = _refused(urdf.ppr_urdf(config_ppr_params(), config_ppr_names()), change)
+    bad = _refused(urdf_writer.ppr_urdf(config_ppr_params(), config_ppr_names()), change)
     with pytest.raises(urdf.InvalidDescription) as refusal:
         urdf.ppr_parameters_from_urdf(bad)
     reason = str(refusal.value)
@@ -584,9 +586,9 @@ def test_ppr_refusals_name_the_element(case):
 
 def test_each_arm_refuses_the_other():
     with pytest.raises(urdf.InvalidDescription, match="joint 'd1' \\(theta1\\): type prismatic"):
-        urdf.rrp_parameters_from_urdf(urdf.ppr_urdf(config_ppr_params()))
+        urdf.rrp_parameters_from_urdf(urdf_writer.ppr_urdf(config_ppr_params()))
     with pytest.raises(urdf.InvalidDescription, match="joint 'theta1' \\(d1\\): type revolute"):
-        urdf.ppr_parameters_from_urdf(urdf.rrp_urdf(config_arm()))
+        urdf.ppr_parameters_from_urdf(urdf_writer.rrp_urdf(config_arm()))
 
 
 def test_refusals_are_value_errors():
@@ -619,7 +621,7 @@ def test_cli_reads_the_given_parameter_file_and_writes_output(tmp_path):
     assert run.returncode == 0, run.stderr
     assert run.stdout == ''
     arm = config_arm(a1=1.5, joint_names=['shoulder', 'elbow', 'slide'], d3_limits=[0.5, 3.0])
-    assert output.read_text() == urdf.rrp_urdf(arm)
+    assert output.read_text() == urdf_writer.rrp_urdf(arm)
     run = kinodyn('urdf', 'ppr', '--params-file', DYNAMICS_CONFIG, '-o', output)
     assert run.returncode == 0, run.stderr
     assert output.read_text() == shipped('ppr_arm.urdf')
