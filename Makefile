@@ -49,7 +49,7 @@ test: $(BUILD_STAMP)
 	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL $(TEST_TIMEOUT) python -m pytest
 
 demo: $(BUILD_STAMP)
-	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 120 python -m kinodyn.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml
+	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 120 python -m kinodyn.tools.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml
 
 run: $(BUILD_STAMP)
 	$(IN_ENV) tools/run_nodes.sh

@@ -17,7 +17,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from kinodyn.processes import NodeProcess
+from kinodyn.tools.processes import NodeProcess
 
 BENCH_DIR = Path(__file__).resolve().parent
 ROOT = BENCH_DIR.parent
@@ -65,7 +65,7 @@ STARTED: List[NodeProcess] = []     # every process the run started, for the wat
 
 
 def start_node(*args, **kwargs) -> NodeProcess:
-    """An installed node (kinodyn.processes.NodeProcess), registered for the watchdog."""
+    """An installed node (kinodyn.tools.processes.NodeProcess), registered for the watchdog."""
     proc = NodeProcess(*args, **kwargs)
     STARTED.append(proc)
     return proc

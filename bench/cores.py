@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Sections 1 and 2: the math cores, in this process (no ROS).
 
-1. IK: kinodyn.rrp.solve_ik (scalar) and kinodyn.rrp_batch.solve_ik_batch (vectorised) over 10^6 random poses
+1. IK: kinodyn.core.rrp.solve_ik (scalar) and kinodyn.core.rrp_batch.solve_ik_batch (vectorised) over 10^6 random poses
    with the service's default arm (a1 = 1 m, theta limits [-pi, pi], d3 in [0, 2] m,
    tolerance 1e-9): half of them the forward kinematics of random joint values within the
    limits (reachable), half uniform in the box |x|, |y| <= 3 m, phi in [-pi, pi) (mostly
    unreachable or out of limits, the other answers of the service). The batch answers are
    compared with the scalar ones pose by pose.
-2. Dynamics: kinodyn.ppr.inverse_dynamics (scalar, tuples of floats) against Pinocchio's
+2. Dynamics: kinodyn.core.ppr.inverse_dynamics (scalar, tuples of floats) against Pinocchio's
    rnea (numpy vectors) on the same PPR model and states, and ppr.inverse_dynamics_batch
    against a Python loop over rnea. The Pinocchio model is the test suite's oracle
    (src/kinodyn/test/ppr_pinocchio_model.py), the parameters those of config/ppr_dynamics.yaml.
@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from common import median
-from kinodyn import ppr, rrp, rrp_batch
-from kinodyn.parameters import read_parameter_file
+from kinodyn.core import ppr, rrp, rrp_batch
+from kinodyn.ros.parameters import read_parameter_file
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / 'config'
 

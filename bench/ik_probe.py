@@ -3,7 +3,7 @@
 
 ``python bench/ik_probe.py SERVICE``
 
-One client node (kinodyn.qos.SERVICE_CLIENT_QOS) on its own SingleThreadedExecutor, spun in a
+One client node (kinodyn.ros.qos.SERVICE_CLIENT_QOS) on its own SingleThreadedExecutor, spun in a
 background thread; the main thread calls SERVICE (kinodyn_interfaces/srv/SolveIK) continuously,
 one call in flight, cycling through services.ik_requests(). It prints ``ready`` after the first
 answer; on the line ``stop`` on stdin it stops calling and prints one JSON line: the calls'
@@ -20,7 +20,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from common import die_with_parent
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK
 from services import ik_requests
 

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Section 7: urdf_ik, every IK branch of a URDF chain (the UR5 test fixture, tip tool0).
 
-A. The core in this process (kinodyn.chain_ik.ChainIK): 10^4 poses of random configurations
+A. The core in this process (kinodyn.core.chain_ik.ChainIK): 10^4 poses of random configurations
    within the limits, one ``solve`` call each (EAIK, the Pinocchio FK check of every branch,
    limits, order), µs per pose; the bar is <= 30 µs. Beside it EAIK's own call alone for the
    same poses, and ``solve_batch`` of all of them (EAIK's batched call on two threads).
@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from common import log_path, median, percentiles, RESULTS_DIR, ROOT, ScriptProcess, start_node
-from kinodyn.chain_ik import ChainIK
+from kinodyn.core.chain_ik import ChainIK
 from kinodyn_interfaces.srv import SolvePoseIK, SolvePoseIKBatch
 
 import services
@@ -70,7 +70,7 @@ def core(rows: np.ndarray, quick: bool) -> dict:
     ik = chain()
     n = len(rows) // (10 if quick else 1)
     pairs = [(row[:3].copy(), row[3:].copy()) for row in rows[:n]]
-    from kinodyn.chain_ik import _placement
+    from kinodyn.core.chain_ik import _placement
     robot = ik._robot
     eaik_poses = [ik._eaik_pose(_placement(p, q)) for p, q in pairs]
     solve_us, eaik_us, batch_us = [], [], []

@@ -27,7 +27,7 @@ import rclpy
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.ros.qos import TOPIC_QOS
 
 from common import die_with_parent
 

@@ -25,15 +25,15 @@ KIND:
                 (``compute_trajectory_efforts``) that answers the request's trajectory
                 unchanged, success true: what the messages of 1,000 points cost without the work
 EXECUTOR:
-  single        exactly kinodyn.node_main.run_node: rclpy.spin() on the default
+  single        exactly kinodyn.ros.node_main.run_node: rclpy.spin() on the default
                 SingleThreadedExecutor, as every installed kinodyn node spins
   multi         rclpy.executors.MultiThreadedExecutor() (default thread count)
   events        rclpy.experimental.EventsExecutor()
   node          the executor the installed node's main spins on (rrp_ik and replay_ik:
-                kinodyn.rrp_ik_node.make_executor, the lean loop with solve_ik_batch on a
+                kinodyn.nodes.rrp_ik_node.make_executor, the lean loop with solve_ik_batch on a
                 worker thread; replay_pose_ik: urdf_ik_node.make_executor; ppr_dynamics: the
                 lean loop; the baselines: rclpy.spin)
-  lean          kinodyn's lean wait loop (kinodyn.rclpy_compat.lean_executor) for any KIND
+  lean          kinodyn's lean wait loop (kinodyn.ros.rclpy_compat.lean_executor) for any KIND
 
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
@@ -42,7 +42,7 @@ import sys
 
 from rclpy.node import Node
 
-from kinodyn.node_main import run_node
+from kinodyn.ros.node_main import run_node
 
 from common import die_with_parent
 
@@ -67,7 +67,7 @@ def make_trigger2() -> Node:
 def make_echo() -> Node:
     from sensor_msgs.msg import JointState
 
-    from kinodyn.qos import TOPIC_QOS
+    from kinodyn.ros.qos import TOPIC_QOS
 
     node = Node('bench_echo')
     publisher = node.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
@@ -82,7 +82,7 @@ def make_echo3() -> Node:
     from kinodyn_interfaces.msg import DynamicsTerms
     from std_srvs.srv import Trigger
 
-    from kinodyn.qos import TOPIC_QOS
+    from kinodyn.ros.qos import TOPIC_QOS
 
     node = make_echo()
     node.create_publisher(DynamicsTerms, 'dynamics_terms', TOPIC_QOS)
@@ -91,7 +91,7 @@ def make_echo3() -> Node:
 
 
 def make_rrp_ik() -> Node:
-    from kinodyn.rrp_ik_node import RRPIKNode
+    from kinodyn.nodes.rrp_ik_node import RRPIKNode
     return RRPIKNode()
 
 
@@ -99,7 +99,7 @@ def make_replay_ik() -> Node:
     from kinodyn_interfaces.srv import SolveIK
     from sensor_msgs.msg import JointState
 
-    from kinodyn.rrp_ik_node import RRPIKNode
+    from kinodyn.nodes.rrp_ik_node import RRPIKNode
     from services import ik_requests
 
     class ReplayIKNode(RRPIKNode):
@@ -126,7 +126,7 @@ def make_replay_ik() -> Node:
 def make_replay_pose_ik() -> Node:
     from kinodyn_interfaces.srv import SolvePoseIK
 
-    from kinodyn.urdf_ik_node import URDFIKNode
+    from kinodyn.nodes.urdf_ik_node import URDFIKNode
     from pose_ik import pose_ik_requests
 
     class ReplayPoseIKNode(URDFIKNode):
@@ -150,7 +150,7 @@ def _pose_key(pose):
 
 
 def make_ppr_dynamics() -> Node:
-    from kinodyn.ppr_dynamics_node import PPRDynamicsNode
+    from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
     return PPRDynamicsNode()
 
 
@@ -186,17 +186,17 @@ def main() -> int:
         return run_node(make_node, make_executor=lambda node: MultiThreadedExecutor())
     if executor == 'node':
         if kind in ('rrp_ik', 'replay_ik'):
-            from kinodyn.rrp_ik_node import make_executor
+            from kinodyn.nodes.rrp_ik_node import make_executor
             return run_node(make_node, make_executor=make_executor)
         if kind == 'replay_pose_ik':
-            from kinodyn.urdf_ik_node import make_executor
+            from kinodyn.nodes.urdf_ik_node import make_executor
             return run_node(make_node, make_executor=make_executor)
         if kind == 'ppr_dynamics':
-            from kinodyn.rclpy_compat import lean_executor
+            from kinodyn.ros.rclpy_compat import lean_executor
             return run_node(make_node, make_executor=lean_executor)
         return run_node(make_node)
     if executor == 'lean':
-        from kinodyn.rclpy_compat import lean_executor
+        from kinodyn.ros.rclpy_compat import lean_executor
         return run_node(make_node, make_executor=lean_executor)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor

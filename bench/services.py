@@ -4,7 +4,7 @@
 Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml,
 on its own executor: the lean loop with solve_ik_batch on a worker thread) and the baseline
 ``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base) on
-kinodyn.node_main.run_node's spin (rclpy.spin, SingleThreadedExecutor). For the executor
+kinodyn.ros.node_main.run_node's spin (rclpy.spin, SingleThreadedExecutor). For the executor
 options, ``serve.py rrp_ik|trigger multi|events`` run the same node classes on the other
 executors. The client is this process: a SingleThreadedExecutor spun in a background thread
 and ``Client.call(request, timeout_sec)`` in the main thread (the recommended pattern;
@@ -41,9 +41,9 @@ from std_srvs.srv import Trigger
 
 from common import (ScriptProcess, cpu_seconds, log_path, median, peak_rss_mib, percentiles,
                     rss_mib, start_node, wait_until)
-from kinodyn import rrp
-from kinodyn.processes import config_file
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.core import rrp
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
+from kinodyn.tools.processes import config_file
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 
 CALL_TIMEOUT = 2.0

@@ -21,8 +21,9 @@ import time
 from pathlib import Path
 
 from common import cpu_seconds, log_path, median, ROOT, start_node, wait_until
-from kinodyn import demo_motion, ppr, rigid_body, simulation, urdf
-from kinodyn.processes import config_file, description_file as installed_description
+from kinodyn.core import ppr, rigid_body, simulation, urdf
+from kinodyn.tools import demo_motion
+from kinodyn.tools.processes import config_file, description_file as installed_description
 import urdf as urdf_section
 
 PANDA = ROOT / 'src' / 'kinodyn' / 'test' / 'fixtures' / 'panda.urdf'

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 
 import topics  # noqa: E402
-from kinodyn.processes import config_file  # noqa: E402
+from kinodyn.tools.processes import config_file
 
 PHASE_S = 10.0
 RATE = 1000.0

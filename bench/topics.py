@@ -27,8 +27,8 @@ from sensor_msgs.msg import JointState
 
 from common import (ScriptProcess, cpu_seconds, log_path, machine_cpu, median, percentiles,
                     rss_mib, start_node, wait_until)
-from kinodyn.qos import TOPIC_QOS
-from kinodyn.processes import config_file
+from kinodyn.ros.qos import TOPIC_QOS
+from kinodyn.tools.processes import config_file
 from kinodyn_interfaces.msg import DynamicsTerms
 from std_msgs.msg import Float64MultiArray
 

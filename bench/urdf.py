@@ -30,7 +30,7 @@ import yaml
 
 from common import (log_path, median, percentiles, RESULTS_DIR, ROOT, ScriptProcess,
                     start_node)
-from kinodyn.processes import config_file
+from kinodyn.tools.processes import config_file
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 

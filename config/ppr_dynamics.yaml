@@ -4,7 +4,7 @@
 #   ppr_sim_node --ros-args --params-file config/ppr_dynamics.yaml
 # Write floats as floats (1.0, not 1): the parameters are declared as doubles and an integer value
 # is refused.
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # One "/**" section for both nodes (each takes the parameters it declares): a node-specific section
 # ("/**/ppr_sim") would win over command-line -p values, which rcl treats as "/**" too.

@@ -1,7 +1,7 @@
 # Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name rrp_ik). SI
 # units: metres and radians. Start with:
 #   rrp_ik_node --ros-args --params-file config/rrp_ik.yaml
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/rrp_ik") would win over
 # command-line -p values, which rcl treats as "/**" too, so there is none.

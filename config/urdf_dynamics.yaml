@@ -2,7 +2,7 @@
 # units. robot_description (required) and joint_names (default: the model's order) are given on the
 # command line or by a launch file, e.g.:
 #   urdf_dynamics_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)"
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_dynamics") would win
 # over command-line -p values, which rcl treats as "/**" too, so there is none.

@@ -3,7 +3,7 @@
 # command line or by a launch file, e.g.:
 #   urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)" -p
 #   tip_link:=tool0
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_ik") would win over
 # command-line -p values, which rcl treats as "/**" too, so there is none.

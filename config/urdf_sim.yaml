@@ -3,7 +3,7 @@
 # command line or by a launch file, e.g.:
 #   urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p robot_description:="$(cat
 #   arm.urdf)"
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_sim") would win over
 # command-line -p values, which rcl treats as "/**" too, so there is none.

@@ -8,7 +8,7 @@
 # code 0 (printed), and any still running after 10 s is killed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-lib="$(dirname "$(python -c 'from kinodyn.processes import executable; print(executable("rrp_ik_node"))')")"
+lib="$(dirname "$(python -c 'from kinodyn.tools.processes import executable; print(executable("rrp_ik_node"))')")"
 names=(rrp_ik_node ppr_dynamics_node)
 configs=(config/rrp_ik.yaml config/ppr_dynamics.yaml)
 if [ "${1:-}" = --sim ]; then

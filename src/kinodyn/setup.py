@@ -29,14 +29,14 @@ setup(
     entry_points={
         'console_scripts': [
             # the nodes start in entry_points, which installs the stop signals before the imports
-            'rrp_ik_node = kinodyn.entry_points:rrp_ik_node',
-            'ppr_dynamics_node = kinodyn.entry_points:ppr_dynamics_node',
-            'ppr_sim_node = kinodyn.entry_points:ppr_sim_node',
-            'urdf_dynamics_node = kinodyn.entry_points:urdf_dynamics_node',
-            'urdf_ik_node = kinodyn.entry_points:urdf_ik_node',
-            'urdf_sim_node = kinodyn.entry_points:urdf_sim_node',
-            'kinodyn = kinodyn.cli:main',
-            'kinodyn_demo = kinodyn.demo:main',
+            'rrp_ik_node = kinodyn.ros.entry_points:rrp_ik_node',
+            'ppr_dynamics_node = kinodyn.ros.entry_points:ppr_dynamics_node',
+            'ppr_sim_node = kinodyn.ros.entry_points:ppr_sim_node',
+            'urdf_dynamics_node = kinodyn.ros.entry_points:urdf_dynamics_node',
+            'urdf_ik_node = kinodyn.ros.entry_points:urdf_ik_node',
+            'urdf_sim_node = kinodyn.ros.entry_points:urdf_sim_node',
+            'kinodyn = kinodyn.tools.cli:main',
+            'kinodyn_demo = kinodyn.tools.demo:main',
         ],
     },
 )

@@ -1,7 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn: closed-form kinematics and dynamics of two planar arms, as ROS 2 nodes.
+kinodyn: exact kinematics and dynamics of robot arms, as ROS 2 nodes.
 
-``rrp`` and ``ppr`` are the pure-Python math cores (no ROS imports); the ``*_node`` modules are
-thin ROS 2 shells around them.
+The subpackages are the roles: ``core`` the mathematics (no ROS imports: the spec arms' closed
+forms, any arm from its URDF through Pinocchio and EAIK, the simulation), ``ros`` what the
+nodes share (parameters, QoS, diagnostics, executors, stop signals, rclpy compatibility),
+``nodes`` the nodes (thin ROS 2 shells around the cores) and ``tools`` the ``kinodyn`` command,
+plots and the demo.
 """

@@ -13,8 +13,8 @@ import sys
 import time
 
 from geometry_msgs.msg import Pose2D
-from kinodyn import ppr, rrp
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.core import ppr, rrp
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import rclpy

@@ -4,9 +4,9 @@ import math
 from pathlib import Path
 import time
 
-from kinodyn import ppr, rrp
-from kinodyn.parameters import read_parameter_file
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.core import ppr, rrp
+from kinodyn.ros.parameters import read_parameter_file
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 import numpy as np
 import pinocchio as pin
 import rclpy
@@ -23,7 +23,7 @@ def config_arm(**overrides) -> rrp.RRPArm:
 
 def declared_ppr_params() -> ppr.PPRParams:
     """Return the PPR parameters the nodes declare as defaults."""
-    from kinodyn.ppr_parameters import ARM_PARAMETERS
+    from kinodyn.nodes.ppr_parameters import ARM_PARAMETERS
     return ppr.PPRParams.from_parameters({spec.name: spec.default for spec in ARM_PARAMETERS})
 
 

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The spec's PPR arm as a Pinocchio model, built independently of kinodyn.ppr.
+The spec's PPR arm as a Pinocchio model, built independently of kinodyn.core.ppr.
 
 Used as an oracle by test_ppr_pinocchio.py and as the baseline of bench/cores.py. The plane of
 motion is (y, z) with x = 0: joint 1 slides along Z, joint 2 along Y, joint 3 turns about X;
@@ -15,7 +15,7 @@ def build_model(p) -> pin.Model:
     """
     Build the model of the arm with parameters ``p``.
 
-    ``p`` is a kinodyn.ppr.PPRParams, or anything with its mass_a, mass_b, mass_c, a3 and
+    ``p`` is a kinodyn.core.ppr.PPRParams, or anything with its mass_a, mass_b, mass_c, a3 and
     gravity.
     """
     model = pin.Model()

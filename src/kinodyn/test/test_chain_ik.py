@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.chain_ik (the core of urdf_ik) on three real arms, against Pinocchio called directly.
+kinodyn.core.chain_ik (the core of urdf_ik) on three real arms, against Pinocchio called directly.
 
 The arms, from their makers' published figures: a UR5 (fixtures/ur5.urdf: three parallel axes,
 limits of ±2π, wider than a turn), a KUKA KR 6 R900 (fixtures/kr6r900.urdf: a spherical wrist,
@@ -14,10 +14,10 @@ import math
 from pathlib import Path
 import re
 
-from kinodyn import chain_ik
-from kinodyn.chain_ik import ChainIK
-from kinodyn.rrp import IKStatus
-from kinodyn.urdf import InvalidDescription
+from kinodyn.core import chain_ik
+from kinodyn.core.chain_ik import ChainIK
+from kinodyn.core.rrp import IKStatus
+from kinodyn.core.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
 import pytest

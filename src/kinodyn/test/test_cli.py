@@ -17,10 +17,11 @@ import threading
 import time
 
 from helpers import config_arm, config_ppr_params, DYNAMICS_CONFIG, IK_CONFIG
-from kinodyn import cli, ppr, rrp
-from kinodyn.chain_ik import ChainIK
-from kinodyn.parameters import read_parameter_file
-from kinodyn.processes import NodeProcess
+from kinodyn.core import ppr, rrp
+from kinodyn.core.chain_ik import ChainIK
+from kinodyn.ros.parameters import read_parameter_file
+from kinodyn.tools import cli
+from kinodyn.tools.processes import NodeProcess
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -71,13 +72,13 @@ def nodes(tmp_path_factory):
 
 
 def kinodyn(*args, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'kinodyn.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'kinodyn.tools.cli', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
 
 
 def start_kinodyn(*args) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-m', 'kinodyn.cli', *map(str, args)],
+    return subprocess.Popen([sys.executable, '-m', 'kinodyn.tools.cli', *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
 

@@ -9,7 +9,7 @@ import sys
 import time
 
 from helpers import DYNAMICS_CONFIG, IK_CONFIG
-from kinodyn.processes import NodeProcess
+from kinodyn.tools.processes import NodeProcess
 import pytest
 
 CLIENTS = 4

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The stream estimator (kinodyn.estimation) against analytic derivatives, and its stream rules.
+The stream estimator (kinodyn.core.estimation) against analytic derivatives, and its stream rules.
 
 Backward differences on a smooth q(t), by Taylor expansion at t_k (h = Δt):
   (q̇_k − q̇_{k−1}) / h            = q̈(t_k) − (h/2) q⃛(t_k) + (h²/6) q⁗ …
@@ -12,7 +12,7 @@ difference, or a wrong Δt, would fail).
 import math
 
 from helpers import Sinusoid
-from kinodyn.estimation import check_max_dt, Estimate, StreamEstimator
+from kinodyn.core.estimation import check_max_dt, Estimate, StreamEstimator
 import numpy as np
 import pytest
 

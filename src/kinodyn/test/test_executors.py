@@ -2,8 +2,8 @@
 """
 One callback group on a worker, the rest inline: both executors that do it.
 
-kinodyn.executors.BackgroundGroupExecutor and the lean loop with a background group
-(kinodyn.rclpy_compat.LeanExecutor), each test on both.
+kinodyn.ros.executors.BackgroundGroupExecutor and the lean loop with a background group
+(kinodyn.ros.rclpy_compat.LeanExecutor), each test on both.
 
 Checked through real service calls in one process: where each callback runs, that the rest is
 served while a background callback is still running, and that exceptions surface as with
@@ -11,9 +11,9 @@ rclpy's executors. rrp_ik on its executor: test_rrp_batch_node.py.
 """
 import threading
 
-from kinodyn.executors import BackgroundGroupExecutor
-from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn.rclpy_compat import LeanExecutor
+from kinodyn.ros.executors import BackgroundGroupExecutor
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
+from kinodyn.ros.rclpy_compat import LeanExecutor
 import pytest
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node

@@ -4,7 +4,7 @@ The physics end to end, open loop: ppr_sim driven by compute_trajectory_efforts'
 
 urdf_dynamics (Pinocchio on the PPR arm's URDF) answers the feed-forward efforts τ_k = τ*(t_k)
 of a smooth trajectory q*(t) sampled at the simulator's time step h; ppr_sim (the closed forms
-of kinodyn.ppr, integrated by RK4) holds each command for one step, as a command topic would,
+of kinodyn.core.ppr, integrated by RK4) holds each command for one step, as a command topic would,
 with no feedback at all. The simulated arm must follow q* within a bound derived from h:
 
 The simulated motion obeys q̈ = f(q, q̇, τ_k) on [t_k, t_k + h), f = M⁻¹(τ − C q̇² − G), and
@@ -27,9 +27,9 @@ checks that it reaches a tenth of u, so that the bound says how closely the arm 
 import math
 
 from helpers import call
-from kinodyn import ppr
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.core import ppr
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import ComputeTrajectoryEfforts
 import numpy as np
 from rclpy.node import Node

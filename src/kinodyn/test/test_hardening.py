@@ -12,14 +12,14 @@ import time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
-from kinodyn import ppr, rrp, rrp_batch, simulation
-from kinodyn.dynamics_node import NON_FINITE_OUTPUT
-from kinodyn.joint_states import JointStateError, select_joints
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
-from kinodyn.reasons import MAX_LISTED
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.core import ppr, rrp, rrp_batch, simulation
+from kinodyn.core.reasons import MAX_LISTED
+from kinodyn.nodes.dynamics_node import NON_FINITE_OUTPUT
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
+from kinodyn.ros.joint_states import JointStateError, select_joints
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np

@@ -1,9 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Module hygiene: what the cores import, private rclpy, paths outside, examples.
+Module hygiene: the role folders, what each imports, private rclpy, paths outside, examples.
 
-The math cores import no ROS, nothing outside rclpy_compat uses rclpy's private API, nothing
-points outside the repository, and the core examples run (doctest).
+The package is four folders, each a role (core: the mathematics; ros: what the nodes share;
+nodes; tools), and each imports only the roles below it; the mathematics (and the tools that
+only draw or format numbers) import no ROS; nothing outside rclpy_compat uses rclpy's private
+API; nothing points outside the repository; and the core examples run (doctest).
 """
 import ast
 import doctest
@@ -19,18 +21,16 @@ PACKAGE = Path(kinodyn.__file__).resolve().parent
 SOURCE_PACKAGE = Path(__file__).resolve().parents[1] / 'kinodyn'
 WORKSPACE = Path(__file__).resolve().parents[3]
 
-# Pure Python over numpy (matplotlib, imported only to draw; Pinocchio for rigid_body): usable
-# without a middleware.
-CORE_MODULES = ('chain_ik', 'demo_motion', 'estimation', 'formatting', 'loss', 'plot', 'ppr',
-                'reasons', 'rigid_body', 'rrp', 'rrp_batch', 'simulation', 'urdf',
-                'urdf_writer')
-# The ROS side: nodes, their helpers, and the tools that talk to nodes.
-ROS_MODULES = ('cli', 'demo', 'diagnostics', 'dynamics_node', 'entry_points', 'executors',
-               'joint_states', 'node_main', 'parameter_docs', 'parameters', 'ppr_dynamics_node',
-               'ppr_parameters', 'ppr_sim_node', 'processes', 'qos', 'rclpy_compat',
-               'ros_client', 'rrp_ik_node', 'rrp_parameters', 'sim_node', 'stop_signals',
-               'urdf_dynamics_node', 'urdf_ik_node', 'urdf_ik_parameters', 'urdf_parameters',
-               'urdf_sim_node')
+# The package's folders, each a role, and what each may import of kinodyn: the mathematics
+# (pure Python over numpy, Pinocchio and EAIK: usable without a middleware), what the nodes
+# share, the nodes, and the tools that talk to nodes (the CLI, plots, the demo).
+ROLES = {'core': {'core'}, 'ros': {'core', 'ros'}, 'nodes': {'core', 'ros', 'nodes'},
+         'tools': {'core', 'ros', 'nodes', 'tools'}}
+# Tools with no ROS either (plots and tables of numbers, the demo's motions).
+PURE_TOOLS = ('tools/demo_motion', 'tools/formatting', 'tools/plot')
+PURE_MODULES = tuple(sorted(f'core/{p.stem}' for p in (SOURCE_PACKAGE / 'core').glob('*.py')
+                            if p.stem != '__init__')) + PURE_TOOLS
+PACKAGES = {'kinodyn'} | {f'kinodyn.{role}' for role in ROLES}
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator',
                     'eaik'}
@@ -42,31 +42,49 @@ def imported_modules(path: Path):
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module in PACKAGES:
+            # from kinodyn.core import ppr: the module is kinodyn.core.ppr
+            names.update(f'{node.module}.{alias.name}' for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             names.add(node.module)
-            if node.module == 'kinodyn':
-                names.update(f'kinodyn.{alias.name}' for alias in node.names)
     return names
 
 
-def test_every_module_is_classified():
-    modules = {p.stem for p in SOURCE_PACKAGE.glob('*.py')} - {'__init__'}
-    assert modules == set(CORE_MODULES) | set(ROS_MODULES)
-    assert not set(CORE_MODULES) & set(ROS_MODULES)
+def kinodyn_imports(path: Path):
+    """Return the kinodyn modules a source file imports, as paths ('core/rrp')."""
+    return {'/'.join(name.split('.')[1:3]) for name in imported_modules(path)
+            if name.startswith('kinodyn.')}
 
 
-@pytest.mark.parametrize('core', CORE_MODULES)
-def test_cores_import_no_ros(core):
-    imported = imported_modules(SOURCE_PACKAGE / f'{core}.py')
+def test_the_package_is_its_role_folders():
+    top = {p.name for p in SOURCE_PACKAGE.iterdir() if p.name != '__pycache__'}
+    assert top == {'__init__.py'} | set(ROLES)
+    for role in ROLES:
+        assert (SOURCE_PACKAGE / role / '__init__.py').is_file()
+        assert not [p for p in (SOURCE_PACKAGE / role).iterdir() if p.is_dir()
+                    and p.name != '__pycache__']
+
+
+@pytest.mark.parametrize('role', sorted(ROLES))
+def test_each_role_imports_only_what_it_may(role):
+    offenders = {p.stem: sorted(other for other in kinodyn_imports(p)
+                                if other.split('/')[0] not in ROLES[role])
+                 for p in (SOURCE_PACKAGE / role).glob('*.py')}
+    assert {name: bad for name, bad in offenders.items() if bad} == {}
+
+
+@pytest.mark.parametrize('module', PURE_MODULES)
+def test_cores_import_no_ros(module):
+    imported = imported_modules(SOURCE_PACKAGE / f'{module}.py')
     assert {name.split('.')[0] for name in imported} <= ALLOWED_IN_CORES, imported
-    own = {name.split('.')[1] for name in imported if name.startswith('kinodyn.')}
-    assert own <= set(CORE_MODULES), own
+    own = kinodyn_imports(SOURCE_PACKAGE / f'{module}.py')
+    assert own <= set(PURE_MODULES), own
 
 
 def test_only_the_compatibility_module_touches_private_rclpy():
     private = re.compile(r'\.handle\.take_message|Unable to convert call argument|'
                          r'rclpy\.impl|_rclpy')
-    offenders = [p.name for p in SOURCE_PACKAGE.glob('*.py')
+    offenders = [p.name for p in SOURCE_PACKAGE.glob('**/*.py')
                  if p.name != 'rclpy_compat.py' and private.search(p.read_text())]
     assert offenders == []
 
@@ -84,5 +102,5 @@ def test_nothing_points_outside_the_repository():
 @pytest.mark.parametrize('core', ('rrp', 'rrp_batch', 'ppr', 'estimation', 'loss', 'reasons',
                                   'rigid_body', 'urdf', 'urdf_writer'))
 def test_core_examples_run(core):
-    result = doctest.testmod(importlib.import_module(f'kinodyn.{core}'))
+    result = doctest.testmod(importlib.import_module(f'kinodyn.core.{core}'))
     assert result.attempted > 0 and result.failed == 0

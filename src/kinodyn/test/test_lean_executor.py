@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.rclpy_compat.LeanExecutor: the nodes behave on the lean wait loop as on rclpy's executor.
+kinodyn.ros.rclpy_compat.LeanExecutor: the nodes behave on the lean wait loop as on rclpy's.
 
 The node tests elsewhere spin on rclpy's SingleThreadedExecutor (conftest's ``executor``, also
 the lean loop's fallback). Here a selection of them runs again, unchanged, with ``executor`` a
@@ -18,12 +18,13 @@ import threading
 import time
 
 from helpers import call, configuration, declared_ppr_params, in_order, spin_until
-from kinodyn import ppr, rclpy_compat
-from kinodyn.dynamics_node import PUBLISHED
-from kinodyn.executors import BackgroundGroupExecutor
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
-from kinodyn.rclpy_compat import lean_executor, LeanExecutor
+from kinodyn.core import ppr
+from kinodyn.nodes.dynamics_node import PUBLISHED
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.ros import rclpy_compat
+from kinodyn.ros.executors import BackgroundGroupExecutor
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.ros.rclpy_compat import lean_executor, LeanExecutor
 import pinocchio as pin
 import pytest
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,

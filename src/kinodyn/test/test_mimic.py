@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Mimic joints and the content of real descriptions in kinodyn.rigid_body and kinodyn.urdf.
+Mimic joints and the content of real descriptions in kinodyn.core.rigid_body and kinodyn.core.urdf.
 
 Two oracles: Pinocchio called directly on the same text loaded *without* mimic joints (every
 joint independent; the mimic joint's value set from its primary, and the chain rule: the
@@ -12,7 +12,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from helpers import configuration, in_order, tangent
-from kinodyn import rigid_body, urdf
+from kinodyn.core import rigid_body, urdf
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -250,7 +250,7 @@ def dressed(text: str) -> str:
 
 
 def test_the_arms_readers_accept_a_dressed_description():
-    """Check kinodyn.urdf reads the RRP and PPR arms from xacro-shaped files as from bare ones."""
+    """Check kinodyn.core.urdf reads the RRP and PPR arms from xacro-shaped files as bare ones."""
     shipped_dir = Path(__file__).resolve().parents[1] / 'urdf'
     for name, read in (('rrp_arm.urdf', urdf.rrp_parameters_from_urdf),
                        ('ppr_arm.urdf', urdf.ppr_parameters_from_urdf)):

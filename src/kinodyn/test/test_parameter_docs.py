@@ -4,13 +4,13 @@ import math
 from pathlib import Path
 
 from helpers import set_parameters
-from kinodyn import parameter_docs
-from kinodyn.parameters import read_parameter_file
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS, SIM_PARAMETERS
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.rrp_ik_node import RRPIKNode
-from kinodyn.rrp_parameters import PARAMETERS as IK_PARAMETERS
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_parameters import DYNAMICS_PARAMETERS, SIM_PARAMETERS
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
+from kinodyn.nodes.rrp_parameters import PARAMETERS as IK_PARAMETERS
+from kinodyn.ros.parameters import read_parameter_file
+from kinodyn.tools import parameter_docs
 import pytest
 from rcl_interfaces.msg import ParameterType
 
@@ -19,7 +19,7 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 
 @pytest.mark.parametrize('path', sorted(parameter_docs.generated(WORKSPACE)), ids=str)
 def test_generated_files_are_up_to_date(path):
-    """README.md and config/*.yaml: python -m kinodyn.parameter_docs --write regenerates them."""
+    """README.md, config/*.yaml: `python -m kinodyn.tools.parameter_docs --write` writes them."""
     assert path.read_text() == parameter_docs.generated(WORKSPACE)[path]
 
 

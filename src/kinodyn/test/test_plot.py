@@ -14,8 +14,9 @@ import sys
 import time
 
 from helpers import config_arm, config_ppr_params, IK_CONFIG
-from kinodyn import demo_motion, plot, ppr, rigid_body, rrp, simulation
-from kinodyn.processes import NodeProcess
+from kinodyn.core import ppr, rigid_body, rrp, simulation
+from kinodyn.tools import demo_motion, plot
+from kinodyn.tools.processes import NodeProcess
 from matplotlib.path import Path as PolygonPath
 import numpy as np
 import pytest
@@ -167,7 +168,7 @@ def test_parse_size():
 
 
 def kinodyn(*args, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'kinodyn.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'kinodyn.tools.cli', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
 
@@ -184,7 +185,7 @@ def test_kinodyn_plot_ik_draws_what_the_running_node_returns(tmp_path):
         solved, unreachable = tmp_path / 'ik.png', tmp_path / 'unreachable.png'
         commands = [('plot', 'ik', 1.1, 0.6, 0.0, '-o', solved, '--size', '640x480', '--json'),
                     ('plot', 'ik', 0.0, 3.0, 0.0, '-o', unreachable)]
-        processes = [subprocess.Popen([sys.executable, '-m', 'kinodyn.cli', *map(str, args),
+        processes = [subprocess.Popen([sys.executable, '-m', 'kinodyn.tools.cli', *map(str, args),
                                        '--timeout', '15'], stdout=subprocess.PIPE,
                                       stderr=subprocess.PIPE, text=True,
                                       stdin=subprocess.DEVNULL) for args in commands]

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Tests of kinodyn.ppr against checks that do not reuse its formulas.
+Tests of kinodyn.core.ppr against checks that do not reuse its formulas.
 
 - scalar path vs batch path over thousands of random states and random valid parameters;
 - structure of M (symmetric, positive definite, det M = the spec's closed form);
@@ -15,7 +15,7 @@ Tests of kinodyn.ppr against checks that do not reuse its formulas.
 """
 import math
 
-from kinodyn import ppr
+from kinodyn.core import ppr
 import numpy as np
 import pytest
 

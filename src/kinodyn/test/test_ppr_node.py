@@ -22,10 +22,10 @@ import time
 
 from builtin_interfaces.msg import Time
 from helpers import call, declared_ppr_params, set_parameters, Sinusoid, spin_until, stamp_ns
-from kinodyn import ppr
-from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.core import ppr
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
 import numpy as np

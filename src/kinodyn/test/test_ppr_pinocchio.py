@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.ppr vs Pinocchio's rigid-body algorithms on an independently built model.
+kinodyn.core.ppr vs Pinocchio's rigid-body algorithms on an independently built model.
 
 The model, in Pinocchio's 3-D frame with the arm in the (y, z) plane at x = 0:
     joint 1: prismatic along Z (PZ), joint 2: prismatic along Y (PY), joint 3: revolute about
@@ -18,7 +18,7 @@ mass of body i in the world frame and g = model.gravity.linear (algorithm/energy
 g = (0, −g, 0) that is Σ m_i g y_i, zero at y = 0 — the spec's P exactly, so it is compared
 exactly (to round-off), not only up to a constant.
 """
-from kinodyn import ppr
+from kinodyn.core import ppr
 import numpy as np
 import pinocchio as pin
 from ppr_pinocchio_model import build_model

@@ -10,12 +10,12 @@ import time
 
 from builtin_interfaces.msg import Time
 from helpers import call, DYNAMICS_CONFIG, spin_until, stamp_ns
-from kinodyn import ppr
-from kinodyn.parameters import read_parameter_file
-from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
-from kinodyn.ppr_parameters import SIM_PARAMETERS
-from kinodyn.processes import NodeProcess
-from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.core import ppr
+from kinodyn.nodes.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
+from kinodyn.nodes.ppr_parameters import SIM_PARAMETERS
+from kinodyn.ros.parameters import read_parameter_file
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import ComputeDynamics
 import pytest
 from rclpy.node import Node

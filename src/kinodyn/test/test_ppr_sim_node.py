@@ -7,11 +7,11 @@ Physics, commands, and the closed loop sim -> ppr_dynamics that recovers the app
 import math
 
 from helpers import declared_ppr_params, set_parameters, spin_until, stamp_ns
-from kinodyn import ppr
-from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.qos import TOPIC_QOS
+from kinodyn.core import ppr
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import TOPIC_QOS
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter

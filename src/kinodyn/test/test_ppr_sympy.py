@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.ppr vs a symbolic Euler–Lagrange derivation done here with sympy.
+kinodyn.core.ppr vs a symbolic Euler–Lagrange derivation done here with sympy.
 
 Built only from the spec's point-mass positions (not from kinodyn's K or P):
     A = (0, d1), B = (d2, d1), C = (d2 + a3 sin θ3, d1 − a3 cos θ3)   in (y, z),
@@ -10,7 +10,7 @@ Checked symbolically: Q equals the spec's printed F1, F2, τ3 (with the correcte
 det(∂²K/∂q̇²) equals the spec's printed det M. Checked numerically (lambdified, 1e-9) over
 random states and parameters: inverse dynamics, K, P, L, M, G and C q̇².
 """
-from kinodyn import ppr
+from kinodyn.core import ppr
 import numpy as np
 import pytest
 import sympy as sp

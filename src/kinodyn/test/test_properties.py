@@ -12,10 +12,10 @@ import math
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
 from hypothesis import assume, example, given, HealthCheck, settings, strategies as st
-from kinodyn import ppr, rrp, rrp_batch, simulation
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.core import ppr, rrp, rrp_batch, simulation
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import pytest

@@ -1,10 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
-"""kinodyn.rclpy_compat: what it relies on in rclpy, and its fallbacks when that is missing."""
+"""kinodyn.ros.rclpy_compat: what it relies on in rclpy, and its fallbacks when that is missing."""
 import time
 
 from helpers import spin_until
-from kinodyn.qos import TOPIC_QOS
-from kinodyn.rclpy_compat import is_interrupted_conversion, QueuedTaker
+from kinodyn.ros.qos import TOPIC_QOS
+from kinodyn.ros.rclpy_compat import is_interrupted_conversion, QueuedTaker
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 

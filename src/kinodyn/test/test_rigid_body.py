@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.rigid_body (the core of urdf_dynamics) against Pinocchio called directly, and its refusals.
+kinodyn.core.rigid_body (urdf_dynamics' core) against Pinocchio called directly; its refusals.
 
 The 6-joint fixture (``fixtures/arm6.urdf``: continuous and prismatic joints, fixed joints, full
 inertia tensors, axes not aligned with their frames) is built by Pinocchio from the same text
 and evaluated through the tests' own index maps (helpers.configuration, tangent, in_order),
 not through rigid_body's; the PPR arm's URDF is checked against the closed forms of
-kinodyn.ppr, an implementation that shares nothing with Pinocchio.
+kinodyn.core.ppr, an implementation that shares nothing with Pinocchio.
 """
 import array
 import math
@@ -14,7 +14,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from helpers import configuration, in_order, tangent
-from kinodyn import ppr, rigid_body, urdf
+from kinodyn.core import ppr, rigid_body, urdf
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -142,7 +142,7 @@ def test_gravity_is_the_parameter_in_the_root_frame():
 
 
 def test_ppr_urdf_agrees_with_the_closed_forms():
-    """Two implementations that share nothing: Pinocchio on the URDF, kinodyn.ppr."""
+    """Two implementations that share nothing: Pinocchio on the URDF, kinodyn.core.ppr."""
     arm = rigid_body.RigidBodyArm(PPR_URDF, ('theta3', 'd1', 'd2'))
     order = [2, 0, 1]
     rng = np.random.default_rng(3)

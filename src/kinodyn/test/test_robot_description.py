@@ -11,12 +11,12 @@ import math
 
 from geometry_msgs.msg import Pose2D
 from helpers import IK_CONFIG
-from kinodyn import ppr, rrp, urdf_writer
-from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.processes import NodeProcess
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.core import ppr, rrp, urdf_writer
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import pytest

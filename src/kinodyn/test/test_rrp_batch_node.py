@@ -11,9 +11,9 @@ import time
 
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
-from kinodyn import rrp, rrp_batch
-from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn.rrp_ik_node import make_executor, RRPIKNode
+from kinodyn.core import rrp, rrp_batch
+from kinodyn.nodes.rrp_ik_node import make_executor, RRPIKNode
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 import numpy as np
 import pytest

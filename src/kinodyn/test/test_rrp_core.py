@@ -6,9 +6,9 @@ Also round trips and a numerical scan that knows nothing of the closed form.
 """
 import math
 
-from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, solve_ik,
-                         wrap_to_pi)
-from kinodyn.rrp_batch import solve_ik_batch
+from kinodyn.core.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, solve_ik,
+                              wrap_to_pi)
+from kinodyn.core.rrp_batch import solve_ik_batch
 import numpy as np
 import pytest
 

@@ -8,10 +8,10 @@ import math
 
 from geometry_msgs.msg import Pose2D
 from helpers import call, set_parameters
-from kinodyn import rrp
-from kinodyn.parameters import InvalidParameters
-from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.core import rrp
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK
 import pytest
 from rclpy.node import Node

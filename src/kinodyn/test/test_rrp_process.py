@@ -4,9 +4,9 @@ import math
 
 from geometry_msgs.msg import Pose2D
 from helpers import call, config_arm, IK_CONFIG
-from kinodyn import rrp
-from kinodyn.processes import NodeProcess
-from kinodyn.qos import SERVICE_CLIENT_QOS
+from kinodyn.core import rrp
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
+from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import SolveIK
 import pytest
 from rclpy.node import Node

@@ -8,10 +8,10 @@ orders the branches by |theta1 - s1| + |theta2 - s2| + |d3 - s3| (a tie keeps + 
 """
 import math
 
-from kinodyn import rrp_batch
-from kinodyn.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, seed_distance,
-                         solve_ik)
-from kinodyn.rrp_batch import iter_solve_ik_batch, solve_ik_batch
+from kinodyn.core import rrp_batch
+from kinodyn.core.rrp import (angle_within, forward_kinematics, IKStatus, RRPArm, seed_distance,
+                              solve_ik)
+from kinodyn.core.rrp_batch import iter_solve_ik_batch, solve_ik_batch
 import numpy as np
 import pytest
 

@@ -13,7 +13,7 @@ import subprocess
 import time
 
 from helpers import IK_CONFIG
-from kinodyn.processes import NodeProcess
+from kinodyn.tools.processes import NodeProcess
 import pytest
 
 SCRIPT = Path(__file__).resolve().parents[3] / 'tools' / 'run_nodes.sh'

@@ -13,7 +13,7 @@ import sys
 import time
 
 from helpers import DYNAMICS_CONFIG, IK_CONFIG
-from kinodyn.processes import NodeProcess
+from kinodyn.tools.processes import NodeProcess
 import pytest
 
 TOOL = Path(__file__).resolve().parents[3] / 'tools' / 'run_tagged.py'

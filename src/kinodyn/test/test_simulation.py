@@ -2,7 +2,7 @@
 """The PPR simulator core against analytic motions and conservation laws."""
 import math
 
-from kinodyn import ppr, simulation
+from kinodyn.core import ppr, simulation
 import pytest
 
 PARAMS = ppr.PPRParams(2.0, 1.5, 0.5, 0.4)

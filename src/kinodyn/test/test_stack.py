@@ -13,12 +13,12 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Pose2D
 from helpers import DYNAMICS_CONFIG, IK_CONFIG, spin_until
-from kinodyn.formatting import level_of
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.ppr_sim_node import PPRSimNode
-from kinodyn.processes import NodeProcess
-from kinodyn.qos import TOPIC_QOS
-from kinodyn.rrp_ik_node import RRPIKNode
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.ppr_sim_node import PPRSimNode
+from kinodyn.nodes.rrp_ik_node import RRPIKNode
+from kinodyn.ros.qos import TOPIC_QOS
+from kinodyn.tools.formatting import level_of
+from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import SolveIK
 import pytest
 import rclpy
@@ -219,9 +219,9 @@ def test_the_command_prints_live_diagnostics(tmp_path):
     with NodeProcess(['rrp_ik_node'], params_file=str(IK_CONFIG),
                      ros_args=['-p', 'diagnostics_period:=0.2'],
                      log_path=str(tmp_path / 'ik.log')):
-        run = subprocess.run([sys.executable, '-m', 'kinodyn.cli', 'diagnostics', '--count', '2',
-                              '--json', '--timeout', '20'], capture_output=True, text=True,
-                             timeout=60)
+        run = subprocess.run([sys.executable, '-m', 'kinodyn.tools.cli', 'diagnostics',
+                              '--count', '2', '--json', '--timeout', '20'],
+                             capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     lines = [json.loads(line) for line in run.stdout.splitlines()]
     assert len(lines) == 2 and lines[0]['name'] == '/rrp_ik: inverse kinematics'

@@ -17,7 +17,7 @@ import sys
 import time
 
 from helpers import DYNAMICS_CONFIG, IK_CONFIG
-from kinodyn.processes import NodeProcess
+from kinodyn.tools.processes import NodeProcess
 import pytest
 from test_chain_ik import UR5
 from test_urdf_ik_node import params_file as params_file_of
@@ -111,7 +111,7 @@ def test_sigterm_at_any_moment_exits_0(name, tmp_path):
 
 SEMANTICS = r"""
 import signal, time
-from kinodyn import stop_signals
+from kinodyn.ros import stop_signals
 assert stop_signals.install() and stop_signals.install()        # idempotent
 signal.raise_signal(signal.SIGTERM)       # outside interruptible (start-up): recorded only
 print('recorded', stop_signals.received() == signal.SIGTERM)
@@ -146,7 +146,7 @@ def test_signals_are_recorded_in_start_up_raise_in_spin_and_are_ignored_in_clean
 # wait (an Event here, executor.wake in a node).
 WAKE = r"""
 import os, signal, threading, time
-from kinodyn import stop_signals
+from kinodyn.ros import stop_signals
 stop_signals.install()
 signal.pthread_sigmask(signal.SIG_BLOCK, stop_signals.STOP_SIGNALS)
 wake = threading.Event()

@@ -17,8 +17,8 @@ import subprocess
 import sys
 
 from helpers import config_arm, IK_CONFIG
-from kinodyn import rrp
-from kinodyn.processes import NodeProcess
+from kinodyn.core import rrp
+from kinodyn.tools.processes import NodeProcess
 import pytest
 
 POSE = (1.1, 0.6, 0.0)
@@ -83,7 +83,7 @@ def ask_across(hosts, node_env, client_env, timeout: float, tmp_path):
                        prefix=['ip', 'netns', 'exec', node_ns])
     try:
         client = subprocess.run(
-            ['ip', 'netns', 'exec', client_ns, sys.executable, '-m', 'kinodyn.cli', 'ik',
+            ['ip', 'netns', 'exec', client_ns, sys.executable, '-m', 'kinodyn.tools.cli', 'ik',
              *map(str, POSE), '--json', '--timeout', str(timeout)],
             env=client_env, capture_output=True, text=True, timeout=timeout + 30,
             start_new_session=True)

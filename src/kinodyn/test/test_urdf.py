@@ -1,16 +1,16 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-Descriptions (kinodyn.urdf_writer, kinodyn.urdf): Pinocchio built from each, against closed forms.
+Descriptions (core.urdf_writer, core.urdf): Pinocchio built from each, against closed forms.
 
-Pinocchio (``pin.buildModelFromXML``, its default gravity (0, 0, -9.81) unless the parameters
-say otherwise) is the oracle: the RRP ``tool`` frame against ``rrp.forward_kinematics`` and the
-joint limits against the parameters; the PPR rnea, crba, generalised gravity and energies
-against ``kinodyn.ppr``, to 1e-9. Pinocchio's potential energy is -sum(m_i g . c_i) with c_i in
-the root frame, so it equals ppr's P (zero at Y0 = 0, frame 0's origin) when frame 0 is at the
-root's origin, and differs by (mA + mB + mC) g h when the arm is mounted h higher.
-The descriptions: the shipped files, ones generated for random parameter sets, and edited ones
-that are the same arm (a renamed joint, extra fixed joints, the masses on the moving links, a
-mount), which must read back as that arm; then every refusal, with the element it names.
+Pinocchio (``pin.buildModelFromXML``, its default gravity (0, 0, -9.81) unless the parameters say
+otherwise) is the oracle: the RRP ``tool`` frame against ``rrp.forward_kinematics`` and the joint
+limits against the parameters; the PPR rnea, crba, generalised gravity and energies against
+``kinodyn.core.ppr``, to 1e-9. Pinocchio's potential energy is -sum(m_i g . c_i) with c_i in the
+root frame, so it equals ppr's P (zero at Y0 = 0, frame 0's origin) when frame 0 is at the root's
+origin, and differs by (mA + mB + mC) g h when the arm is mounted h higher. The descriptions: the
+shipped files, ones generated for random parameter sets, and edited ones that are the same arm (a
+renamed joint, extra fixed joints, the masses on the moving links, a mount), which must read back
+as that arm; then every refusal, with the element it names.
 """
 import copy
 import math
@@ -22,8 +22,8 @@ from xml.etree import ElementTree
 from ament_index_python.packages import get_package_share_directory
 from helpers import (config_arm, config_ppr_params, configuration, DYNAMICS_CONFIG,
                      IK_CONFIG, in_order, tangent)
-from kinodyn import ppr, rrp, urdf, urdf_writer
-from kinodyn.parameters import read_parameter_file
+from kinodyn.core import ppr, rrp, urdf, urdf_writer
+from kinodyn.ros.parameters import read_parameter_file
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -600,7 +600,7 @@ def test_refusals_are_value_errors():
 # --------------------------------------------------------------------------------------------
 
 def kinodyn(*args, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'kinodyn.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'kinodyn.tools.cli', *map(str, args)],
                           capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
 

@@ -3,7 +3,7 @@
 The urdf_dynamics node in-process, through real topics and services.
 
 On the PPR arm's URDF it must agree with ppr_dynamics, two independent implementations
-(Pinocchio on the description; the closed forms of kinodyn.ppr), on streams, services and
+(Pinocchio on the description; the closed forms of kinodyn.core.ppr), on streams, services and
 trajectories; both run side by side in their own namespaces and get the same inputs. On the
 6-joint fixture its outputs are checked against Pinocchio called directly. Then every refusal:
 start-up, run-time parameter changes, joint states, service requests.
@@ -17,11 +17,11 @@ import random
 
 from builtin_interfaces.msg import Duration, Time
 from helpers import call, configuration, in_order, Sinusoid, spin_until, stamp_ns, tangent
-from kinodyn import ppr, rigid_body
-from kinodyn.parameters import InvalidParameters
-from kinodyn.ppr_dynamics_node import PPRDynamicsNode
-from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
-from kinodyn.urdf_dynamics_node import URDFDynamicsNode
+from kinodyn.core import ppr, rigid_body
+from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
+from kinodyn.nodes.urdf_dynamics_node import URDFDynamicsNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 import numpy as np
@@ -173,7 +173,7 @@ def assert_same_terms(a: DynamicsTerms, b: DynamicsTerms):
 
 
 def assert_terms_are_ppr(terms: DynamicsTerms):
-    """Check the ppr_dynamics node's terms are kinodyn.ppr's, at the state it reports."""
+    """Check the ppr_dynamics node's terms are kinodyn.core.ppr's, at the state it reports."""
     q, qd, qdd = (tuple(getattr(terms, f)) for f in ('position', 'velocity', 'acceleration'))
     exact = ppr.dynamics_terms(PPR, q, qd, qdd)
     assert tuple(terms.effort) == exact.effort
@@ -570,7 +570,7 @@ def test_handlers_answer_any_input(ros_context):
 
 def test_node_process_serves_a_description_from_a_file(executor, ros_context, tmp_path):
     import yaml
-    from kinodyn.processes import NodeProcess
+    from kinodyn.tools.processes import NodeProcess
     params = tmp_path / 'arm6.yaml'      # a block scalar: the fixture's comments hold ': '
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': ARM6}}}))
     process = NodeProcess(['urdf_dynamics_node'], params_file=str(params),
@@ -602,7 +602,7 @@ def test_node_process_serves_a_description_from_a_file(executor, ros_context, tm
      "joint_names lacks ['theta3']"),
 ], ids=['no description', 'floating joint', 'a subset of the joints'])
 def test_node_process_refuses_with_exit_code_2(tmp_path, ros_args, reason):
-    from kinodyn.processes import NodeProcess
+    from kinodyn.tools.processes import NodeProcess
     process = NodeProcess(['urdf_dynamics_node'], ros_args=ros_args,
                           log_path=str(tmp_path / 'node.log'))
     try:

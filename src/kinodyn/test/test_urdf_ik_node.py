@@ -12,11 +12,11 @@ import math
 from geometry_msgs.msg import Point, Pose, Quaternion
 from helpers import call, set_parameters
 from hypothesis import given, HealthCheck, settings, strategies as st
-from kinodyn.chain_ik import ChainIK
-from kinodyn.parameters import InvalidParameters
-from kinodyn.processes import NodeProcess
-from kinodyn.qos import SERVICE_CLIENT_QOS
-from kinodyn.urdf_ik_node import URDFIKNode
+from kinodyn.core.chain_ik import ChainIK
+from kinodyn.nodes.urdf_ik_node import URDFIKNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import SERVICE_CLIENT_QOS
+from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
 import numpy as np
 import pytest

@@ -14,11 +14,11 @@ import re
 from xml.etree import ElementTree
 
 from helpers import set_parameters, spin_until, stamp_ns
-from kinodyn import rigid_body
-from kinodyn.parameters import InvalidParameters
-from kinodyn.qos import TOPIC_QOS
-from kinodyn.urdf_dynamics_node import URDFDynamicsNode
-from kinodyn.urdf_sim_node import URDFSimNode
+from kinodyn.core import rigid_body
+from kinodyn.nodes.urdf_dynamics_node import URDFDynamicsNode
+from kinodyn.nodes.urdf_sim_node import URDFSimNode
+from kinodyn.ros.parameters import InvalidParameters
+from kinodyn.ros.qos import TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 import numpy as np
 import pinocchio as pin
@@ -252,7 +252,7 @@ def test_the_executable_on_the_shipped_config_stops_on_sigterm(executor, probe, 
     import signal
     import yaml
     from helpers import CONFIG_DIR
-    from kinodyn.processes import NodeProcess
+    from kinodyn.tools.processes import NodeProcess
     params = tmp_path / 'panda.yaml'      # a block scalar: the fixture's comments hold ': '
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': PANDA}}}))
     process = NodeProcess(['urdf_sim_node'], params_file=str(CONFIG_DIR / 'urdf_sim.yaml'),

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 from hypothesis import given, settings, strategies as st
-from kinodyn import rigid_body, simulation, urdf
+from kinodyn.core import rigid_body, simulation, urdf
 import numpy as np
 import pytest
 

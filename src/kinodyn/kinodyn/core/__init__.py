@@ -1,0 +1,2 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The mathematics: kinematics, dynamics, descriptions, simulation (no ROS)."""

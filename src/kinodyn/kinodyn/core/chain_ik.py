@@ -1,0 +1,667 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Every inverse-kinematics branch of a serial chain of a URDF, in closed form, checked by FK.
+
+:class:`ChainIK` reads the chain of moving joints from ``base_link`` to ``tip_link`` out of a
+URDF and solves pose IK for it: every branch, each one verified by forward kinematics.
+
+- The model: Pinocchio's (``pin.buildModelFromXML``), every joint outside the chain locked at
+  0 (``pin.buildReducedModel``), so fingers, mimic pairs and other arms are ignored.
+- The geometry the solver needs: each chain joint's axis ``H[i]`` (a unit vector) and the
+  offsets ``P`` between points of consecutive axes (``P[0]`` from ``base_link``'s origin to
+  the first axis, ``P[n]`` from the last axis to ``tip_link``'s origin), read at q = 0 in
+  ``base_link``'s frame from Pinocchio's joint placements (docs/robots.md, section 4).
+- The solver: EAIK (subproblem decomposition; Ostermeier et al., RA-L 2025), which recognises
+  the chain's kinematic family from ``H`` and ``P`` and returns its closed-form branches. Axes
+  that are parallel or that meet to within ``geometry_tolerance`` [rad, m] (real URDFs round
+  their angles: ``rpy="1.5708 0 0"``) are first made exactly so, and EAIK is given this
+  *idealised* chain (for the real axes it may find a slower, more general family, or none);
+  only when the idealised chain has no family is the real one tried.
+- The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
+  real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
+  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
+  and is reported only if it then passes. EAIK's own flag of least-squares branches decides
+  nothing (it flags exact solutions at singular poses), but where it flags a branch (a
+  degenerate subproblem) or a branch needed refining, the Jacobians of the solved joints at
+  the solutions are checked: the pose is *singular* when one is rank deficient
+  (SINGULAR_TOLERANCE), and there may be a continuum of solutions there.
+- The answer: as :func:`kinodyn.core.rrp.solve_ik`'s wherever it can be: each angle the
+  2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
+  larger: :func:`kinodyn.core.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
+  is ignored, as URDF says); branches breaking a limit dropped (OUT_OF_LIMITS when all do);
+  two branches within DUPLICATE_TOLERANCE (max over joints, modulo 2π) are one; the branches
+  ordered by Σ|qᵢ − seedᵢ| (without a seed, Σ|qᵢ|), ties in EAIK's order.
+- Chains of more than six joints: ``free_joints`` names joints whose values come from the
+  seed (IKFast's free parameters); EAIK solves the rest with those locked.
+
+Refused at construction (:class:`kinodyn.core.urdf.InvalidDescription`, the reason): a tip_link not
+below base_link, a prismatic or mimic joint in the chain, fewer than one or more than six
+joints left to solve, and axes of no family EAIK knows, even idealised.
+
+Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
+"""
+import math
+from typing import NamedTuple, Optional, Sequence, Tuple
+from xml.etree import ElementTree
+
+from eaik.IK_HP import HPRobot
+from kinodyn.core.reasons import listed
+# rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
+from kinodyn.core.rrp import ANGLE_TOLERANCE, IKStatus, TWO_PI
+from kinodyn.core.rrp_batch import angles_within
+from kinodyn.core.urdf import InvalidDescription
+import numpy as np
+import pinocchio as pin
+
+# The FK check: a branch is a solution when its tip is this close to the pose [m] and turned
+# from it by at most this angle [rad].
+POSITION_TOLERANCE = 1e-9
+ORIENTATION_TOLERANCE = 1e-9
+# Two branches closer than this [rad] in every joint, modulo 2π, are one.
+DUPLICATE_TOLERANCE = 1e-9
+# A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
+QUATERNION_TOLERANCE = 1e-6
+# Gauss-Newton steps on the real chain for a branch that misses the check (an idealised
+# chain's branches miss by about the idealisation, and each step squares the error).
+NEWTON_STEPS = 8
+# A pose is singular where the Jacobian of the solved joints at an exact solution has a
+# singular value below this fraction of its largest.
+SINGULAR_TOLERANCE = 1e-7
+DEFAULT_GEOMETRY_TOLERANCE = 1e-3
+MAX_JOINTS = 6
+# Values of a free joint at which the other joints' family is probed (two unremarkable
+# angles, so that a family that holds only at a special value is not taken for one).
+_PROBE_ANGLES = (0.4137, -1.1291)
+_REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
+    'JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned'}
+FAMILIES_LOOKED_FOR = ('three consecutive axes that meet in one point (a spherical wrist or '
+                       "shoulder) or three consecutive parallel axes (as a UR arm's), with the "
+                       'other axes in any of the arrangements EAIK solves')
+
+
+class PoseIKResult(NamedTuple):
+    """
+    Answer of :meth:`ChainIK.solve`.
+
+    status: SOLVED (at least one solution), UNREACHABLE (no exact solution), OUT_OF_LIMITS
+        (exact solutions, each breaking a limit) or INVALID_INPUT.
+    solutions: the solutions' joint values, in ``joint_names`` order, ordered by distance to
+        the seed. position_error [m], orientation_error [rad]: each one's FK check.
+    singular: the pose is singular (a subproblem degenerate: e.g. a wrist singularity, or the
+        arm stretched out); there may be a continuum of solutions, of which these are EAIK's.
+    message: the outcome, in words.
+    """
+
+    status: IKStatus
+    solutions: Tuple[Tuple[float, ...], ...]
+    position_error: Tuple[float, ...]
+    orientation_error: Tuple[float, ...]
+    singular: bool
+    message: str
+
+
+class PoseIKBatch(NamedTuple):
+    """
+    Answer of :meth:`ChainIK.solve_batch` for N poses, compressed rows.
+
+    status (N,) uint8, count (N,) uint8, singular (N,) bool per pose; positions (M, n),
+    position_error (M,), orientation_error (M,) for the M = Σ count solutions, the poses in
+    order, each pose's solutions as :meth:`ChainIK.solve` orders them.
+    """
+
+    status: np.ndarray
+    count: np.ndarray
+    singular: np.ndarray
+    positions: np.ndarray
+    position_error: np.ndarray
+    orientation_error: np.ndarray
+
+
+def _chain_from_xml(text: str, base_link: str, tip_link: str):
+    """
+    Return (root link, base link, [(joint, type), ...] from base to tip) of the URDF ``text``.
+
+    Only the tree structure and the mimic tags are read here (Pinocchio reads the rest).
+    """
+    try:
+        robot = ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise InvalidDescription(f'XML: {exc}') from None
+    if robot.tag != 'robot':
+        raise InvalidDescription(f'XML: the root element is <{robot.tag}>, a URDF has <robot>')
+    links = [link.get('name') for link in robot.findall('link')]
+    parent_joint = {}
+    for joint in robot.findall('joint'):
+        parent, child = joint.find('parent'), joint.find('child')
+        if parent is None or child is None:
+            raise InvalidDescription(f'joint {joint.get("name")!r}: no parent or child link')
+        parent_joint[child.get('link')] = (joint.get('name'), joint.get('type'),
+                                           parent.get('link'), joint.find('mimic') is not None)
+    roots = [link for link in links if link not in parent_joint]
+    if len(roots) != 1:
+        raise InvalidDescription(f'robot {robot.get("name", "")!r}: {len(roots)} root links '
+                                 f'{listed(roots)}; a URDF is one tree with one root link')
+    base = base_link or roots[0]
+    for name, role in ((base, 'base_link'), (tip_link, 'tip_link')):
+        if name not in links:
+            raise InvalidDescription(f'{role} {name!r}: no such link in the URDF')
+    chain, link = [], tip_link
+    while link != base:
+        if link not in parent_joint:
+            raise InvalidDescription(f'tip_link {tip_link!r} is not below base_link {base!r}: '
+                                     f'the path from the root to it does not pass {base!r}')
+        name, kind, parent, mimic = parent_joint[link]
+        if kind != 'fixed':
+            if mimic:
+                raise InvalidDescription(
+                    f'joint {name!r}: a mimic joint in the chain from {base!r} to '
+                    f'{tip_link!r}; its motion is not free, so the chain has no IK here')
+            if kind != 'revolute' and kind != 'continuous':
+                raise InvalidDescription(
+                    f'joint {name!r}: a {kind} joint in the chain from {base!r} to '
+                    f'{tip_link!r}; only revolute and continuous joints are solved')
+            chain.append((name, kind))
+        link = parent
+    return roots[0], base, chain[::-1]
+
+
+def _skew_distance(p1, h1, p2, h2) -> Tuple[float, np.ndarray]:
+    """Return (distance, vector from line 1 to line 2 along the common normal) of two lines."""
+    normal = np.cross(h1, h2)
+    norm = float(np.linalg.norm(normal))
+    d = p2 - p1
+    if norm < 1e-12:                                   # parallel: the offset across them
+        across = d - h1 * float(d @ h1)
+        return float(np.linalg.norm(across)), across
+    normal /= norm
+    along = float(d @ normal)
+    return abs(along), normal * along
+
+
+def idealise(H: np.ndarray, P: np.ndarray, tolerance: float):
+    """
+    Return (H', P', largest change) with near relations made exact.
+
+    An axis whose direction is within ``tolerance`` [rad] of an earlier axis's (or its
+    opposite) takes that direction; one whose line passes within ``tolerance`` [m] of an
+    earlier line's point where two earlier lines meet is moved through that point, else one
+    that passes within ``tolerance`` of an earlier line (crossing or parallel) is moved onto
+    it. Each axis is moved parallel to itself; the offsets P follow from the moved points.
+    """
+    n = len(H)
+    points = np.cumsum(P[:n], axis=0)                  # a point of each axis (the joint origin)
+    tip = points[-1] + P[n]
+    ideal_h = H.copy()
+    change = 0.0
+    for i in range(n):
+        for j in range(i):
+            cosine = float(H[i] @ ideal_h[j])
+            angle = math.acos(min(1.0, abs(cosine)))
+            if angle <= tolerance:
+                ideal_h[i] = ideal_h[j] if cosine > 0 else -ideal_h[j]
+                change = max(change, angle)
+                break
+    ideal_p = points.copy()
+    meets = []                                         # points where two ideal lines meet
+    for i in range(n):
+        moved = None
+        for point in meets:
+            offset = point - ideal_p[i]
+            offset -= ideal_h[i] * float(offset @ ideal_h[i])
+            distance = float(np.linalg.norm(offset))
+            if 0.0 < distance <= tolerance:
+                moved = offset
+                break
+        if moved is None:
+            for j in range(i):
+                distance, across = _skew_distance(ideal_p[i], ideal_h[i], ideal_p[j],
+                                                  ideal_h[j])
+                if 0.0 < distance <= tolerance:
+                    moved = across
+                    break
+        if moved is not None:
+            change = max(change, float(np.linalg.norm(moved)))
+            ideal_p[i] = ideal_p[i] + moved
+        for j in range(i):
+            if abs(float(ideal_h[i] @ ideal_h[j])) > 1.0 - 1e-15:
+                continue
+            distance, across = _skew_distance(ideal_p[i], ideal_h[i], ideal_p[j], ideal_h[j])
+            if distance <= 1e-12:                      # they meet: where
+                h1, h2 = ideal_h[i], ideal_h[j]
+                d = ideal_p[j] - ideal_p[i]
+                c = float(h1 @ h2)
+                t = (float(d @ h1) - c * float(d @ h2)) / (1.0 - c * c)
+                meets.append(ideal_p[i] + t * h1)
+    offsets = np.diff(np.vstack([np.zeros(3), ideal_p, tip]), axis=0)
+    return ideal_h, offsets, change
+
+
+class ChainIK:
+    """
+    Pose IK of the chain from ``base_link`` (empty: the URDF's root link) to ``tip_link``.
+
+    ``free_joints``: chain joints whose values the seed gives (for chains of more than six).
+    ``geometry_tolerance``: [m, rad], how far axes may be from a family's geometry (see the
+    module documentation). Raises :class:`kinodyn.core.urdf.InvalidDescription` (a ValueError)
+    saying why a chain is refused, ValueError for a bad free_joints or tolerance.
+
+    Attributes: ``joint_names`` (the chain's joints, base first), ``free_joints``,
+    ``continuous`` (per joint), ``limits`` ((lower, upper) per joint; ±inf for a continuous
+    one), ``family`` (EAIK's name of the kinematic family), ``idealised`` (the largest change
+    the idealisation made, 0.0 when the chain was solved as it is), ``base_link``,
+    ``tip_link``, ``robot_name``.
+    """
+
+    def __init__(self, description: str, tip_link: str, base_link: str = '',
+                 free_joints: Sequence[str] = (),
+                 geometry_tolerance: float = DEFAULT_GEOMETRY_TOLERANCE):
+        """Build the model and the solver; see the class documentation for the refusals."""
+        if not isinstance(description, str) or not description.strip():
+            raise InvalidDescription('empty: the URDF of the arm is needed')
+        if not tip_link:
+            raise InvalidDescription('tip_link is empty: name the link to place')
+        if not (math.isfinite(geometry_tolerance) and 0.0 <= geometry_tolerance < 0.1):
+            raise ValueError(f'geometry_tolerance must be in [0, 0.1) m or rad, got '
+                             f'{geometry_tolerance}')
+        root, base, chain = _chain_from_xml(description, base_link, tip_link)
+        self.base_link, self.tip_link = base, tip_link
+        self.joint_names = tuple(name for name, _ in chain)
+        free = tuple(free_joints)
+        unknown = [name for name in free if name not in self.joint_names]
+        if unknown or len(set(free)) != len(free):
+            raise ValueError(f'free_joints {listed(free)} must name joints of the chain '
+                             f'{listed(self.joint_names)}, each once')
+        self.free_joints = tuple(name for name in self.joint_names if name in free)
+        solved = len(chain) - len(free)
+        if solved < 1 or solved > MAX_JOINTS:
+            reason = (f'the chain from {base!r} to {tip_link!r} has {len(chain)} moving '
+                      f'joint(s) {listed(self.joint_names, 8)}')
+            if free:
+                reason += f', {len(free)} of them free'
+            # (for more than six, the advice which to free needs the geometry: below)
+            count_refusal = (f'{reason}: {solved} to solve, EAIK solves 1 to {MAX_JOINTS}')
+            if solved < 1:
+                raise InvalidDescription(count_refusal)
+        else:
+            count_refusal = None
+        try:
+            full = pin.buildModelFromXML(description)
+        except Exception as exc:        # noqa: BLE001 - Pinocchio raises several types
+            text = ' '.join(str(exc).split())[:300]
+            raise InvalidDescription(f'Pinocchio cannot build a model of the description: '
+                                     f'{text}') from None
+        self.robot_name = full.name
+        locked = [i for i in range(1, full.njoints) if full.names[i] not in self.joint_names]
+        model = pin.buildReducedModel(full, locked, pin.neutral(full))
+        if tuple(model.names)[1:] != self.joint_names:
+            raise InvalidDescription(f'Pinocchio loads the chain as {listed(model.names[1:])}'
+                                     f', the URDF has {listed(self.joint_names)}')
+        self._model, self._data = model, model.createData()
+        joints = [model.joints[i] for i in range(1, model.njoints)]
+        for name, joint in zip(self.joint_names, joints):
+            if joint.shortname() not in _REVOLUTE:
+                raise InvalidDescription(f'joint {name!r}: Pinocchio loads it as '
+                                         f'{joint.shortname()}, not a revolute joint')
+        self.continuous = tuple(joint.nq == 2 for joint in joints)
+        self.n = len(joints)
+        self._all_revolute = not any(self.continuous)
+        self._idx_q = [joint.idx_q for joint in joints]
+        self.limits = tuple(
+            (-math.inf, math.inf) if turning else
+            (float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q]))
+            for turning, j in zip(self.continuous, joints))
+        # the limits the checks use, widened as rrp_ik's (a value on a limit stays within)
+        self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
+        self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
+        self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
+        self._solved_index = [k for k in range(self.n) if k not in self._free_index]
+        self._tip = model.getFrameId(tip_link)
+        self._last_joint = model.njoints - 1
+        data = self._data
+        q0 = pin.neutral(model)
+        pin.framesForwardKinematics(model, data, q0)
+        base_frame = (pin.SE3(data.oMf[model.getFrameId(base)]) if base != root
+                      else pin.SE3.Identity())
+        self._base = base_frame
+        tip0 = base_frame.actInv(data.oMf[self._tip])
+        self._tip_rotation0 = tip0.rotation.copy()
+        # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
+        H, points = [], []
+        for i in range(1, model.njoints):
+            placement = base_frame.actInv(data.oMi[i])
+            axis = model.joints[i].shortname()[-1]
+            local = (np.asarray(model.joints[i].extract().axis, dtype=float)
+                     if 'Unaligned' in model.joints[i].shortname()
+                     else np.eye(3)['XYZ'.index(axis)])
+            H.append(placement.rotation @ local)
+            points.append(placement.translation.copy())
+        H = np.array(H)
+        points.append(tip0.translation.copy())
+        P = np.diff(np.vstack([np.zeros(3), points]), axis=0)
+        self.H, self.P = H, P
+        self.geometry_tolerance = float(geometry_tolerance)
+        self.idealised = 0.0
+        # The idealised chain first: a family EAIK finds for the real axes through their
+        # near relations can be a slower, more general one (a spherical wrist after three
+        # general axes, solved by a one-dimensional search, where two axes are parallel to
+        # within 4e-6 rad and a closed form applies).
+        solver_h, solver_p, self.idealised = idealise(H, P, geometry_tolerance)
+        if count_refusal is not None:
+            raise InvalidDescription(count_refusal + self._free_joint_advice(solver_h, solver_p))
+        probe = self._solver(solver_h, solver_p, self._probe_values())
+        if not probe.hasKnownDecomposition() and self.idealised > 0.0:
+            solver_h, solver_p, self.idealised = H, P, 0.0
+            probe = self._solver(H, P, self._probe_values())
+        if not probe.hasKnownDecomposition():
+            reason = (f'no known decomposition for the {solved} axes from {base!r} to '
+                      f'{tip_link!r}: EAIK looked for {FAMILIES_LOOKED_FOR}, within '
+                      f'geometry_tolerance {geometry_tolerance:g} m, rad '
+                      f'({probe.getKinematicFamily()})')
+            if free:
+                reason += (f', with free_joints {listed(self.free_joints)}'
+                           + self._free_joint_advice(H, P))
+            raise InvalidDescription(reason)
+        self.family = probe.getKinematicFamily()
+        # How far [m, rad] a branch may miss and still be refined: EAIK's rounding, plus what
+        # the idealisation may move (EAIK's own family tests are looser than exact), over the
+        # chain's reach.
+        reach = float(np.linalg.norm(P, axis=1).sum())
+        self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
+            1.0 + reach)
+        self._solver_h, self._solver_p = solver_h, solver_p
+        self._robot = probe if not self.free_joints else None
+
+    # ----------------------------------------------------------------------------------------
+
+    def with_own_data(self) -> 'ChainIK':
+        """Return this solver with Pinocchio data of its own (for another thread)."""
+        twin = object.__new__(ChainIK)
+        twin.__dict__.update(self.__dict__)
+        twin._data = self._model.createData()
+        return twin
+
+    def _probe_values(self) -> Sequence[float]:
+        return [_PROBE_ANGLES[k % 2] for k in range(len(self._free_index))]
+
+    def _solver(self, H, P, free_values: Sequence[float]) -> HPRobot:
+        """Return EAIK's robot for ``H``, ``P``, the free joints locked at ``free_values``."""
+        return HPRobot(H, P, fixed_axes=list(zip(self._free_index, map(float, free_values))))
+
+    def _free_joint_advice(self, H, P) -> str:
+        """Say which single joints, given as free, would leave a chain EAIK solves."""
+        if len(self.joint_names) != MAX_JOINTS + 1:
+            return (f'; name {len(self.joint_names) - MAX_JOINTS} of them in free_joints, '
+                    'so that at most six are solved')
+        good = _single_free_joints(self.joint_names, H, P)
+        if not good:
+            return '; and no single free joint of the chain leaves six that EAIK solves'
+        return (f'; a closed form: name one of {listed(good, 7)} in free_joints (its value '
+                'then comes from the seed)')
+
+    # ----------------------------------------------------------------------------------------
+    # Forward kinematics and the check
+    # ----------------------------------------------------------------------------------------
+
+    def _configuration(self, q) -> np.ndarray:
+        """Pinocchio's configuration of the joint angles ``q`` (chain order)."""
+        if self._all_revolute:
+            return np.asarray(q, dtype=float)
+        out = np.empty(self._model.nq)
+        for value, turning, index in zip(q, self.continuous, self._idx_q):
+            if turning:
+                out[index] = math.cos(value)
+                out[index + 1] = math.sin(value)
+            else:
+                out[index] = value
+        return out
+
+    def _tip_placement(self, q) -> pin.SE3:
+        """Return the tip's placement in the root link's frame at joint angles ``q``."""
+        config = self._configuration(q)
+        pin.forwardKinematics(self._model, self._data, config)
+        return pin.updateFramePlacement(self._model, self._data, self._tip)
+
+    def forward_kinematics(self, q: Sequence[float]):
+        """
+        Return (position (3,) [m], quaternion (x, y, z, w)) of tip_link in base_link's frame.
+
+        ``q``: the chain's joint angles [rad] in ``joint_names`` order (ValueError unless n
+        finite values).
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n,) or not np.isfinite(q).all():
+            raise ValueError(f'forward kinematics needs {self.n} finite joint angles '
+                             f'{listed(self.joint_names, 7)}, got {q.tolist()!r:.200}')
+        placement = self._base.actInv(self._tip_placement(q))
+        # (the quaternion kept in a name: coeffs() is a view of it, not a copy)
+        quaternion = pin.Quaternion(placement.rotation)
+        return placement.translation.copy(), quaternion.coeffs().copy()
+
+    def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
+        """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
+        error = target.actInv(self._tip_placement(q))
+        offset = error.translation
+        turn = pin.log3(error.rotation)
+        return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+
+    def _singular(self, branches: np.ndarray) -> bool:
+        """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
+        model, data, tip = self._model, self._data, self._tip
+        jacobians = np.array([pin.computeFrameJacobian(model, data, self._configuration(q),
+                                                       tip, pin.LOCAL) for q in branches])
+        if self.free_joints:
+            jacobians = jacobians[:, :, self._solved_index]
+        if jacobians.shape[2] < 6:
+            return False            # fewer joints than a pose has: no singularity of rank 6
+        values = np.linalg.svd(jacobians, compute_uv=False)
+        return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
+
+    def _refine(self, q: np.ndarray, target: pin.SE3):
+        """Gauss-Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
+        model, data, tip = self._model, self._data, self._tip
+        previous = math.inf
+        for _ in range(NEWTON_STEPS):
+            config = self._configuration(q)
+            # (computeFrameJacobian runs the forward kinematics of the joints too)
+            jacobian = pin.computeFrameJacobian(model, data, config, tip, pin.LOCAL)
+            if self.free_joints:                    # the free joints keep the seed's values
+                jacobian = jacobian[:, self._solved_index]
+            # (the Motion kept in a name: .vector is a view of it, not a copy)
+            motion = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target))
+            error = motion.vector.copy()
+            size = float(error @ error)
+            if not size < 0.25 * previous:  # not converging (or not finite): no solution
+                return None
+            previous = size
+            # least squares: at a singular branch the Jacobian is rank deficient (solve would
+            # return a step of rounding noise); the minimal step keeps the branch's neighbours
+            step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            q = q.copy()
+            q[self._solved_index] += step
+            errors = self._check(q, target)
+            if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
+                return q, errors
+        return None
+
+    # ----------------------------------------------------------------------------------------
+    # Inverse kinematics
+    # ----------------------------------------------------------------------------------------
+
+    def invalid_pose(self, position, quaternion) -> Optional[str]:
+        """Return why a pose is refused (non-finite, quaternion norm off 1), or None."""
+        values = [*position, *quaternion]
+        if not all(math.isfinite(v) for v in values):
+            return f'the pose holds a non-finite value: {values!r:.200}'
+        norm = math.sqrt(sum(v * v for v in quaternion))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            return (f'the orientation quaternion has norm {norm:.9g}, not 1 (within '
+                    f'{QUATERNION_TOLERANCE:g})')
+        return None
+
+    def invalid_seed(self, seed) -> Optional[str]:
+        """Return why a seed (None or n joint values) is refused, or None."""
+        if seed is None:
+            if self.free_joints:
+                return (f'a seed is required: it gives the free joints '
+                        f'{listed(self.free_joints)} their values')
+            return None
+        if len(seed) != self.n or not all(math.isfinite(v) for v in seed):
+            return (f'the seed must be {self.n} finite joint values, got '
+                    f'{list(seed)!r:.200}')
+        return None
+
+    def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
+        """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
+        pose = np.eye(4)
+        pose[:3, :3] = target_base.rotation @ self._tip_rotation0.T
+        pose[:3, 3] = target_base.translation
+        return pose
+
+    def _robot_for(self, seed) -> HPRobot:
+        if self._robot is not None:
+            return self._robot
+        return self._solver(self._solver_h, self._solver_p, [seed[k] for k in self._free_index])
+
+    def solve(self, position: Sequence[float], quaternion: Sequence[float],
+              seed: Optional[Sequence[float]] = None) -> PoseIKResult:
+        """
+        Return every solution that puts tip_link at the pose, in base_link's frame.
+
+        ``position`` [m], ``quaternion`` (x, y, z, w) of unit norm; ``seed``: None or the
+        chain's n joint values [rad] (required with free joints). Never raises for float input.
+        """
+        reason = self.invalid_pose(position, quaternion) or self.invalid_seed(seed)
+        if reason:
+            return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
+        target = _placement(position, quaternion)
+        solution = self._robot_for(seed).IK(self._eaik_pose(target))
+        return self._answer(solution.Q, solution.is_LS, self._base.act(target), seed)
+
+    def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
+        """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
+        exact, errors, closest = [], [], None
+        # EAIK flags a branch as least squares where a subproblem is degenerate: only then
+        # (or after a refinement) can the pose be singular, and the Jacobians are checked.
+        suspect = bool(flagged.any())
+        for q in branches:
+            error = self._check(q, target)
+            if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
+                # Refined only when the tip is near (at a singular pose EAIK can return
+                # branches with the position exact and the orientation far off, e.g. a UR
+                # wrist's q6 = 0 where only q4 + q6 is fixed).
+                refined = (self._refine(q, target) if error[0] <= self._refine_radius
+                           else None)
+                if refined is None:
+                    if math.isfinite(error[0]) and (closest is None or error < closest):
+                        closest = error
+                    continue
+                q, error = refined
+                suspect = True
+            exact.append(q)
+            errors.append(error)
+        if not exact:
+            if closest is None:
+                message = 'unreachable: EAIK finds no branch for the pose'
+            else:
+                message = (f"unreachable: no exact solution (the closest of EAIK's "
+                           f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
+            return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
+        values = np.array(exact)
+        singular = suspect and self._singular(values)
+        if self.free_joints:             # exactly the seed's values (EAIK's are copies)
+            values[:, self._free_index] = [seed[k] for k in self._free_index]
+        if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
+            difference = values[:, np.newaxis] - values
+            difference += math.pi
+            np.remainder(difference, TWO_PI, out=difference)
+            difference -= math.pi
+            same = np.abs(difference, out=difference).max(axis=2) <= DUPLICATE_TOLERANCE
+            # a branch goes when it is the same as an earlier one
+            repeated = np.tril(same, -1).any(axis=1)
+            if repeated.any():
+                unique = np.flatnonzero(~repeated).tolist()
+                values = values[unique]
+                errors = [errors[i] for i in unique]
+        target_q = 0.0 if seed is None else np.asarray(seed, dtype=float)
+        placed, ok = angles_within(values, self._lower, self._upper, target=target_q)
+        within = ok.all(axis=1)
+        distance = np.abs(placed - target_q).sum(axis=1)
+        distance[~within] = math.inf                # (last, then cut off)
+        order = np.argsort(distance, kind='stable')[:int(within.sum())].tolist()
+        solutions = tuple(map(tuple, placed[order].tolist()))
+        status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
+        message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
+        if len(solutions) < len(values):
+            broken = [(i, int(np.argmin(ok[i])), float(values[i, np.argmin(ok[i])]))
+                      for i in np.flatnonzero(~within).tolist()]
+            message += (f'; {len(broken)} of {len(values)} branch(es) break a joint limit: '
+                        + self._broken(broken))
+        if singular:
+            message += ('; the pose is singular: there may be a continuum of solutions, of '
+                        "which these are the closed form's")
+        return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
+                            tuple(errors[i][1] for i in order), singular, message)
+
+    def _broken(self, broken) -> str:
+        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.6g} rad outside '
+                 f'[{self.limits[j][0]:.6g}, {self.limits[j][1]:.6g}]'
+                 for index, j, value in broken]
+        shown = '; '.join(parts[:5])
+        return shown + (f'; ... and {len(parts) - 5} more' if len(parts) > 5 else '')
+
+    def solve_batch(self, poses, seed: Optional[Sequence[float]] = None,
+                    follow_path: bool = False, threads: int = 2) -> PoseIKBatch:
+        """
+        Solve N poses: ``poses`` (N, 7) rows x y z qx qy qz qw; as :meth:`solve` each.
+
+        ``seed``: None or n joint values for every pose (ValueError when invalid); with
+        ``follow_path`` pose i is seeded by the first solution of the last earlier pose that
+        has one (the poses before any by ``seed``). EAIK solves the valid poses in one call
+        on ``threads`` threads; the checks run here.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        reason = self.invalid_seed(seed)
+        if reason:
+            raise ValueError(reason)
+        count = len(poses)
+        status = np.zeros(count, np.uint8)
+        counts = np.zeros(count, np.uint8)
+        singular = np.zeros(count, bool)
+        valid = np.isfinite(poses).all(axis=1)
+        with np.errstate(over='ignore', invalid='ignore'):     # huge values: refused below
+            valid &= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) <= QUATERNION_TOLERANCE
+        status[~valid] = IKStatus.INVALID_INPUT
+        targets = [_placement(row[:3], row[3:]) for row in poses[valid]]
+        eaik_poses = [self._eaik_pose(target) for target in targets]
+        answers = (self._robot_for(seed).IK_batched(eaik_poses, threads)
+                   if eaik_poses else [])
+        positions, position_error, orientation_error = [], [], []
+        current = None if seed is None else list(seed)
+        for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
+            result = self._answer(answer.Q, answer.is_LS, self._base.act(target), current)
+            status[index] = result.status
+            counts[index] = len(result.solutions)
+            singular[index] = result.singular
+            positions += result.solutions
+            position_error += result.position_error
+            orientation_error += result.orientation_error
+            if follow_path and result.solutions:
+                current = result.solutions[0]
+        return PoseIKBatch(status, counts, singular,
+                           np.array(positions, dtype=float).reshape(-1, self.n),
+                           np.array(position_error, dtype=float),
+                           np.array(orientation_error, dtype=float))
+
+
+def _single_free_joints(names, H, P) -> Tuple[str, ...]:
+    """Return the joints of a 7-joint chain that, locked alone, leave six EAIK solves."""
+    return tuple(name for k, name in enumerate(names)
+                 if all(HPRobot(H, P, fixed_axes=[(k, angle)]).hasKnownDecomposition()
+                        for angle in _PROBE_ANGLES))
+
+
+def _placement(position, quaternion) -> pin.SE3:
+    """Return the SE3 of a position and a (x, y, z, w) quaternion (normalised)."""
+    x, y, z, w = (float(v) for v in quaternion)
+    rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    return pin.SE3(rotation, np.array([float(v) for v in position]))

@@ -1,0 +1,183 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+ROS 2 node ``urdf_ik``: every inverse-kinematics branch of a URDF chain, as services.
+
+Services (relative names):
+  solve_ik        kinodyn_interfaces/srv/SolvePoseIK       every branch that places tip_link
+  solve_ik_batch  kinodyn_interfaces/srv/SolvePoseIKBatch  the same for many poses in one call
+  compute_fk      kinodyn_interfaces/srv/ComputePoseFK     the pose of tip_link for a joint state
+
+The chain is the moving joints from ``base_link`` to ``tip_link`` of ``robot_description``;
+the mathematics lives in :mod:`kinodyn.core.chain_ik`; this node only converts messages.
+"""
+from array import array
+from collections import Counter
+import math
+import threading
+
+from geometry_msgs.msg import Point, Pose, Quaternion
+from kinodyn.core.chain_ik import ChainIK
+from kinodyn.core.rrp import IKStatus
+from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
+from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
+from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
+from kinodyn.ros.executors import BackgroundGroupExecutor, holding
+from kinodyn.ros.joint_states import JointStateError, select_joints
+from kinodyn.ros.node_main import run_node
+from kinodyn.ros.parameters import ValidatedParameters
+from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
+import numpy as np
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+POSE_VALUES = 7          # x y z qx qy qz qw per pose in SolvePoseIKBatch.poses
+
+
+class URDFIKNode(Node):
+    """Answers SolvePoseIK, SolvePoseIKBatch and ComputePoseFK for its URDF's chain."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._config = ValidatedParameters(self, PARAMETERS, build_config)
+        # The batch keys exist from the start: the batch group writes them from its own
+        # thread, and /diagnostics iterates the counts (a new key would change its size).
+        self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
+        self._period_counts = PeriodCounts()
+        self._diagnostics = DiagnosticsUpdater(
+            self, 'inverse kinematics', self._report,
+            self.get_parameter('diagnostics_period').value)
+        self.create_service(SolvePoseIK, 'solve_ik', self._solve_ik)
+        self.create_service(ComputePoseFK, 'compute_fk', self._compute_fk)
+        # solve_ik_batch in a group of its own, run on a worker thread (make_executor), with
+        # Pinocchio data of its own (URDFIKConfig.batch_ik).
+        self.batch_group = MutuallyExclusiveCallbackGroup()
+        self.create_service(SolvePoseIKBatch, 'solve_ik_batch', self._solve_ik_batch,
+                            callback_group=self.batch_group)
+        self._config_lock = threading.Lock()
+        for service in self.services:
+            if service.srv_type in (SetParameters, SetParametersAtomically):
+                service.callback = holding(self._config_lock, service.callback)
+        ik = self._config.model.ik
+        free = f', free {list(ik.free_joints)}' if ik.free_joints else ''
+        idealised = (f', idealised by up to {ik.idealised:.3g} m or rad (each solution refined '
+                     'on the real chain)' if ik.idealised else '')
+        self.get_logger().info(
+            f'ready: robot {ik.robot_name!r}, chain {ik.base_link} -> {ik.tip_link} of '
+            f'{ik.n} joints {list(ik.joint_names)}{free}; EAIK family {ik.family}{idealised}')
+
+    def _seed(self, seed: JointState, ik: ChainIK):
+        """Return the seed's joint values (None for no name); JointStateError says why not."""
+        if not seed.name:
+            return None
+        (values,) = select_joints(seed, ik.joint_names, ('position',))
+        return values
+
+    def _solve_ik(self, request: SolvePoseIK.Request, response: SolvePoseIK.Response):
+        ik = self._config.model.ik
+        self.counts['requests'] += 1
+        response.joint_names = list(ik.joint_names)
+        try:
+            seed = self._seed(request.seed, ik)
+        except JointStateError as exc:
+            return self._invalid(response, f'invalid seed: {exc}')
+        position, orientation = request.pose.position, request.pose.orientation
+        result = ik.solve((position.x, position.y, position.z),
+                          (orientation.x, orientation.y, orientation.z, orientation.w), seed)
+        self.counts[STATUS_KEYS[result.status]] += 1
+        response.status = int(result.status)
+        response.success = result.status is IKStatus.SOLVED
+        response.message = result.message
+        names = response.joint_names
+        response.solutions = [JointState(name=names, position=list(values))
+                              for values in result.solutions]
+        response.position_error = result.position_error
+        response.orientation_error = result.orientation_error
+        return response
+
+    def _invalid(self, response, message: str):
+        self.counts[STATUS_KEYS[IKStatus.INVALID_INPUT]] += 1
+        response.status = int(IKStatus.INVALID_INPUT)
+        response.success = False
+        response.message = message
+        return response
+
+    def _solve_ik_batch(self, request: SolvePoseIKBatch.Request,
+                        response: SolvePoseIKBatch.Response):
+        """Answer every pose as solve_ik would (on the node's executor: a worker thread)."""
+        with self._config_lock:
+            ik = self._config.model.batch_ik
+        self.counts['batch requests'] += 1
+        poses = np.frombuffer(request.poses, float)
+        reason = None
+        if len(poses) % POSE_VALUES:
+            reason = (f'poses must hold {POSE_VALUES} values per pose (x y z qx qy qz qw), got '
+                      f'{len(poses)} values')
+        else:
+            try:
+                seed = self._seed(request.seed, ik)
+                reason = ik.invalid_seed(seed)
+                if reason:
+                    reason = f'invalid seed: {reason}'
+            except JointStateError as exc:
+                reason = f'invalid seed: {exc}'
+        if reason:
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = reason
+            return response
+        answer = ik.solve_batch(poses.reshape(-1, POSE_VALUES), seed, request.follow_path)
+        self.counts['batch poses'] += len(answer.status)
+        response.success, response.message = batch_outcome(answer.status)
+        response.joint_names = list(ik.joint_names)
+        # array.array: rclpy converts it with one copy (a list element by element)
+        response.status = array('B', answer.status.tobytes())
+        response.solution_count = array('B', answer.count.tobytes())
+        response.singular = answer.singular.tolist()
+        response.positions = array('d', answer.positions.tobytes())
+        response.position_error = array('d', answer.position_error.tobytes())
+        response.orientation_error = array('d', answer.orientation_error.tobytes())
+        return response
+
+    def _compute_fk(self, request: ComputePoseFK.Request, response: ComputePoseFK.Response):
+        ik = self._config.model.ik
+        self.counts['fk requests'] += 1
+        try:
+            (joints,) = select_joints(request.joint_state, ik.joint_names, ('position',))
+            position, quaternion = ik.forward_kinematics(joints)
+        except (JointStateError, ValueError) as exc:
+            return self._fk_refused(response, f'cannot compute FK: {exc}')
+        values = [*position.tolist(), *quaternion.tolist()]
+        if not all(math.isfinite(v) for v in values):
+            return self._fk_refused(response, f'cannot compute FK: the pose of '
+                                              f'{list(joints)!r:.200} is not finite')
+        response.success = True
+        response.message = 'ok'
+        response.pose = Pose(position=Point(x=values[0], y=values[1], z=values[2]),
+                             orientation=Quaternion(x=values[3], y=values[4], z=values[5],
+                                                    w=values[6]))
+        return response
+
+    def _fk_refused(self, response, message: str):
+        self.counts['fk refused'] += 1
+        response.success = False
+        response.message = message
+        return response
+
+    def _report(self, period: float):
+        """Return the /diagnostics status: counts since start, the request rate, the level."""
+        return ik_report(self.counts, self._period_counts, period)
+
+
+def make_executor(node: URDFIKNode) -> BackgroundGroupExecutor:
+    """Return the node's executor: solve_ik_batch on a worker thread, the rest here."""
+    return BackgroundGroupExecutor(node.batch_group, context=node.context)
+
+
+def main(args=None):
+    return run_node(URDFIKNode, args, make_executor)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
