@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The README's parameter tables and config/*.yaml, generated from the parameter declarations.
+The parameter tables of the nodes' pages in docs/ and config/*.yaml, generated.
 
 The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`,
 :mod:`kinodyn.urdf_parameters`) are the one
 source of every parameter's name, default, description, range and read-only flag. Run
 ``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
-test suite fails while README.md or config/ differ from what this module generates.
+test suite fails while docs/ or config/ differ from what this module generates.
 """
 import argparse
 import math
@@ -85,13 +85,23 @@ FILES = (
     )),
 )
 
-# README.md: each table between <!-- parameters NAME --> and <!-- end parameters NAME -->.
+# The tables: each between <!-- parameters NAME --> and <!-- end parameters NAME --> in its page.
 TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'rrp_ik': rrp_parameters.PARAMETERS,
     'ppr_arm': ppr_parameters.ARM_PARAMETERS,
     'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
     'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
     'urdf_dynamics': urdf_parameters.PARAMETERS,
+}
+
+# The page of each table, relative to the workspace root: the node's page in docs/ (the PPR
+# arm's parameters, which ppr_dynamics and ppr_sim share, on ppr_dynamics's page).
+PAGES: Dict[str, str] = {
+    'rrp_ik': 'docs/rrp_ik.md',
+    'ppr_arm': 'docs/ppr_dynamics.md',
+    'ppr_dynamics': 'docs/ppr_dynamics.md',
+    'ppr_sim': 'docs/ppr_sim.md',
+    'urdf_dynamics': 'docs/urdf_dynamics.md',
 }
 
 
@@ -115,7 +125,7 @@ def yaml_value(value) -> str:
 
 
 def readme_value(value) -> str:
-    """Return ``value`` for a README table (±π and ±∞ spelt out)."""
+    """Return ``value`` for a Markdown table (±π and ±∞ spelt out)."""
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(readme_value(v) for v in value) + ']'
     if isinstance(value, float):
@@ -139,7 +149,7 @@ def meaning(spec: ParameterSpec) -> str:
 
 
 def markdown_table(specs: Sequence[ParameterSpec]) -> str:
-    """Return the README table of ``specs``: parameter, default, meaning."""
+    """Return the Markdown table of ``specs``: parameter, default, meaning."""
     rows = ['| parameter | default | meaning |', '|---|---|---|']
     rows += [f'| `{spec.name}` | '
              + ('(required)' if spec.required else readme_value(spec.default)) + ' | '
@@ -176,13 +186,17 @@ def parameter_file(spec: ParameterFile) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def readme(text: str) -> str:
-    """Return README.md ``text`` with every parameter table regenerated."""
+def page(text: str, page_name: str) -> str:
+    """Return the text of the page ``page_name`` (a PAGES value) with its tables regenerated."""
     for name, specs in TABLES.items():
+        if name not in PAGES:
+            raise ValueError(f'parameter table {name!r} has no page: add it to PAGES')
+        if PAGES[name] != page_name:
+            continue
         pattern = re.compile(rf'(<!-- parameters {name} -->\n)(?:.*?\n)?(<!-- end parameters '
                              rf'{name} -->)', re.DOTALL)
         if not pattern.search(text):
-            raise ValueError(f'README.md has no <!-- parameters {name} --> block')
+            raise ValueError(f'{page_name} has no <!-- parameters {name} --> block')
         text = pattern.sub(lambda m: m.group(1) + markdown_table(specs) + '\n' + m.group(2),
                            text)
     return text
@@ -191,7 +205,8 @@ def readme(text: str) -> str:
 def generated(root: Path) -> Dict[Path, str]:
     """Return every generated file under the workspace ``root``, with its text."""
     files = {root / 'config' / spec.name: parameter_file(spec) for spec in FILES}
-    files[root / 'README.md'] = readme((root / 'README.md').read_text())
+    for page_name in sorted(set(PAGES.values())):
+        files[root / page_name] = page((root / page_name).read_text(), page_name)
     return files
 
 

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The parameter declarations: README tables and config/ generated from them, descriptors."""
+"""The parameter declarations: docs/ tables and config/ generated from them, descriptors."""
 import math
 from pathlib import Path
+import re
 
 from helpers import set_parameters
 from kinodyn import parameter_docs
@@ -19,8 +20,38 @@ WORKSPACE = Path(__file__).resolve().parents[3]
 
 @pytest.mark.parametrize('path', sorted(parameter_docs.generated(WORKSPACE)), ids=str)
 def test_generated_files_are_up_to_date(path):
-    """README.md and config/*.yaml: python -m kinodyn.parameter_docs --write regenerates them."""
+    """docs/ pages and config/*.yaml: python -m kinodyn.parameter_docs --write regenerates them."""
     assert path.read_text() == parameter_docs.generated(WORKSPACE)[path]
+
+
+def test_every_table_is_in_its_page_and_only_there():
+    """Each generated table sits in the page PAGES names, and no page holds a stale copy."""
+    assert set(parameter_docs.PAGES) == set(parameter_docs.TABLES)
+    found = {}
+    for path in [WORKSPACE / 'README.md', *sorted((WORKSPACE / 'docs').glob('*.md'))]:
+        for name in re.findall(r'<!-- parameters (\S+) -->', path.read_text()):
+            found.setdefault(name, []).append(path.relative_to(WORKSPACE).as_posix())
+    assert found == {name: [page] for name, page in parameter_docs.PAGES.items()}
+
+
+def test_a_table_without_a_page_is_named(monkeypatch):
+    monkeypatch.setitem(parameter_docs.TABLES, 'new_node', IK_PARAMETERS)
+    with pytest.raises(ValueError, match="'new_node' has no page: add it to PAGES"):
+        parameter_docs.generated(WORKSPACE)
+
+
+def test_the_check_fails_while_a_page_is_stale(tmp_path):
+    """``python -m kinodyn.parameter_docs`` exits 1 on a stale table and --write mends it."""
+    for path in parameter_docs.generated(WORKSPACE):
+        copy = tmp_path / path.relative_to(WORKSPACE)
+        copy.parent.mkdir(parents=True, exist_ok=True)
+        copy.write_text(path.read_text())
+    page = tmp_path / parameter_docs.PAGES['rrp_ik']
+    page.write_text(page.read_text().replace('| `a1` | 1.0 |', '| `a1` | 2.0 |'))
+    assert parameter_docs.main(['--root', str(tmp_path)]) == 1
+    assert parameter_docs.main(['--root', str(tmp_path), '--write']) == 0
+    assert '| `a1` | 1.0 |' in page.read_text()
+    assert parameter_docs.main(['--root', str(tmp_path)]) == 0
 
 
 @pytest.mark.parametrize('value', [0.0, -0.0, 1e-9, 1e-300, 2.5, -3.141592653589793, 1e20,
