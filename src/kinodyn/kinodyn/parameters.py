@@ -6,8 +6,9 @@ Each node lists its parameters once (:class:`ParameterSpec`: name, default, desc
 read-only) and gives a ``build`` function that turns their values into a math-core model,
 raising ValueError with a reason when the values do not describe a valid robot. rclpy enforces
 the descriptors (type, range, read-only); ``build`` makes the strict and cross-parameter checks.
-The same checks guard start-up and every run-time change. The README's parameter tables and
-the comments of config/*.yaml are generated from these lists (:mod:`kinodyn.parameter_docs`).
+The same checks guard start-up and every run-time change. The parameter tables of the nodes'
+pages in docs/ and the comments of config/*.yaml are generated from these lists
+(:mod:`kinodyn.parameter_docs`).
 """
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +35,7 @@ class ParameterSpec:
     value_type: the type, for a default that does not say it (rclpy reads ``[]`` as a byte
         array): e.g. ``Parameter.Type.STRING_ARRAY``.
     required: the default (e.g. an empty robot description) is refused by ``build``: the
-        value must be given; the README says "(required)" instead of the default.
+        value must be given; the node's page in docs/ says "(required)" instead of the default.
     """
 
     name: str

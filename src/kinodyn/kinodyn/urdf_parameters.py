@@ -2,7 +2,8 @@
 """
 The parameters of ``urdf_dynamics``, declared once; the configuration they build.
 
-Read by the node and the generated documentation (README table, config/urdf_dynamics.yaml).
+Read by the node and the generated documentation (the table of docs/urdf_dynamics.md,
+config/urdf_dynamics.yaml).
 """
 from typing import NamedTuple
 

@@ -13,8 +13,9 @@ FENCE = re.compile(r'^(?P<fence>```|~~~)(?P<lang>[\w+-]*)[^\n]*\n(?P<body>.*?)^(
 
 
 def pages() -> List[Path]:
-    """Return README.md and every page of docs/."""
-    return [README, *sorted((WORKSPACE / 'docs').glob('*.md'))]
+    """Return README.md, the other pages at the top and every page of docs/."""
+    return [README, WORKSPACE / 'BENCHMARKS.md', WORKSPACE / 'CHANGELOG.md',
+            *sorted((WORKSPACE / 'docs').glob('*.md'))]
 
 
 def without_code_blocks(text: str) -> str:

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Every relative link of README.md and docs/*.md resolves: the file, and the anchor."""
+"""Every relative link of the Markdown pages resolves: the file, and the anchor."""
 from markdown_text import heading_anchors, Link, pages, relative_links, WORKSPACE
 import pytest
 

@@ -140,7 +140,7 @@ def test_shipped_files_are_installed(name):
 
 @pytest.mark.parametrize('name', ('rrp_arm.urdf', 'ppr_arm.urdf'))
 def test_shipped_files_pass_as_a_command_line_parameter(name):
-    # README: -p robot_description:="$(cat FILE)"; rcl reads the value as YAML.
+    # docs/descriptions.md: -p robot_description:="$(cat FILE)"; rcl reads the value as YAML.
     text = shipped(name)
     context = rclpy.Context()
     rclpy.init(args=['rsp', '--ros-args', '-p', f'robot_description:={text}'], context=context)
