@@ -12,6 +12,7 @@ from kinodyn.ppr_parameters import DYNAMICS_PARAMETERS, SIM_PARAMETERS
 from kinodyn.ppr_sim_node import PPRSimNode
 from kinodyn.rrp_ik_node import RRPIKNode
 from kinodyn.rrp_parameters import PARAMETERS as IK_PARAMETERS
+from markdown_text import pages, without_code
 import pytest
 from rcl_interfaces.msg import ParameterType
 
@@ -28,8 +29,8 @@ def test_every_table_is_in_its_page_and_only_there():
     """Each generated table sits in the page PAGES names, and no page holds a stale copy."""
     assert set(parameter_docs.PAGES) == set(parameter_docs.TABLES)
     found = {}
-    for path in [WORKSPACE / 'README.md', *sorted((WORKSPACE / 'docs').glob('*.md'))]:
-        for name in re.findall(r'<!-- parameters (\S+) -->', path.read_text()):
+    for path in pages():
+        for name in re.findall(r'<!-- parameters (\S+) -->', without_code(path.read_text())):
             found.setdefault(name, []).append(path.relative_to(WORKSPACE).as_posix())
     assert found == {name: [page] for name, page in parameter_docs.PAGES.items()}
 
