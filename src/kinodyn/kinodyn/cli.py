@@ -8,6 +8,9 @@ the nodes in namespace /arm1):
   kinodyn ik X Y PHI [--seed T1 T2 D3] [--json]
                                        SolveIK on solve_ik: every branch (theta1, theta2, d3),
                                        with a seed the closest first
+  kinodyn ik-pose X Y Z QX QY QZ QW [--seed Q1 Q2 ...] [--json]
+                                       SolvePoseIK on solve_ik (urdf_ik): every branch of a
+                                       URDF chain for a pose, with the FK check of each
   kinodyn ik-path FILE.csv [--follow-path] [--seed T1 T2 D3] [-o OUT.csv]
                                        SolveIKBatch on solve_ik_batch: the solutions of the
                                        x, y, theta rows of FILE.csv, as CSV
@@ -22,6 +25,9 @@ the nodes in namespace /arm1):
   kinodyn plot ik-path FILE.csv -o FILE.png
                                        theta1, theta2, d3 along the path, a line per branch
   kinodyn plot dynamics -o FILE.png    q, tau and K, P, L of a short simulated PPR motion
+  kinodyn plot gravity -o FILE.png [--description FILE.urdf] [--position Q ...]
+                                       an arm from its URDF (default: the UR5) simulated with
+                                       its gravity effort commanded, and without
   kinodyn urdf rrp|ppr [--params-file FILE] [-o FILE]
                                        the URDF of the arm a parameter file describes
 
@@ -30,15 +36,16 @@ then for its answer (for ``efforts``: for a publisher of joint_efforts to appear
 after ``--ros-args`` goes to ROS (remapping, namespace, ...).
 
 Exit codes:
-  0    the call succeeded: ik status SOLVED, ik-path every pose SOLVED, fk / dynamics
+  0    the call succeeded: ik and ik-pose status SOLVED, ik-path every pose SOLVED, fk / dynamics
        success true, efforts got
        --count messages or was stopped with Ctrl-C, plot written (plot ik: and SOLVED),
        URDF written
-  1    the node answered, but the call did not succeed: ik UNREACHABLE, OUT_OF_LIMITS or
+  1    the node answered, but the call did not succeed: ik (ik-pose) UNREACHABLE, OUT_OF_LIMITS or
        INVALID_INPUT; ik-path a pose not SOLVED or the request refused; fk / dynamics
        success false (missing joint name, non-finite value)
   2    usage error: bad arguments or options (argparse), an unreadable path CSV, or
-       invalid parameters for plot dynamics or urdf
+       invalid parameters for plot dynamics or urdf, or a description plot gravity cannot
+       read or model
   3    no node answered within --timeout
   4    the plot could not be written (matplotlib missing, file not writable), or the
        URDF (urdf -o FILE), or the solutions (ik-path -o FILE)
@@ -58,14 +65,15 @@ from typing import List, Optional, Sequence
 from kinodyn import ppr, ppr_parameters, rrp_parameters
 from kinodyn.formatting import (diagnostics_dict, dynamics_answer_dict, efforts_dict,
                                 format_diagnostics, format_dynamics_answer, format_efforts,
-                                format_ik_answer, format_ik_path_csv, ik_answer_dict, IK_UNITS,
-                                json_number, numbers, read_poses_csv,
-                                status_name, vector)
+                                format_ik_answer, format_ik_path_csv, format_pose_ik_answer,
+                                ik_answer_dict, IK_UNITS, json_number, numbers,
+                                pose_ik_answer_dict, read_poses_csv, status_name, vector)
 from kinodyn.parameters import read_parameter_file
-from kinodyn.plot import DYNAMICS_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
+from kinodyn.plot import DYNAMICS_PLOT_SIZE, GRAVITY_PLOT_SIZE, IK_PATH_PLOT_SIZE, IK_PLOT_SIZE
 from kinodyn.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros_client import (BadAnswer, call_service, fetch_ik_arm, get_parameters, NoAnswer,
-                                seed_state, solve_ik, solve_ik_batch, wait_for_service)
+                                seed_state, solve_ik, solve_ik_batch, solve_pose_ik,
+                                wait_for_service)
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.utilities import remove_ros_args
@@ -115,6 +123,16 @@ def run_ik(node, options) -> int:
         _print_json(ik_answer_dict(pose, answer))
     else:
         print(format_ik_answer(pose, answer), flush=True)
+    return EXIT_OK if answer.success else EXIT_FAILED
+
+
+def run_ik_pose(node, options) -> int:
+    pose = (options.x, options.y, options.z, options.qx, options.qy, options.qz, options.qw)
+    answer = solve_pose_ik(node, pose, options.timeout, seed=options.seed)
+    if options.json:
+        _print_json(pose_ik_answer_dict(pose, answer))
+    else:
+        print(format_pose_ik_answer(pose, answer), flush=True)
     return EXIT_OK if answer.success else EXIT_FAILED
 
 
@@ -313,16 +331,37 @@ def ppr_params_from_options(options):
 def run_plot_dynamics(node, options) -> int:
     from kinodyn import plot
     params = ppr_params_from_options(options)
-    try:
-        data = plot.dynamics_plot_data(params, options.duration, options.time_step)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from exc
-    width, height = options.size or DYNAMICS_PLOT_SIZE
-    _draw(plot.draw_dynamics, data, options.output, width, height)
+    _, (width, height) = _plot(lambda: plot.dynamics_plot_data(params, options.duration,
+                                                               options.time_step),
+                               plot.draw_dynamics, DYNAMICS_PLOT_SIZE, options)
     print(f'wrote {options.output} ({width}x{height} px): {options.duration:g} s simulated '
           f'with mass_a={params.mass_a:g} kg, mass_b={params.mass_b:g} kg, '
           f'mass_c={params.mass_c:g} kg, a3={params.a3:g} m, gravity={params.gravity:g} m/s^2',
           flush=True)
+    return EXIT_OK
+
+
+def run_plot_gravity(node, options) -> int:
+    from kinodyn import demo_motion, plot
+    from kinodyn.processes import description_file
+    path = options.description or description_file(demo_motion.UR5_DESCRIPTION)
+    try:
+        description = Path(path).read_text()
+    except OSError as exc:
+        raise UsageError(f'cannot read {path}: {exc}') from exc
+    position = options.position
+    if position is None:
+        position = demo_motion.UR5_HOLD_POSITION if options.description is None else ()
+
+    def data():
+        from kinodyn import rigid_body
+        start = position or (0.0,) * rigid_body.RigidBodyArm(description).n
+        return plot.gravity_plot_data(description, start, options.duration, options.time_step)
+
+    data, (width, height) = _plot(data, plot.draw_gravity, GRAVITY_PLOT_SIZE, options)
+    print(f'wrote {options.output} ({width}x{height} px): {data.robot!r} from {path}, '
+          f'{options.duration:g} s from q0 = {list(data.q0)} with and without its gravity '
+          'effort commanded', flush=True)
     return EXIT_OK
 
 
@@ -357,6 +396,17 @@ def run_urdf(node, options) -> int:
     except OSError as exc:
         raise NotWritten(f'cannot write {options.output}: {exc}') from exc
     return EXIT_OK
+
+
+def _plot(make_data, draw, default_size, options):
+    """Compute a plot's data (ValueError: a usage error) and draw it; (data, (width, height))."""
+    try:
+        data = make_data()
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    size = options.size or default_size
+    _draw(draw, data, options.output, *size)
+    return data, size
 
 
 def _draw(draw, data, path, width, height) -> None:
@@ -417,6 +467,14 @@ def _size(text: str):
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _simulation_options(parser, duration: float) -> None:
+    """Add --duration (default ``duration`` s) and --time-step to a plot that simulates."""
+    parser.add_argument('--duration', type=_positive_seconds, default=duration, metavar='S',
+                        help=f'simulated time [s] (default {duration:g})')
+    parser.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
+                        help='integration step [s] (default 0.001)')
+
+
 def _epilog() -> str:
     return __doc__[__doc__.index('Exit codes:'):]
 
@@ -425,9 +483,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog='kinodyn',
         description=textwrap.fill(
-            'Call the running kinodyn nodes (rrp_ik, ppr_dynamics) and draw plots. Names are '
-            'relative: --ros-args -r __ns:=/arm1 talks to the nodes in /arm1. ROS arguments '
-            'go after --ros-args.', 79),
+            'Call the running kinodyn nodes (rrp_ik, urdf_ik, ppr_dynamics) and draw plots. '
+            'Names are relative: --ros-args -r __ns:=/arm1 talks to the nodes in /arm1. ROS '
+            'arguments go after --ros-args.', 79),
         epilog=_epilog())
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument('--timeout', type=_positive_seconds, default=DEFAULT_TIMEOUT,
@@ -459,6 +517,20 @@ def build_parser() -> argparse.ArgumentParser:
     ik.add_argument('x', type=float, metavar='X', help='target Px [m]')
     ik.add_argument('y', type=float, metavar='Y', help='target Py [m]')
     ik.add_argument('phi', type=float, metavar='PHI', help='target orientation phi [rad]')
+
+    ikpose = add(commands, 'ik-pose', 'Solve the inverse kinematics of a URDF chain (the urdf_ik '
+                 'node: service solve_ik, kinodyn_interfaces/srv/SolvePoseIK) for a pose of '
+                 'tip_link in base_link and print every branch as a table, with the FK check '
+                 'of each.', [common, as_json], run_ik_pose)
+    for name, text in (('x', 'position x [m]'), ('y', 'position y [m]'),
+                       ('z', 'position z [m]'), ('qx', 'orientation quaternion x'),
+                       ('qy', 'orientation quaternion y'), ('qz', 'orientation quaternion z'),
+                       ('qw', 'orientation quaternion w (the quaternion of unit norm)')):
+        ikpose.add_argument(name, type=float, metavar=name.upper(), help=text)
+    ikpose.add_argument('--seed', type=float, nargs='+', metavar='Q',
+                        help='seed joint values [rad], one per joint of the chain in the '
+                             "node's joint order (as MoveIt's ik_seed_state): the angles "
+                             'closest to them, the closest branch first')
 
     path_options = argparse.ArgumentParser(add_help=False)
     path_options.add_argument('file', metavar='FILE.csv',
@@ -518,7 +590,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='image size in pixels (default ik '
                              f'{IK_PLOT_SIZE[0]}x{IK_PLOT_SIZE[1]}, ik-path '
                              f'{IK_PATH_PLOT_SIZE[0]}x{IK_PATH_PLOT_SIZE[1]}, dynamics '
-                             f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]})')
+                             f'{DYNAMICS_PLOT_SIZE[0]}x{DYNAMICS_PLOT_SIZE[1]}, gravity '
+                             f'{GRAVITY_PLOT_SIZE[0]}x{GRAVITY_PLOT_SIZE[1]})')
     pik = add(plots, 'ik', 'Draw the RRP arm in each IK branch for a pose: links, joints, the '
               'target, the reachable band for phi and the link-1 circle. The branches are what '
               "the running node's solve_ik service returns, and a1 is read from its "
@@ -546,10 +619,19 @@ def build_parser() -> argparse.ArgumentParser:
                        ('gravity', 'm/s^2')):
         pdyn.add_argument(f'--{name.replace("_", "-")}', dest=name, type=float, metavar='V',
                           help=f'{name} [{unit}] (default: from the parameter file)')
-    pdyn.add_argument('--duration', type=_positive_seconds, default=2.5, metavar='S',
-                      help='simulated time [s] (default 2.5)')
-    pdyn.add_argument('--time-step', type=_positive_seconds, default=1e-3, metavar='S',
-                      help='integration step [s] (default 0.001)')
+    _simulation_options(pdyn, 2.5)
+
+    pgrav = add(plots, 'gravity', 'Simulate an arm from its URDF offline, as urdf_sim does '
+                '(RK4, its limits and damping), from rest at a pose: with its gravity effort '
+                "G(q) commanded every 2 ms (urdf_dynamics' gravity_efforts closing the loop) and "
+                'with zero command, and draw the joint positions of both against time. Talks to '
+                'no node.', [output], run_plot_gravity, needs_ros=False)
+    pgrav.add_argument('--description', metavar='FILE.urdf',
+                       help='the URDF (default: the installed ur5.urdf)')
+    pgrav.add_argument('--position', type=float, nargs='+', metavar='Q',
+                       help='the start pose, one value per joint in the model order (default: '
+                            'the UR5 demo pose, or zero for another --description)')
+    _simulation_options(pgrav, 2.0)
 
     urdf = add(commands, 'urdf', 'Write the URDF (robot description) of the RRP or PPR arm '
                'that a parameter file describes: its rrp_ik or ppr_dynamics section, found as '

@@ -13,7 +13,9 @@ Topics and services (relative names), n joints in the node's joint order:
   compute_trajectory_efforts  kinodyn_interfaces/srv/ComputeTrajectoryEfforts  feed-forward τ
                                                               of every point of a trajectory
 
-For every accepted joint state, exactly one message on each output topic; joint_efforts and
+For every accepted joint state, exactly one message on each output topic that has a subscriber
+at that moment (``Publisher.get_subscription_count()``): an output nobody subscribes to is not
+built, and a subscriber that appears gets the output of the next state; joint_efforts and
 dynamics_terms carry the input's header (stamp and frame_id); a zero stamp is replaced by the
 arrival time on the node's clock, the time the estimate used. q̈ (and q̇ when the velocity
 array is empty) come from backward differences over the stamps, see :mod:`kinodyn.estimation`
@@ -21,12 +23,13 @@ for the stream rules (``max_dt``; continuous joints' differences unwrapped acros
 message that lacks a configured joint, has position/velocity/effort arrays whose lengths differ
 from ``name``, has no positions, or holds a non-finite position or velocity of a configured
 joint, or whose dynamics are not finite (finite values can overflow: a velocity of 1e200 m/s
-squares to inf), is rejected: nothing is published, a throttled warning says why, and the
-stream state is left as it was (the message neither restarts the stream nor takes part in a
-difference). ``counts`` holds the accepted and rejected states (by reason), the stream restarts
-and the states lost before the node could take them (gaps in the publishers' sequence numbers:
-a reliable keep-last queue drops the oldest state when the node falls behind; see
-:mod:`kinodyn.loss`), logged throttled.
+squares to inf; the terms the node builds for its subscribers: with only gravity_efforts
+subscribed, or no output, just G(q)), is rejected: nothing is published, a throttled warning
+says why, and the stream state is left as it was (the message neither restarts the stream nor
+takes part in a difference). ``counts`` holds the accepted and rejected states (by reason), the
+stream restarts and the states lost before the node could take them (gaps in the publishers'
+sequence numbers: a reliable keep-last queue drops the oldest state when the node falls behind;
+see :mod:`kinodyn.loss`), logged throttled.
 
 compute_dynamics uses the given acceleration, so its ``terms.acceleration_estimated`` is
 false; ``terms.header`` is zero (the request has no time), ``terms.joint_names`` the node's
@@ -37,7 +40,8 @@ trajectory (no partial answer) when its joint names are not a permutation of the
 point lacks a position, velocity or acceleration per joint, or a value or an effort is not
 finite.
 
-Every ``diagnostics_period`` the node publishes its counts on ``/diagnostics`` (a WARN level
+Every ``diagnostics_period`` the node publishes its counts, with the messages published per
+output topic (``published: joint_efforts`` ...), on ``/diagnostics`` (a WARN level
 while states were rejected or lost in the last period; :mod:`kinodyn.diagnostics`), and its
 endpoints take QoS overrides from parameters (:mod:`kinodyn.qos`).
 
@@ -45,13 +49,15 @@ Per message cost is kept low: the outgoing messages are allocated once and refil
 (publishing serialises them synchronously), an output message without subscribers is not built
 (with volatile durability nobody could receive it), and the joint states that arrive while one
 is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
-:mod:`kinodyn.rclpy_compat`).
+:mod:`kinodyn.rclpy_compat`). The nodes spin on kinodyn's lean wait loop
+(:func:`kinodyn.rclpy_compat.lean_executor`).
 
 A node class derives from :class:`DynamicsNode` and says how its configuration (the model its
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
 ``joint_names``, ``continuous`` (per joint: its position differences wrap; or None),
 ``dynamics_terms(q, qd, qdd)`` (fields of :class:`kinodyn.ppr.DynamicsTerms`, with
-``non_finite()``) and ``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
+``non_finite()``), ``gravity_effort(q)`` (G(q), n floats) and
+``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
 """
 import array
 from collections import Counter
@@ -79,6 +85,10 @@ from trajectory_msgs.msg import JointTrajectory
 # (parameter changes, the services) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
 NON_FINITE_OUTPUT = 'non-finite output'     # a rejection reason besides JointStateError's
+OUTPUT_TOPICS = ('joint_efforts', 'dynamics_terms', 'gravity_efforts')
+# The /diagnostics count of the messages published on each output topic.
+PUBLISHED = {topic: f'published: {topic}' for topic in OUTPUT_TOPICS}
+_PUBLISHED_EFFORTS, _PUBLISHED_TERMS, _PUBLISHED_GRAVITY = PUBLISHED.values()
 LOSS_LOG_PERIOD = 5.0                       # [s] between two warnings about lost states
 
 
@@ -131,13 +141,15 @@ class DynamicsNode(Node):
         self._gravity = Float64MultiArray()
         self._use(config)
         self._clock = self.get_clock()
-        self.counts = Counter()
+        # The keys of every count exist from the start (the published ones are read by name on
+        # every state).
+        self.counts = Counter(dict.fromkeys(PUBLISHED.values(), 0))
         self._loss = LossCounter()
         self._last_rejection = ''
         self._period_counts = PeriodCounts()
-        self._effort_pub = qos.create_publisher(self, JointState, 'joint_efforts')
-        self._terms_pub = qos.create_publisher(self, DynamicsTerms, 'dynamics_terms')
-        self._gravity_pub = qos.create_publisher(self, Float64MultiArray, 'gravity_efforts')
+        self._effort_pub, self._terms_pub, self._gravity_pub = (
+            qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
+                (JointState, DynamicsTerms, Float64MultiArray), OUTPUT_TOPICS))
         self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
                                                      self._on_joint_state)
         self._taker = QueuedTaker(self._joint_states)
@@ -225,6 +237,7 @@ class DynamicsNode(Node):
                   **{f'rejected: {kind}': counts[f'rejected: {kind}']
                      for kind in (*KINDS, NON_FINITE_OUTPUT)},
                   'lost': counts['lost'], 'stream restarts': counts['stream restarts'],
+                  **{key: counts[key] for key in PUBLISHED.values()},
                   'input rate [Hz]': (grown.get('accepted', 0) + grown.get('rejected', 0))
                   / period,
                   'last rejection': self._last_rejection}
@@ -250,8 +263,18 @@ class DynamicsNode(Node):
             t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         streams = self._estimator.streams
         velocity, acceleration, estimated = self._estimator.update(t_ns, position, velocity)
-        terms = arm.dynamics_terms(position, velocity, acceleration)
-        non_finite = terms.non_finite()
+        # An output without subscribers is not built (publishing it would deliver nothing:
+        # volatile durability); with only gravity_efforts subscribed (or none), only G(q).
+        effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
+        to_efforts = effort_pub.get_subscription_count()
+        to_terms = terms_pub.get_subscription_count()
+        if to_efforts or to_terms:
+            terms = arm.dynamics_terms(position, velocity, acceleration)
+            non_finite = terms.non_finite()
+            gravity_effort = terms.gravity_effort
+        else:
+            gravity_effort = arm.gravity_effort(position)
+            non_finite = [] if all(map(math.isfinite, gravity_effort)) else ['gravity_effort']
         if non_finite or not all(map(math.isfinite, velocity + acceleration)):
             self._estimator.undo()
             what = ', '.join(non_finite) or 'velocity or acceleration'
@@ -259,27 +282,28 @@ class DynamicsNode(Node):
                          f'{listed(position)}, velocity {listed(velocity)}, acceleration '
                          f'{listed(acceleration)})')
             return
-        self.counts['accepted'] += 1
-        self.counts['stream restarts'] += self._estimator.streams - streams
-        # An output without subscribers is not built (publishing it would deliver nothing:
-        # volatile durability).
-        effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
-        if effort_pub.get_subscription_count():
+        counts = self.counts
+        counts['accepted'] += 1
+        counts['stream restarts'] += self._estimator.streams - streams
+        if to_efforts:
             efforts = self._efforts
             efforts.header = header
             efforts.position = doubles(position)
             efforts.velocity = doubles(velocity)
             efforts.effort = doubles(terms.effort)
             effort_pub.publish(efforts)
-        if terms_pub.get_subscription_count():
+            counts[_PUBLISHED_EFFORTS] += 1
+        if to_terms:
             out = self._terms
             out.header = header
             fill_terms(out, position, velocity, acceleration, estimated, terms)
             terms_pub.publish(out)
+            counts[_PUBLISHED_TERMS] += 1
         if gravity_pub.get_subscription_count():
             gravity = self._gravity
-            gravity.data = doubles(terms.gravity_effort)
+            gravity.data = doubles(gravity_effort)
             gravity_pub.publish(gravity)
+            counts[_PUBLISHED_GRAVITY] += 1
 
     # The services ------------------------------------------------------------------------
 

@@ -3,8 +3,8 @@
 The parameter tables of the nodes' pages in docs/ and config/*.yaml, generated.
 
 The declarations (:mod:`kinodyn.rrp_parameters`, :mod:`kinodyn.ppr_parameters`,
-:mod:`kinodyn.urdf_parameters`) are the one
-source of every parameter's name, default, description, range and read-only flag. Run
+:mod:`kinodyn.urdf_parameters`: urdf_dynamics and urdf_sim, :mod:`kinodyn.urdf_ik_parameters`)
+are the one source of every parameter's name, default, description, range and read-only flag. Run
 ``python -m kinodyn.parameter_docs --write`` in the workspace root after changing one; the
 test suite fails while docs/ or config/ differ from what this module generates.
 """
@@ -16,7 +16,7 @@ import sys
 import textwrap
 from typing import Dict, NamedTuple, Sequence, Tuple
 
-from kinodyn import ppr_parameters, rrp_parameters, urdf_parameters
+from kinodyn import ppr_parameters, rrp_parameters, urdf_ik_parameters, urdf_parameters
 from kinodyn.parameters import ParameterSpec
 
 WIDTH = 99
@@ -36,6 +36,11 @@ class ParameterFile(NamedTuple):
     name: str
     header: str
     sections: Sequence[Section]
+
+
+def _not_given_in_files(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
+    """Return the specs but robot_description and joint_names (given per arm, not in a file)."""
+    return tuple(spec for spec in specs if spec.name not in ('robot_description', 'joint_names'))
 
 
 def _own(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
@@ -80,8 +85,32 @@ FILES = (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_dynamics") would win over command-line -p values, which rcl treats '
                 'as "/**" too, so there is none.',
-                tuple(spec for spec in urdf_parameters.PARAMETERS
-                      if spec.name not in ('robot_description', 'joint_names'))),
+                _not_given_in_files(urdf_parameters.PARAMETERS)),
+    )),
+    ParameterFile('urdf_sim.yaml', (
+        'Parameters of the simulator of any arm (executable urdf_sim_node, node name urdf_sim). '
+        "SI units. robot_description (required) and joint_names (default: the model's order) "
+        'are given on the command line or by a launch file, e.g.:\n'
+        '  urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p '
+        'robot_description:="$(cat arm.urdf)"\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section('/**', '"/**" matches the node in any namespace; a node-specific section '
+                '("/**/urdf_sim") would win over command-line -p values, which rcl treats as '
+                '"/**" too, so there is none.',
+                _not_given_in_files(urdf_parameters.SIM_PARAMETERS)),
+    )),
+    ParameterFile('urdf_ik.yaml', (
+        'Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name '
+        'urdf_ik). SI units: metres and radians. robot_description and tip_link (both '
+        'required) are given on the command line or by a launch file, e.g.:\n'
+        '  urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat '
+        'arm.urdf)" -p tip_link:=tool0\n'
+        'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
+        Section('/**', '"/**" matches the node in any namespace; a node-specific section '
+                '("/**/urdf_ik") would win over command-line -p values, which rcl treats '
+                'as "/**" too, so there is none.',
+                tuple(spec for spec in urdf_ik_parameters.PARAMETERS
+                      if spec.name not in ('robot_description', 'tip_link'))),
     )),
 )
 
@@ -92,6 +121,8 @@ TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'ppr_dynamics': _own(ppr_parameters.DYNAMICS_PARAMETERS),
     'ppr_sim': _own(ppr_parameters.SIM_PARAMETERS),
     'urdf_dynamics': urdf_parameters.PARAMETERS,
+    'urdf_ik': urdf_ik_parameters.PARAMETERS,
+    'urdf_sim': urdf_parameters.SIM_PARAMETERS,
 }
 
 # The page of each table, relative to the workspace root: the node's page in docs/ (the PPR
@@ -102,6 +133,8 @@ PAGES: Dict[str, str] = {
     'ppr_dynamics': 'docs/ppr_dynamics.md',
     'ppr_sim': 'docs/ppr_sim.md',
     'urdf_dynamics': 'docs/urdf_dynamics.md',
+    'urdf_ik': 'docs/urdf_ik.md',
+    'urdf_sim': 'docs/urdf_sim.md',
 }
 
 

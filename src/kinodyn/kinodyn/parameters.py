@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generic, NamedTuple, Optional, Sequence, Tuple, TypeVar
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy.exceptions import (InvalidParameterValueException, ParameterException,
                               ParameterUninitializedException)
 from rclpy.node import Node
@@ -29,8 +30,9 @@ class ParameterSpec:
     """
     One declared parameter; its default fixes its type (SI units in the description).
 
-    value_range: inclusive (from, to) of a double parameter, shown by ``ros2 param describe``
-        and enforced by rclpy (an open bound such as "> 0" is then enforced by ``build``).
+    value_range: inclusive (from, to) of a double or an integer parameter (its default's
+        type), shown by ``ros2 param describe`` and enforced by rclpy (an open bound such as
+        "> 0" is then enforced by ``build``).
     read_only: the value matters only at start-up; rclpy refuses a run-time change.
     value_type: the type, for a default that does not say it (rclpy reads ``[]`` as a byte
         array): e.g. ``Parameter.Type.STRING_ARRAY``.
@@ -49,12 +51,18 @@ class ParameterSpec:
 
     def descriptor(self, with_range: bool = True) -> ParameterDescriptor:
         """Return the ParameterDescriptor the parameter is declared with."""
-        ranges = ([FloatingPointRange(from_value=float(self.value_range[0]),
-                                      to_value=float(self.value_range[1]), step=0.0)]
-                  if self.value_range is not None and with_range else [])
+        ranges, integer_ranges = [], []
+        if self.value_range is not None and with_range:
+            low, high = self.value_range
+            if isinstance(self.default, int) and not isinstance(self.default, bool):
+                integer_ranges = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+            else:
+                ranges = [FloatingPointRange(from_value=float(low), to_value=float(high),
+                                             step=0.0)]
         return ParameterDescriptor(description=self.description,
                                    additional_constraints=self.constraints,
-                                   floating_point_range=ranges, read_only=self.read_only)
+                                   floating_point_range=ranges, integer_range=integer_ranges,
+                                   read_only=self.read_only)
 
 
 class InvalidParameters(Exception):
@@ -136,11 +144,19 @@ class ValidatedParameters(Generic[Model]):
 
     def _declare_typed(self, spec: ParameterSpec) -> None:
         """Declare a parameter of ``spec.value_type``: given a value, or else the default."""
-        self._node.declare_parameter(spec.name, spec.value_type, spec.descriptor())
+        descriptor = spec.descriptor()
+        # A read-only parameter cannot be set to its default after the declaration: it is
+        # declared writable and made read-only once it has its value.
+        descriptor.read_only = False
+        self._node.declare_parameter(spec.name, spec.value_type, descriptor)
         try:
             self._node.get_parameter(spec.name)
         except ParameterUninitializedException:      # no value given: the default
             self._node.set_parameters([Parameter(spec.name, spec.value_type, spec.default)])
+        if spec.read_only:
+            descriptor = spec.descriptor()
+            descriptor.type = spec.value_type.value
+            self._node.set_descriptor(spec.name, descriptor)
 
     def values(self) -> Dict[str, Any]:
         """Return the current values of the declared parameters, by name."""

@@ -17,15 +17,19 @@ import threading
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.executors import BackgroundGroupExecutor
+from kinodyn.executors import holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
+from kinodyn.qos import SERVICE_QOS
+from kinodyn.rclpy_compat import lean_executor
+from kinodyn.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
+                                    PARAMETERS)
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -52,8 +56,8 @@ class RRPIKNode(Node):
         self._diagnostics = DiagnosticsUpdater(
             self, 'inverse kinematics', self._report,
             self.get_parameter('diagnostics_period').value)
-        self.create_service(SolveIK, 'solve_ik', self._solve_ik)
-        self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        self.create_service(SolveIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
+        self.create_service(ComputeFK, 'compute_fk', self._compute_fk, qos_profile=SERVICE_QOS)
         # A callback group of its own, which the node's executor runs on a worker thread
         # (make_executor): while a batch runs (solving, and rclpy converting and sending its
         # answer), the default group (solve_ik, compute_fk, the parameter services,
@@ -67,7 +71,7 @@ class RRPIKNode(Node):
         self._arm_lock = threading.Lock()
         for service in self.services:
             if service.srv_type in (SetParameters, SetParametersAtomically):
-                service.callback = _holding(self._arm_lock, service.callback)
+                service.callback = holding(self._arm_lock, service.callback)
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '
@@ -128,6 +132,7 @@ class RRPIKNode(Node):
         """
         with self._arm_lock:
             arm = self._config.model
+            most = self.get_parameter(MAX_BATCH_POSES).value
         self.counts['batch requests'] += 1
         x, y, theta = request.x, request.y, request.theta
         if not len(x) == len(y) == len(theta):
@@ -135,6 +140,12 @@ class RRPIKNode(Node):
             response.success = False
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
+            return response
+        if len(x) > most:
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = (f'{len(x)} poses is more than max_batch_poses ({most}): split '
+                                'the batch, or raise the parameter')
             return response
         seed = None
         if request.seed.name:
@@ -159,11 +170,8 @@ class RRPIKNode(Node):
             _append(positions, answer.solutions[_SLOTS < answer.count[:, np.newaxis]])
             _append(discriminant, answer.discriminant)
             singular += answer.singular.tolist()
-        counts = np.bincount(np.frombuffer(status, np.uint8), minlength=len(rrp.IKStatus))
         self.counts['batch poses'] += len(status)
-        response.success = bool(counts[SOLVED] == len(status))
-        parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
-        response.message = f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else '')
+        response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
         response.joint_names = list(arm.joint_names)
         response.status, response.solution_count = status, count
         response.positions, response.discriminant = positions, discriminant
@@ -172,19 +180,7 @@ class RRPIKNode(Node):
 
     def _report(self, period: float):
         """Return the /diagnostics status: counts since start, the request rate, the level."""
-        grown = self._period_counts.since_last(self.counts)
-        values = {'requests': self.counts['requests'],
-                  **{key: self.counts[key] for key in STATUS_KEYS.values()},
-                  'fk requests': self.counts['fk requests'],
-                  'fk refused': self.counts['fk refused'],
-                  'batch requests': self.counts['batch requests'],
-                  'batch refused': self.counts['batch refused'],
-                  'batch poses': self.counts['batch poses'],
-                  'request rate [Hz]': grown.get('requests', 0) / period}
-        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
-                'batch refused', 0):
-            return WARN, 'invalid input in the last period', values
-        return OK, 'ok', values
+        return ik_report(self.counts, self._period_counts, period)
 
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
@@ -209,6 +205,36 @@ class RRPIKNode(Node):
         return response
 
 
+def ik_report(counts: Counter, period_counts: PeriodCounts, period: float):
+    """
+    Return an IK node's /diagnostics status (rrp_ik, urdf_ik): the counts, the rate, the level.
+
+    ``counts``: the node's counts by key (STATUS_KEYS' values, 'requests', 'fk requests',
+    'fk refused', 'batch requests', 'batch refused', 'batch poses').
+    """
+    grown = period_counts.since_last(counts)
+    values = {'requests': counts['requests'],
+              **{key: counts[key] for key in STATUS_KEYS.values()},
+              'fk requests': counts['fk requests'],
+              'fk refused': counts['fk refused'],
+              'batch requests': counts['batch requests'],
+              'batch refused': counts['batch refused'],
+              'batch poses': counts['batch poses'],
+              'request rate [Hz]': grown.get('requests', 0) / period}
+    if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
+            'batch refused', 0):
+        return WARN, 'invalid input in the last period', values
+    return OK, 'ok', values
+
+
+def batch_outcome(status: np.ndarray):
+    """Return (success, message) of a batch answer from its per-pose statuses (uint8)."""
+    counts = np.bincount(status, minlength=len(rrp.IKStatus))
+    parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
+    return (bool(counts[SOLVED] == len(status)),
+            f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else ''))
+
+
 def _seed(seed: JointState, arm: rrp.RRPArm):
     """Return the (s1, s2, s3) a non-empty seed gives; JointStateError says why it gives none."""
     (values,) = select_joints(seed, arm.joint_names, ('position',))
@@ -220,24 +246,18 @@ def _append(values: array, numbers: np.ndarray) -> None:
     values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
 
 
-def _holding(lock: threading.Lock, callback):
-    """Return ``callback`` (a service callback) that runs with ``lock`` held."""
-    def locked(request, response):
-        with lock:
-            return callback(request, response)
-    return locked
-
-
-def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:
+def make_executor(node: RRPIKNode) -> Executor:
     """
     Return the node's executor: solve_ik_batch on a worker thread, the rest in the spinning one.
 
-    On rclpy's single-threaded executor, solve_ik calls made while a batch of 10^6 poses was
-    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); rclpy's
-    MultiThreadedExecutor serves them meanwhile but costs every call a hand-over to its pool.
-    On a single-threaded executor the node works, but a batch holds up its other callbacks.
+    kinodyn's lean wait loop (:func:`kinodyn.rclpy_compat.lean_executor`; without its rclpy
+    API, :class:`kinodyn.executors.BackgroundGroupExecutor`). On rclpy's single-threaded
+    executor, solve_ik calls made while a batch of 10^6 poses was converted and sent waited
+    for the whole answer (2.6 s, BENCHMARKS.md); rclpy's MultiThreadedExecutor serves them
+    meanwhile but costs every call a hand-over to its pool. On a single-threaded executor the
+    node works, but a batch holds up its other callbacks.
     """
-    return BackgroundGroupExecutor(node.batch_group, context=node.context)
+    return lean_executor(node, node.batch_group)
 
 
 def main(args=None):

@@ -118,7 +118,7 @@ def wait_for_output(terminal: Terminal, step: Step) -> None:
 def test_the_quick_start_has_its_scenarios():
     """The README's blocks are found (a typo in a marker would drop a block silently)."""
     assert PRELUDE.split() == ['.', 'tools/env.sh']
-    assert {'rrp_ik', 'urdf_dynamics'} <= set(SCENARIOS)
+    assert {'rrp_ik', 'urdf_ik', 'urdf_dynamics', 'gravity'} <= set(SCENARIOS)
     marked = README.read_text().count('<!-- quickstart')
     assert marked == len(blocks(README.read_text()))
     assert marked == 1 + sum(2 * len(steps) for steps in SCENARIOS.values())
