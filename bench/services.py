@@ -344,7 +344,7 @@ def _probe_figures(seconds: List[float]) -> dict:
 
 def _medium_batches(bc, calls: int = MEDIUM_CALLS):
     """``calls`` calls of 10^5 poses back to back (follow_path off, then on, alternately): the
-    batch size the README recommends beside a control loop; figures and the window."""
+    batch size docs/rrp_ik.md recommends beside a control loop; figures and the window."""
     requests = [batch_request(10**5, follow_path) for follow_path in (False, True)]
     seconds = []
     start = time.monotonic()

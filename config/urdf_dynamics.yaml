@@ -2,6 +2,8 @@
 # units. robot_description (required) and joint_names (default: the model's order) are given on the
 # command line or by a launch file, e.g.:
 #   urdf_dynamics_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)"
+# A description whose comments hold ": " (as xacro writes them) goes in a second --params-file
+# instead (docs/urdf_ik.md, "Starting it").
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_dynamics") would win

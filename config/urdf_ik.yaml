@@ -3,6 +3,8 @@
 # command line or by a launch file, e.g.:
 #   urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)" -p
 #   tip_link:=tool0
+# A description whose comments hold ": " (as xacro writes them) goes in a second --params-file
+# instead (docs/urdf_ik.md, "Starting it").
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_ik") would win over

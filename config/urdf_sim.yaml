@@ -3,6 +3,8 @@
 # command line or by a launch file, e.g.:
 #   urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p robot_description:="$(cat
 #   arm.urdf)"
+# A description whose comments hold ": " (as xacro writes them) goes in a second --params-file
+# instead (docs/urdf_ik.md, "Starting it").
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_sim") would win over

@@ -48,6 +48,10 @@ def _own(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
     return tuple(spec for spec in specs if spec not in ppr_parameters.ARM_PARAMETERS)
 
 
+# -p reads its value as YAML: a real description's comments (': ') break it.
+REAL_URDF = ('A description whose comments hold ": " (as xacro writes them) goes in a second '
+             '--params-file instead (docs/urdf_ik.md, "Starting it").\n')
+
 FILES = (
     ParameterFile('rrp_ik.yaml', (
         'Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name '
@@ -81,6 +85,7 @@ FILES = (
         "model's order) are given on the command line or by a launch file, e.g.:\n"
         '  urdf_dynamics_node --ros-args --params-file FILE -p robot_description:="$(cat '
         'arm.urdf)"\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_dynamics") would win over command-line -p values, which rcl treats '
@@ -93,6 +98,7 @@ FILES = (
         'are given on the command line or by a launch file, e.g.:\n'
         '  urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p '
         'robot_description:="$(cat arm.urdf)"\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_sim") would win over command-line -p values, which rcl treats as '
@@ -105,6 +111,7 @@ FILES = (
         'required) are given on the command line or by a launch file, e.g.:\n'
         '  urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat '
         'arm.urdf)" -p tip_link:=tool0\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_ik") would win over command-line -p values, which rcl treats '

@@ -2,8 +2,8 @@
 """
 The parameters of ``urdf_ik``, declared once; the configuration they build.
 
-Read by the node, the ``kinodyn`` command and the generated documentation (README table,
-config/urdf_ik.yaml).
+Read by the node, the ``kinodyn`` command and the generated documentation (the table of
+docs/urdf_ik.md, config/urdf_ik.yaml).
 """
 from typing import NamedTuple
 
