@@ -2,8 +2,8 @@
 """
 The parameters of ``urdf_dynamics`` and ``urdf_sim``, declared once; the configurations they build.
 
-Read by the nodes and the generated documentation (README tables, config/urdf_dynamics.yaml,
-config/urdf_sim.yaml).
+Read by the nodes and the generated documentation (the tables of docs/urdf_dynamics.md and
+docs/urdf_sim.md, config/urdf_dynamics.yaml, config/urdf_sim.yaml).
 """
 from dataclasses import replace
 from typing import NamedTuple

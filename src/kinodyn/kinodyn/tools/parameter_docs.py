@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The README's parameter tables and config/*.yaml, generated from the parameter declarations.
+The parameter tables of the nodes' pages in docs/ and config/*.yaml, generated.
 
 The declarations (:mod:`kinodyn.nodes.rrp_parameters`, :mod:`kinodyn.nodes.ppr_parameters`,
 :mod:`kinodyn.nodes.urdf_parameters`: urdf_dynamics and urdf_sim,
 :mod:`kinodyn.nodes.urdf_ik_parameters`) are the one source of every parameter's name, default,
 description, range and read-only flag. Run
 ``python -m kinodyn.tools.parameter_docs --write`` in the workspace root after changing one; the
-test suite fails while README.md or config/ differ from what this module generates.
+test suite fails while docs/ or config/ differ from what this module generates.
 """
 import argparse
 import math
@@ -49,6 +49,10 @@ def _own(specs: Sequence[ParameterSpec]) -> Tuple[ParameterSpec, ...]:
     return tuple(spec for spec in specs if spec not in ppr_parameters.ARM_PARAMETERS)
 
 
+# -p reads its value as YAML: a real description's comments (': ') break it.
+REAL_URDF = ('A description whose comments hold ": " (as xacro writes them) goes in a second '
+             '--params-file instead (docs/urdf_ik.md, "Starting it").\n')
+
 FILES = (
     ParameterFile('rrp_ik.yaml', (
         'Parameters of the RRP inverse-kinematics node (executable rrp_ik_node, node name '
@@ -82,6 +86,7 @@ FILES = (
         "model's order) are given on the command line or by a launch file, e.g.:\n"
         '  urdf_dynamics_node --ros-args --params-file FILE -p robot_description:="$(cat '
         'arm.urdf)"\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.tools.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_dynamics") would win over command-line -p values, which rcl treats '
@@ -94,6 +99,7 @@ FILES = (
         'are given on the command line or by a launch file, e.g.:\n'
         '  urdf_sim_node --ros-args --params-file config/urdf_sim.yaml -p '
         'robot_description:="$(cat arm.urdf)"\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.tools.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_sim") would win over command-line -p values, which rcl treats as '
@@ -106,6 +112,7 @@ FILES = (
         'required) are given on the command line or by a launch file, e.g.:\n'
         '  urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat '
         'arm.urdf)" -p tip_link:=tool0\n'
+        + REAL_URDF +
         'Generated from the declarations: python -m kinodyn.tools.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_ik") would win over command-line -p values, which rcl treats '
@@ -115,7 +122,7 @@ FILES = (
     )),
 )
 
-# README.md: each table between <!-- parameters NAME --> and <!-- end parameters NAME -->.
+# The tables: each between <!-- parameters NAME --> and <!-- end parameters NAME --> in its page.
 TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'rrp_ik': rrp_parameters.PARAMETERS,
     'ppr_arm': ppr_parameters.ARM_PARAMETERS,
@@ -124,6 +131,18 @@ TABLES: Dict[str, Sequence[ParameterSpec]] = {
     'urdf_dynamics': urdf_parameters.PARAMETERS,
     'urdf_ik': urdf_ik_parameters.PARAMETERS,
     'urdf_sim': urdf_parameters.SIM_PARAMETERS,
+}
+
+# The page of each table, relative to the workspace root: the node's page in docs/ (the PPR
+# arm's parameters, which ppr_dynamics and ppr_sim share, on ppr_dynamics's page).
+PAGES: Dict[str, str] = {
+    'rrp_ik': 'docs/rrp_ik.md',
+    'ppr_arm': 'docs/ppr_dynamics.md',
+    'ppr_dynamics': 'docs/ppr_dynamics.md',
+    'ppr_sim': 'docs/ppr_sim.md',
+    'urdf_dynamics': 'docs/urdf_dynamics.md',
+    'urdf_ik': 'docs/urdf_ik.md',
+    'urdf_sim': 'docs/urdf_sim.md',
 }
 
 
@@ -147,7 +166,7 @@ def yaml_value(value) -> str:
 
 
 def readme_value(value) -> str:
-    """Return ``value`` for a README table (±π and ±∞ spelt out)."""
+    """Return ``value`` for a Markdown table (±π and ±∞ spelt out)."""
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(readme_value(v) for v in value) + ']'
     if isinstance(value, float):
@@ -171,7 +190,7 @@ def meaning(spec: ParameterSpec) -> str:
 
 
 def markdown_table(specs: Sequence[ParameterSpec]) -> str:
-    """Return the README table of ``specs``: parameter, default, meaning."""
+    """Return the Markdown table of ``specs``: parameter, default, meaning."""
     rows = ['| parameter | default | meaning |', '|---|---|---|']
     rows += [f'| `{spec.name}` | '
              + ('(required)' if spec.required else readme_value(spec.default)) + ' | '
@@ -208,13 +227,17 @@ def parameter_file(spec: ParameterFile) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def readme(text: str) -> str:
-    """Return README.md ``text`` with every parameter table regenerated."""
+def page(text: str, page_name: str) -> str:
+    """Return the text of the page ``page_name`` (a PAGES value) with its tables regenerated."""
     for name, specs in TABLES.items():
+        if name not in PAGES:
+            raise ValueError(f'parameter table {name!r} has no page: add it to PAGES')
+        if PAGES[name] != page_name:
+            continue
         pattern = re.compile(rf'(<!-- parameters {name} -->\n)(?:.*?\n)?(<!-- end parameters '
                              rf'{name} -->)', re.DOTALL)
         if not pattern.search(text):
-            raise ValueError(f'README.md has no <!-- parameters {name} --> block')
+            raise ValueError(f'{page_name} has no <!-- parameters {name} --> block')
         text = pattern.sub(lambda m: m.group(1) + markdown_table(specs) + '\n' + m.group(2),
                            text)
     return text
@@ -223,7 +246,8 @@ def readme(text: str) -> str:
 def generated(root: Path) -> Dict[Path, str]:
     """Return every generated file under the workspace ``root``, with its text."""
     files = {root / 'config' / spec.name: parameter_file(spec) for spec in FILES}
-    files[root / 'README.md'] = readme((root / 'README.md').read_text())
+    for page_name in sorted(set(PAGES.values())):
+        files[root / page_name] = page((root / page_name).read_text(), page_name)
     return files
 
 
