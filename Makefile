@@ -46,7 +46,7 @@ $(BUILD_STAMP): $(DEPS_STAMP) $(SOURCES)
 	touch $@
 
 test: $(BUILD_STAMP)
-	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL $(TEST_TIMEOUT) python -m pytest
+	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL $(TEST_TIMEOUT) python -m pytest -n 2 --dist loadfile
 
 demo: $(BUILD_STAMP)
 	@$(IN_ENV) $(RUN_TAGGED) timeout -s KILL 120 python -m kinodyn.tools.demo --ik-config config/rrp_ik.yaml --dynamics-config config/ppr_dynamics.yaml

@@ -8,7 +8,14 @@ one machine (or a user's robot on the same network) never see each other's traff
 import os
 import random
 
-os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
+_worker = os.environ.get('PYTEST_XDIST_WORKER')     # 'gw0', 'gw1', ... under pytest -n
+if _worker:
+    # the workers of one run share its id: a random domain for the run, the next ones for the
+    # other workers, so that no two workers share one
+    _run = int(os.environ['PYTEST_XDIST_TESTRUNUID'], 16)
+    os.environ['ROS_DOMAIN_ID'] = str(1 + (_run + int(_worker[2:])) % 101)
+else:
+    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import pytest  # noqa: E402
