@@ -47,7 +47,8 @@ from xml.etree import ElementTree
 from eaik.IK_HP import HPRobot
 from kinodyn.reasons import listed
 # rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.rrp import _angles_within as angles_within, ANGLE_TOLERANCE, IKStatus, TWO_PI
+from kinodyn.rrp import (_angles_within as angles_within, ANGLE_TOLERANCE, angle_within,
+                         IKStatus, TWO_PI)
 from kinodyn.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -56,21 +57,55 @@ import pinocchio as pin
 # from it by at most this angle [rad].
 POSITION_TOLERANCE = 1e-9
 ORIENTATION_TOLERANCE = 1e-9
+# The limits: as rrp_ik's, widened by rrp.ANGLE_TOLERANCE (its answers are exact to
+# rounding). EAIK's angles carry its rounding (about 1e-10 rad), so a solution on a limit can
+# come out just beyond it: a value beyond a limit by at most LIMIT_SNAP [rad] is put on the
+# limit, and the branch kept if it then passes the FK check.
+LIMIT_SNAP = 1e-8
 # Two branches closer than this [rad] in every joint, modulo 2π, are one.
 DUPLICATE_TOLERANCE = 1e-9
 # A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
 QUATERNION_TOLERANCE = 1e-6
-# Gauss-Newton steps on the real chain for a branch that misses the check (an idealised
-# chain's branches miss by about the idealisation, and each step squares the error).
-NEWTON_STEPS = 8
+# Newton steps on the real chain for a branch that misses the check: an idealised chain's
+# branches miss by about the idealisation, which near a singularity (a wrist almost
+# stretched) moves the solution by much more. While the miss |log6| is above UNDAMPED
+# [m, rad], Levenberg-Marquardt steps: the damping starts at DAMPING, is divided by 10
+# after a step that lowers the miss and multiplied by 10 after one that does not (which is
+# not taken), within [MIN_DAMPING, MAX_DAMPING]; steps of at most MAX_STEP [rad]. Below it,
+# Gauss-Newton steps, which square the error. A refinement that has not halved the miss in
+# STALL_STEPS steps is given up.
+NEWTON_STEPS = 60
+DAMPING = 1e-2
+MIN_DAMPING = 1e-6
+MAX_DAMPING = 1e6
+UNDAMPED = 1e-3
+MAX_STEP = 0.5
+STALL_STEPS = 20
+# Chains of fewer than six joints: EAIK's branches solve a part of the pose (they can miss
+# it by centimetres), so the solutions are searched by the same Newton steps from each of
+# them and from every combination of these angles [rad] of the joints (up to
+# SEARCH_JOINTS joints; for more, from EAIK's branches only).
+SEARCH_ANGLES = (-2.0, 0.0, 2.0)
+SEARCH_JOINTS = 4
+# Two of the search's solutions closer than this [rad] in every joint, modulo 2π, are one.
+SEARCH_DUPLICATE_TOLERANCE = 1e-6
 # A pose is singular where the Jacobian of the solved joints at an exact solution has a
-# singular value below this fraction of its largest.
-SINGULAR_TOLERANCE = 1e-7
+# singular value below this fraction of its largest: there the FK check (1e-9) admits
+# solutions about 1e-3 rad apart along the weak direction, of which those reported are some.
+SINGULAR_TOLERANCE = 1e-6
 DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
+# A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
+AXIS_TOLERANCE = 1e-6
 # Values of a free joint at which the other joints' family is probed (two unremarkable
 # angles, so that a family that holds only at a special value is not taken for one).
 _PROBE_ANGLES = (0.4137, -1.1291)
+# The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
+# this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
+PERTURBATION = 1e-3
+PERTURB_RADIUS = 0.05           # times the chain's reach
+_PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
+                       for axis in (0, 1) for sign in (1.0, -1.0))
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
     'JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned'}
 FAMILIES_LOOKED_FOR = ('three consecutive axes that meet in one point (a spherical wrist or '
@@ -309,11 +344,16 @@ class ChainIK:
             (-math.inf, math.inf) if turning else
             (float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q]))
             for turning, j in zip(self.continuous, joints))
+        for name, (lower, upper) in zip(self.joint_names, self.limits):
+            if not lower <= upper:       # (also a NaN limit)
+                raise InvalidDescription(f'joint {name!r}: its limits lower {lower:g} > upper '
+                                         f'{upper:g} rad leave no angle to it')
         # the limits the checks use, widened as rrp_ik's (a value on a limit stays within)
         self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
         self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
         self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
         self._solved_index = [k for k in range(self.n) if k not in self._free_index]
+        self._snapped_joints = [k for k in self._solved_index if not self.continuous[k]]
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
         data = self._data
@@ -332,6 +372,10 @@ class ChainIK:
             local = (np.asarray(model.joints[i].extract().axis, dtype=float)
                      if 'Unaligned' in model.joints[i].shortname()
                      else np.eye(3)['XYZ'.index(axis)])
+            if not abs(float(np.linalg.norm(local)) - 1.0) <= AXIS_TOLERANCE:
+                raise InvalidDescription(
+                    f'joint {model.names[i]!r}: its axis {local.tolist()} is not a direction '
+                    '(a URDF axis is a unit vector; Pinocchio does not normalise it)')
             H.append(placement.rotation @ local)
             points.append(placement.translation.copy())
         H = np.array(H)
@@ -344,12 +388,17 @@ class ChainIK:
         # near relations can be a slower, more general one (a spherical wrist after three
         # general axes, solved by a one-dimensional search, where two axes are parallel to
         # within 4e-6 rad and a closed form applies).
-        solver_h, solver_p, self.idealised = idealise(H, P, geometry_tolerance)
+        # EAIK misses the branches of parallel axes that point opposite ways (a UR arm's
+        # elbow written with xyz="0 0 -1"): such an axis is given to it turned, with its
+        # angle negated (the same joint), SIGNS per joint.
+        self._signs = _signs(H, geometry_tolerance)
+        solver_h, solver_p, self.idealised = idealise(H * self._signs[:, np.newaxis], P,
+                                                      geometry_tolerance)
         if count_refusal is not None:
             raise InvalidDescription(count_refusal + self._free_joint_advice(solver_h, solver_p))
         probe = self._solver(solver_h, solver_p, self._probe_values())
         if not probe.hasKnownDecomposition() and self.idealised > 0.0:
-            solver_h, solver_p, self.idealised = H, P, 0.0
+            solver_h, solver_p, self.idealised = H * self._signs[:, np.newaxis], P, 0.0
             probe = self._solver(H, P, self._probe_values())
         if not probe.hasKnownDecomposition():
             reason = (f'no known decomposition for the {solved} axes from {base!r} to '
@@ -368,6 +417,19 @@ class ChainIK:
         self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
             1.0 + reach)
         self._solver_h, self._solver_p = solver_h, solver_p
+        # Chains of fewer than six solved joints: every branch refined, and a search
+        # (SEARCH_ANGLES); rows of the solved joints' starting values.
+        # EAIK's branches at a singular pose can miss by centimetres: where none passes and
+        # one misses by at most this [m], those of nearby poses are tried (_perturbed).
+        self._perturb_radius = PERTURB_RADIUS * reach
+        self._search_starts = None
+        self._nudge = np.zeros(self.n)
+        self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
+        if solved < MAX_JOINTS:
+            self._refine_radius = math.inf
+            if solved <= SEARCH_JOINTS:
+                grid = np.meshgrid(*[SEARCH_ANGLES] * solved, indexing='ij')
+                self._search_starts = np.stack([axis.ravel() for axis in grid], axis=1)
         self._robot = probe if not self.free_joints else None
 
     # ----------------------------------------------------------------------------------------
@@ -384,14 +446,15 @@ class ChainIK:
 
     def _solver(self, H, P, free_values: Sequence[float]) -> HPRobot:
         """Return EAIK's robot for ``H``, ``P``, the free joints locked at ``free_values``."""
-        return HPRobot(H, P, fixed_axes=list(zip(self._free_index, map(float, free_values))))
+        return HPRobot(H, P, fixed_axes=[(k, float(self._signs[k]) * float(value))
+                                         for k, value in zip(self._free_index, free_values)])
 
     def _free_joint_advice(self, H, P) -> str:
         """Say which single joints, given as free, would leave a chain EAIK solves."""
         if len(self.joint_names) != MAX_JOINTS + 1:
             return (f'; name {len(self.joint_names) - MAX_JOINTS} of them in free_joints, '
                     'so that at most six are solved')
-        good = _single_free_joints(self.joint_names, H, P)
+        good = _single_free_joints(self.joint_names, H * self._signs[:, np.newaxis], P)
         if not good:
             return '; and no single free joint of the chain leaves six that EAIK solves'
         return (f'; a closed form: name one of {listed(good, 7)} in free_joints (its value '
@@ -438,48 +501,68 @@ class ChainIK:
 
     def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
         """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
-        error = target.actInv(self._tip_placement(q))
-        offset = error.translation
-        turn = pin.log3(error.rotation)
-        return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+        return _errors(target.actInv(self._tip_placement(q)))
 
     def _singular(self, branches: np.ndarray) -> bool:
         """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
-        model, data, tip = self._model, self._data, self._tip
-        jacobians = np.array([pin.computeFrameJacobian(model, data, self._configuration(q),
-                                                       tip, pin.LOCAL) for q in branches])
-        if self.free_joints:
-            jacobians = jacobians[:, :, self._solved_index]
+        jacobians = np.array([self._jacobian(q) for q in branches])
         if jacobians.shape[2] < 6:
             return False            # fewer joints than a pose has: no singularity of rank 6
         values = np.linalg.svd(jacobians, compute_uv=False)
         return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
+    def _jacobian(self, q) -> np.ndarray:
+        """Return the (6, solved joints) LOCAL Jacobian of the tip at ``q``."""
+        jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
+                                            self._tip, pin.LOCAL)
+        # (eigenpy gives the 6x1 Jacobian of a one-joint chain as a vector)
+        jacobian = np.asarray(jacobian).reshape(6, -1)
+        return jacobian[:, self._solved_index] if self.free_joints else jacobian
+
     def _refine(self, q: np.ndarray, target: pin.SE3):
-        """Gauss-Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
-        model, data, tip = self._model, self._data, self._tip
-        previous = math.inf
+        """Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
+        q = np.array(q, dtype=float)
+        # (the Motion kept in a name: .vector is a view of it, not a copy)
+        motion = pin.log6(self._tip_placement(q).actInv(target))
+        error = motion.vector.copy()
+        size = math.sqrt(float(error @ error))
+        damping, best, stalled = DAMPING, size, 0
         for _ in range(NEWTON_STEPS):
-            config = self._configuration(q)
-            # (computeFrameJacobian runs the forward kinematics of the joints too)
-            jacobian = pin.computeFrameJacobian(model, data, config, tip, pin.LOCAL)
-            if self.free_joints:                    # the free joints keep the seed's values
-                jacobian = jacobian[:, self._solved_index]
-            # (the Motion kept in a name: .vector is a view of it, not a copy)
-            motion = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target))
-            error = motion.vector.copy()
-            size = float(error @ error)
-            if not size < 0.25 * previous:  # not converging (or not finite): no solution
-                return None
-            previous = size
-            # least squares: at a singular branch the Jacobian is rank deficient (solve would
-            # return a step of rounding noise); the minimal step keeps the branch's neighbours
-            step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
-            q = q.copy()
-            q[self._solved_index] += step
-            errors = self._check(q, target)
+            if not math.isfinite(size) or damping > MAX_DAMPING or stalled >= STALL_STEPS:
+                return None                 # not converging: no solution near
+            jacobian = self._jacobian(q)
+            newton = size <= UNDAMPED
+            if newton:
+                # Gauss-Newton by least squares: at a singular branch the Jacobian is rank
+                # deficient (solve would return a step of rounding noise); the minimal step
+                # keeps the branch's neighbours
+                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            else:
+                # Levenberg-Marquardt: the damping keeps a far branch's steps short
+                normal = jacobian.T @ jacobian
+                normal[np.diag_indices_from(normal)] += damping
+                step = np.linalg.solve(normal, jacobian.T @ error)
+                length = float(np.linalg.norm(step))
+                if length > MAX_STEP:
+                    step *= MAX_STEP / length
+            trial = q.copy()
+            trial[self._solved_index] += step
+            placement = self._tip_placement(trial)
+            errors = _errors(target.actInv(placement))
             if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
-                return q, errors
+                return trial, errors
+            motion = pin.log6(placement.actInv(target))
+            trial_error = motion.vector.copy()
+            trial_size = math.sqrt(float(trial_error @ trial_error))
+            if newton or trial_size < size:     # taken: less damping
+                q, error, size = trial, trial_error, trial_size
+                damping = max(damping * 0.1, MIN_DAMPING)
+            else:                               # refused: more damping
+                damping *= 10.0
+            if size < 0.5 * best:
+                best, stalled = size, 0
+            else:
+                stalled += 1
         return None
 
     # ----------------------------------------------------------------------------------------
@@ -534,14 +617,12 @@ class ChainIK:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
         target = _placement(position, quaternion)
         solution = self._robot_for(seed).IK(self._eaik_pose(target))
-        return self._answer(solution.Q, solution.is_LS, self._base.act(target), seed)
+        return self._answer(solution.Q * self._signs, solution.is_LS, self._base.act(target),
+                            seed)
 
     def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
         """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
-        # EAIK flags a branch as least squares where a subproblem is degenerate: only then
-        # (or after a refinement) can the pose be singular, and the Jacobians are checked.
-        suspect = bool(flagged.any())
         for q in branches:
             error = self._check(q, target)
             if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
@@ -555,9 +636,19 @@ class ChainIK:
                         closest = error
                     continue
                 q, error = refined
-                suspect = True
             exact.append(q)
             errors.append(error)
+        # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
+        singular = bool(exact) and self._singular(np.array(exact))
+        if self._search_starts is not None:
+            self._search(exact, errors, target, seed)
+        elif len(exact) < len(branches) and (
+                singular or (not exact and flagged.any() and closest is not None
+                             and closest[0] <= self._perturb_radius)):
+            # A singular pose (a wrist singularity: EAIK's branches there can miss by
+            # centimetres) and a branch lost: the branches of nearby poses, refined here.
+            self._perturbed(exact, errors, target, seed)
+            singular = singular or (bool(exact) and self._singular(np.array(exact)))
         if not exact:
             if closest is None:
                 message = 'unreachable: EAIK finds no branch for the pose'
@@ -565,8 +656,8 @@ class ChainIK:
                 message = (f"unreachable: no exact solution (the closest of EAIK's "
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
+        self._onto_limits(exact, errors, target)
         values = np.array(exact)
-        singular = suspect and self._singular(values)
         if self.free_joints:             # exactly the seed's values (EAIK's are copies)
             values[:, self._free_index] = [seed[k] for k in self._free_index]
         if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
@@ -601,9 +692,69 @@ class ChainIK:
         return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
                             tuple(errors[i][1] for i in order), singular, message)
 
+    def _perturbed(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from EAIK's branches of nearby poses."""
+        robot = self._robot_for(seed)
+        target_base = self._base.actInv(target)
+        for turn in _PERTURBATIONS:
+            nearby = robot.IK(self._eaik_pose(target_base * turn))
+            for q in nearby.Q * self._signs:
+                if self.free_joints:
+                    q[list(self._free_index)] = [seed[k] for k in self._free_index]
+                if not self._check(q, target)[0] <= self._perturb_radius:
+                    continue
+                # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
+                # by Newton steps: then from a point PERTURBATION away in every joint)
+                found = self._refine(q, target)
+                if found is None:
+                    found = self._refine(q + self._nudge, target)
+                self._add_found(exact, errors, found)
+
+    def _add_found(self, exact, errors, found) -> None:
+        """Add a refined solution (or None) unless it is one of ``exact`` already."""
+        # (Newton's solutions from two starts agree to about the check, not to the bit)
+        if found is not None and not any(
+                _same(found[0], other, SEARCH_DUPLICATE_TOLERANCE) for other in exact):
+            exact.append(found[0])
+            errors.append(found[1])
+
+    def _search(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from the search starts (a short chain)."""
+        start = np.zeros(self.n)
+        if self.free_joints:
+            start[list(self._free_index)] = [seed[k] for k in self._free_index]
+        for values in self._search_starts:
+            start[self._solved_index] = values
+            self._add_found(exact, errors, self._refine(start, target))
+
+    def _onto_limits(self, exact, errors, target: pin.SE3) -> None:
+        """
+        Put each value of ``exact`` beyond its limit by at most LIMIT_SNAP [rad] on the limit.
+
+        The branch so moved replaces the one of ``exact`` if it passes the FK check.
+        """
+        for index, row in enumerate(exact):
+            moved = None
+            for j in self._snapped_joints:
+                value = float(row[j])
+                lower, upper = self.limits[j]
+                if angle_within(value, self._lower[j], self._upper[j]) is not None:
+                    continue
+                for limit in (lower, upper):
+                    equivalent = value + TWO_PI * round((limit - value) / TWO_PI)
+                    if abs(equivalent - limit) <= LIMIT_SNAP:
+                        moved = np.array(row, dtype=float) if moved is None else moved
+                        moved[j] = limit
+                        break
+            if moved is not None:
+                error = self._check(moved, target)
+                if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                    exact[index], errors[index] = moved, error
+
     def _broken(self, broken) -> str:
-        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.6g} rad outside '
-                 f'[{self.limits[j][0]:.6g}, {self.limits[j][1]:.6g}]'
+        # (digits enough to show how far beyond a limit a value is)
+        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.12g} rad outside '
+                 f'[{self.limits[j][0]:.12g}, {self.limits[j][1]:.12g}]'
                  for index, j, value in broken]
         shown = '; '.join(parts[:5])
         return shown + (f'; ... and {len(parts) - 5} more' if len(parts) > 5 else '')
@@ -637,7 +788,8 @@ class ChainIK:
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
-            result = self._answer(answer.Q, answer.is_LS, self._base.act(target), current)
+            result = self._answer(answer.Q * self._signs, answer.is_LS,
+                                  self._base.act(target), current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
@@ -664,3 +816,34 @@ def _placement(position, quaternion) -> pin.SE3:
     x, y, z, w = (float(v) for v in quaternion)
     rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
     return pin.SE3(rotation, np.array([float(v) for v in position]))
+
+
+def _errors(error: pin.SE3) -> Tuple[float, float]:
+    """Return (|translation| [m], rotation angle [rad]) of an error placement."""
+    offset = error.translation
+    turn = pin.log3(error.rotation)
+    return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+
+
+def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
+    """
+    Return +1 or -1 per axis: -1 for one antiparallel (within ``tolerance`` [rad]) to an
+    earlier axis, as that one is given to EAIK; an axis turned with its angle negated is the
+    same joint.
+    """
+    signs = np.ones(len(H))
+    for i in range(len(H)):
+        for j in range(i):
+            cosine = float(H[i] @ H[j]) * signs[j]
+            if math.acos(min(1.0, abs(cosine))) <= tolerance:
+                signs[i] = 1.0 if cosine > 0 else -1.0
+                break
+    return signs
+
+
+def _same(a, b, tolerance: float) -> bool:
+    """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
+    for u, v in zip(a, b):
+        if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
+            return False
+    return True
