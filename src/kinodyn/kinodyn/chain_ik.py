@@ -62,6 +62,11 @@ ORIENTATION_TOLERANCE = 1e-9
 # come out just beyond it: a value beyond a limit by at most LIMIT_SNAP [rad] is put on the
 # limit, and the branch kept if it then passes the FK check.
 LIMIT_SNAP = 1e-8
+# An idealisation larger than this [m, rad] is checked at construction: the FK of
+# SELF_CHECK_SAMPLES configurations solved, each found again within SELF_CHECK_TOLERANCE [rad].
+SELF_CHECK_IDEALISED = 1e-6
+SELF_CHECK_SAMPLES = 32
+SELF_CHECK_TOLERANCE = 1e-6
 # Two branches closer than this [rad] in every joint, modulo 2π, are one.
 DUPLICATE_TOLERANCE = 1e-9
 # A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
@@ -431,8 +436,35 @@ class ChainIK:
                 grid = np.meshgrid(*[SEARCH_ANGLES] * solved, indexing='ij')
                 self._search_starts = np.stack([axis.ravel() for axis in grid], axis=1)
         self._robot = probe if not self.free_joints else None
+        if self.idealised > SELF_CHECK_IDEALISED:
+            self._self_check()
 
     # ----------------------------------------------------------------------------------------
+
+    def _self_check(self) -> None:
+        """
+        Refuse an idealisation that refinement does not undo (InvalidDescription).
+
+        The chain's FK at SELF_CHECK_SAMPLES configurations (fixed, within the limits) is
+        solved; each configuration must be among the answers (within SELF_CHECK_TOLERANCE,
+        modulo 2π) unless its pose is singular.
+        """
+        rng = np.random.default_rng(0)
+        lower = np.maximum([lower for lower, _ in self.limits], -math.pi)
+        upper = np.minimum([upper for _, upper in self.limits], math.pi)
+        missed = 0
+        for _ in range(SELF_CHECK_SAMPLES):
+            q = lower + (upper - lower) * rng.random(self.n)
+            result = self.solve(*self.forward_kinematics(q), q.tolist())
+            if not result.singular and not any(
+                    _same(solution, q, SELF_CHECK_TOLERANCE) for solution in result.solutions):
+                missed += 1
+        if missed:
+            raise InvalidDescription(
+                f'geometry_tolerance {self.geometry_tolerance:g} m, rad idealises the chain by '
+                f'{self.idealised:.3g}, more than the refinement on the real chain recovers: '
+                f'{missed} of {SELF_CHECK_SAMPLES} sample configurations are not found from '
+                'their poses; a smaller geometry_tolerance solves the real chain more closely')
 
     def with_own_data(self) -> 'ChainIK':
         """Return this solver with Pinocchio data of its own (for another thread)."""
