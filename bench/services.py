@@ -1,19 +1,21 @@
 # SPDX-License-Identifier: Apache-2.0
 """Section 3 (and the service half of 5): IK service round trip and the IK node's memory.
 
-Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml)
-and the baseline ``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base), both on
+Servers, each its own process: the installed ``rrp_ik_node`` (namespace /ik, config/rrp_ik.yaml,
+on its own executor: the lean loop with solve_ik_batch on a worker thread) and the baseline
+``serve.py trigger`` (std_srvs/Trigger, does nothing, namespace /base) on
 kinodyn.node_main.run_node's spin (rclpy.spin, SingleThreadedExecutor). For the executor
 options, ``serve.py rrp_ik|trigger multi|events`` run the same node classes on the other
 executors. The client is this process: a SingleThreadedExecutor spun in a background thread
 and ``Client.call(request, timeout_sec)`` in the main thread (the recommended pattern;
 spin_until_future_complete costs milliseconds per call here).
 
-With the headline executor a third server runs, ``serve.py replay_ik``: the IK node answering
-each request from a table of its own answers made at start-up. Its round trip is the interface's
-cost (Pose2D in, JointState[] out, the node's entities) without the work, so IK / replay is what
-the solving and message filling add (the bar: p50 ratio <= 1.03), and replay / Trigger what the
-contract itself costs. Calls are interleaved one by one across the servers (Trigger, IK, replay,
+With the headline executor a third server runs, ``serve.py replay_ik single``: the IK node
+answering each request from a table of its own answers made at start-up, on rclpy.spin (the
+server a user would write). Its round trip is the interface's cost (Pose2D in, JointState[] out,
+the node's entities) without the work, so IK / replay is what the installed node's solving,
+message filling and executor (the lean loop) cost against it (the bar: p50 ratio <= 1.05), and
+replay / Trigger what the contract itself costs. Calls are interleaved one by one across the servers (Trigger, IK, replay,
 Trigger, ...), not in blocks: block-wise medians moved by +-15 % between runs here.
 
 The batch figures (headline executor, the same installed node): solve_ik_batch with 10,000
@@ -45,8 +47,10 @@ from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 
 CALL_TIMEOUT = 2.0
-# Seconds of probe calls alone before the first 10^6-pose batch: the idle figures.
+# Seconds of probe calls alone before the first batch: the idle figures.
 IDLE_PROBE = 1.0
+# Calls of 10^5 poses (follow_path off and on alternately) while the probe calls solve_ik.
+MEDIUM_CALLS = 10
 
 
 def ik_requests(n: int = 64, seed: int = 4) -> List[SolveIK.Request]:
@@ -198,8 +202,8 @@ def measure(caller: Client, executor: str, reps: int, block: int, warm: int,
     procs = (trigger, ik)
     replay = replay_name = None
     if memory:                                  # the headline option: with the replay baseline
-        # on the executor the installed node spins on (serve.py ... node)
-        replay, replay_name = start_replay('node')
+        # on rclpy.spin, the server a user would write (serve.py replay_ik single)
+        replay, replay_name = start_replay('single')
         procs = (trigger, ik, replay)
     try:
         time.sleep(1.0)
@@ -338,6 +342,22 @@ def _probe_figures(seconds: List[float]) -> dict:
             'max_us': max(us) if us else math.nan}
 
 
+def _medium_batches(bc, calls: int = MEDIUM_CALLS):
+    """``calls`` calls of 10^5 poses back to back (follow_path off, then on, alternately): the
+    batch size the README recommends beside a control loop; figures and the window."""
+    requests = [batch_request(10**5, follow_path) for follow_path in (False, True)]
+    seconds = []
+    start = time.monotonic()
+    for k in range(calls):
+        t = time.perf_counter()
+        answer = bc.call(requests[k % 2], timeout_sec=30.0)
+        seconds.append(time.perf_counter() - t)
+        if answer is None or len(answer.status) != 10**5:
+            raise Unreliable('solve_ik_batch of 10^5 poses: no full answer within 30 s')
+    return ({'poses': 10**5, 'calls': calls, 'p50_s': median(seconds), 'max_s': max(seconds)},
+            (start, time.monotonic()))
+
+
 def _large_batch(ik, ic, bc, requests, follow_path: bool):
     """One call of 10^6 poses; its figures and its [sent, answered] window (time.monotonic).
 
@@ -394,6 +414,8 @@ def _measure_batch(caller: Client, ik, requests, rounds: int, ns: str = '/batch'
             raise Unreliable(f'ik_probe.py: no first answer from {ik_service} within 30 s')
         time.sleep(IDLE_PROBE)                  # the idle figures: the probe alone
         windows = {}
+        out['medium'], windows['medium'] = _medium_batches(bc)
+        time.sleep(0.3)
         for follow_path in (False, True):
             key = 'follow_path' if follow_path else 'large'
             out[key], windows[key] = _large_batch(ik, ic, bc, requests, follow_path)

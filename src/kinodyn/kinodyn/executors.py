@@ -10,7 +10,10 @@ solve_ik round trip here, BENCHMARKS.md). The background group should be mutuall
 the executor offers none of its callbacks while one of them runs, so one worker suffices.
 
 Only public rclpy API: :meth:`Executor.wait_for_ready_callbacks` gives the next ready
-callback as a task, which this executor calls here or hands to the worker.
+callback as a task, which this executor calls here or hands to the worker. The nodes spin on
+kinodyn's lean wait loop (:func:`kinodyn.rclpy_compat.lean_executor`, which does the same
+with a background group); this executor is its fallback when rclpy lacks the API that loop
+calls.
 """
 import queue
 import threading
@@ -52,13 +55,16 @@ class BackgroundGroupExecutor(Executor):
             handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None, condition)
         except (ExternalShutdownException, ShutdownException, TimeoutException,
                 ConditionReachedException):
-            return
-        if getattr(entity, 'callback_group', None) is self._background:
+            handler = None
+        if handler is None:
+            pass
+        elif getattr(entity, 'callback_group', None) is self._background:
             self._handlers.put(handler)
             self._running.append(handler)
         else:
             handler()
             handler.result()        # raise the callback's exception, as rclpy's executors do
+        # also after a time-out: a worker's exception must not wait for another callback
         for task in [task for task in self._running if task.done()]:
             self._running.remove(task)
             task.result()

@@ -17,15 +17,19 @@ import threading
 from geometry_msgs.msg import Pose2D
 from kinodyn import rrp
 from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.executors import BackgroundGroupExecutor, holding
+from kinodyn.executors import holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
 from kinodyn.parameters import ValidatedParameters
-from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
+from kinodyn.qos import SERVICE_QOS
+from kinodyn.rclpy_compat import lean_executor
+from kinodyn.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
+                                    PARAMETERS)
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -52,8 +56,8 @@ class RRPIKNode(Node):
         self._diagnostics = DiagnosticsUpdater(
             self, 'inverse kinematics', self._report,
             self.get_parameter('diagnostics_period').value)
-        self.create_service(SolveIK, 'solve_ik', self._solve_ik)
-        self.create_service(ComputeFK, 'compute_fk', self._compute_fk)
+        self.create_service(SolveIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
+        self.create_service(ComputeFK, 'compute_fk', self._compute_fk, qos_profile=SERVICE_QOS)
         # A callback group of its own, which the node's executor runs on a worker thread
         # (make_executor): while a batch runs (solving, and rclpy converting and sending its
         # answer), the default group (solve_ik, compute_fk, the parameter services,
@@ -128,6 +132,7 @@ class RRPIKNode(Node):
         """
         with self._arm_lock:
             arm = self._config.model
+            most = self.get_parameter(MAX_BATCH_POSES).value
         self.counts['batch requests'] += 1
         x, y, theta = request.x, request.y, request.theta
         if not len(x) == len(y) == len(theta):
@@ -135,6 +140,12 @@ class RRPIKNode(Node):
             response.success = False
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
+            return response
+        if len(x) > most:
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = (f'{len(x)} poses is more than max_batch_poses ({most}): split '
+                                'the batch, or raise the parameter')
             return response
         seed = None
         if request.seed.name:
@@ -235,16 +246,18 @@ def _append(values: array, numbers: np.ndarray) -> None:
     values.frombytes(memoryview(np.ascontiguousarray(numbers)).cast('B'))
 
 
-def make_executor(node: RRPIKNode) -> BackgroundGroupExecutor:
+def make_executor(node: RRPIKNode) -> Executor:
     """
     Return the node's executor: solve_ik_batch on a worker thread, the rest in the spinning one.
 
-    On rclpy's single-threaded executor, solve_ik calls made while a batch of 10^6 poses was
-    converted and sent waited for the whole answer (2.6 s, BENCHMARKS.md); rclpy's
-    MultiThreadedExecutor serves them meanwhile but costs every call a hand-over to its pool.
-    On a single-threaded executor the node works, but a batch holds up its other callbacks.
+    kinodyn's lean wait loop (:func:`kinodyn.rclpy_compat.lean_executor`; without its rclpy
+    API, :class:`kinodyn.executors.BackgroundGroupExecutor`). On rclpy's single-threaded
+    executor, solve_ik calls made while a batch of 10^6 poses was converted and sent waited
+    for the whole answer (2.6 s, BENCHMARKS.md); rclpy's MultiThreadedExecutor serves them
+    meanwhile but costs every call a hand-over to its pool. On a single-threaded executor the
+    node works, but a batch holds up its other callbacks.
     """
-    return BackgroundGroupExecutor(node.batch_group, context=node.context)
+    return lean_executor(node, node.batch_group)
 
 
 def main(args=None):
