@@ -19,8 +19,13 @@
     free_joints: []
     # How far [m, rad] an axis may be from a family's ideal geometry (parallel or meeting axes) and
     # still be solved through it; each solution is then refined on the real chain until it passes
-    # the FK check (1e-9 m, 1e-9 rad). Valid: in [0, 0.1).
+    # the FK check (1e-9 m, 1e-9 rad). Refused (with the reason) when the idealisation is more than
+    # the refinement undoes: the poses of 32 sample configurations are solved at start-up and each
+    # must be found again. Valid: in [0, 0.1).
     geometry_tolerance: 0.001
     # Period of the node's status on /diagnostics (diagnostic_msgs/DiagnosticArray) [s]; 0 switches
     # it off. Valid: >= 0, finite. Read-only (start-up only).
     diagnostics_period: 1.0
+    # The most poses one solve_ik_batch call may hold; a call with more is refused (success false,
+    # the reason in message) before anything is solved. Valid: integer in [1, 10^8].
+    max_batch_poses: 1000000

@@ -235,7 +235,7 @@ def idealise(H: np.ndarray, P: np.ndarray, tolerance: float):
     for i in range(n):
         for j in range(i):
             cosine = float(H[i] @ ideal_h[j])
-            angle = math.acos(min(1.0, abs(cosine)))
+            angle = _line_angle(H[i], ideal_h[j])
             if angle <= tolerance:
                 ideal_h[i] = ideal_h[j] if cosine > 0 else -ideal_h[j]
                 change = max(change, angle)
@@ -835,6 +835,25 @@ class ChainIK:
                            np.array(position_error, dtype=float),
                            np.array(orientation_error, dtype=float))
 
+    def iter_solve_batch(self, poses, seed: Optional[Sequence[float]] = None,
+                         follow_path: bool = False, chunk: int = 500, threads: int = 2):
+        """
+        Yield the :class:`PoseIKBatch` of each ``chunk`` poses of ``poses`` in turn.
+
+        The same answers as :meth:`solve_batch` of all of them (with ``follow_path`` each
+        chunk is seeded by the last solution of the ones before), so that a caller can stop
+        between two chunks.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        current = seed
+        for start in range(0, len(poses), chunk):
+            answer = self.solve_batch(poses[start:start + chunk], current, follow_path, threads)
+            if follow_path and len(answer.positions):
+                # the first solution of the chunk's last pose with one
+                last = int(np.flatnonzero(answer.count)[-1])
+                current = answer.positions[int(answer.count[:last].sum())].tolist()
+            yield answer
+
 
 def _single_free_joints(names, H, P) -> Tuple[str, ...]:
     """Return the joints of a 7-joint chain that, locked alone, leave six EAIK solves."""
@@ -857,6 +876,12 @@ def _errors(error: pin.SE3) -> Tuple[float, float]:
     return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
 
 
+def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
+    """Return the angle [rad] in [0, π/2] between the lines of two unit vectors."""
+    # (atan2 of sine and cosine: acos of a cosine near 1 loses half the digits, 2e-10 -> 0)
+    return math.atan2(float(np.linalg.norm(np.cross(h1, h2))), abs(float(h1 @ h2)))
+
+
 def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
     """
     Return +1 or -1 per axis: -1 for one antiparallel (within ``tolerance`` [rad]) to an
@@ -867,7 +892,7 @@ def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
     for i in range(len(H)):
         for j in range(i):
             cosine = float(H[i] @ H[j]) * signs[j]
-            if math.acos(min(1.0, abs(cosine))) <= tolerance:
+            if _line_angle(H[i], H[j]) <= tolerance:
                 signs[i] = 1.0 if cosine > 0 else -1.0
                 break
     return signs

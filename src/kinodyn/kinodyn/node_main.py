@@ -21,7 +21,7 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     ``make_executor``, which gets the node (rrp_ik: its batch service on a thread of its own;
     the benchmarks try others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch and
     systemd send) at any moment, start-up included, or after an external shutdown; 2 when the
-    node refuses its parameters (the reason is printed). The signal handlers are
+    node refuses its parameters or rcl its ROS arguments (the reason is printed). The signal handlers are
     kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during start-up stops
     the node before it spins, one while it spins interrupts the spin.
     """
@@ -36,7 +36,12 @@ def _init_and_spin(make_node, args, make_executor) -> int:
     node = executor = None
     try:
         if stop_signals.received() is None:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            try:
+                rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            except RuntimeError as exc:
+                # rcl refuses the ROS arguments (e.g. a -p value YAML cannot read): not a stop
+                print(f'cannot start: {exc}', file=sys.stderr)
+                return 2
         if stop_signals.received() is None:
             node = make_node()
             executor = (rclpy.get_global_executor() if make_executor is None

@@ -70,6 +70,22 @@ class InvalidParameters(Exception):
 
 ROBOT_DESCRIPTION = 'robot_description'
 
+# The largest solve_ik_batch (rrp_ik, urdf_ik): the whole answer is built before it is sent.
+MAX_BATCH_POSES = 'max_batch_poses'
+MAX_BATCH_POSES_PARAMETER = ParameterSpec(
+    MAX_BATCH_POSES, 1_000_000,
+    'The most poses one solve_ik_batch call may hold; a call with more is refused (success '
+    'false, the reason in message) before anything is solved.', 'integer in [1, 10^8]',
+    value_range=(1, 100_000_000))
+
+
+def too_many_poses(count: int, most: int) -> Optional[str]:
+    """Return why a batch of ``count`` poses is refused under max_batch_poses ``most``, or None."""
+    if count <= most:
+        return None
+    return (f'{count} poses is more than {MAX_BATCH_POSES} ({most}): split the batch, or raise '
+            'the parameter')
+
 
 def robot_description_spec(described: Sequence[str]) -> ParameterSpec:
     """Return the ``robot_description`` parameter of a node whose ``described`` come from it."""

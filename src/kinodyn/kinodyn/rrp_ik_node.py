@@ -20,11 +20,10 @@ from kinodyn.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.executors import holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn.parameters import ValidatedParameters
+from kinodyn.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
 from kinodyn.qos import SERVICE_QOS
 from kinodyn.rclpy_compat import lean_executor
-from kinodyn.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
-                                    PARAMETERS)
+from kinodyn.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -141,11 +140,11 @@ class RRPIKNode(Node):
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
             return response
-        if len(x) > most:
+        reason = too_many_poses(len(x), most)
+        if reason:
             self.counts['batch refused'] += 1
             response.success = False
-            response.message = (f'{len(x)} poses is more than max_batch_poses ({most}): split '
-                                'the batch, or raise the parameter')
+            response.message = reason
             return response
         seed = None
         if request.seed.name:

@@ -9,7 +9,8 @@ import math
 
 from kinodyn import rrp, urdf
 from kinodyn.diagnostics import PERIOD_PARAMETER
-from kinodyn.parameters import Description, ParameterSpec, robot_description_spec
+from kinodyn.parameters import (Description, MAX_BATCH_POSES_PARAMETER, ParameterSpec,
+                                robot_description_spec)
 
 NODE_NAME = 'rrp_ik'
 
@@ -38,13 +39,9 @@ DESCRIPTION = Description(read=urdf.rrp_parameters_from_urdf,
                           names=('a1', 'theta1_limits', 'theta2_limits', 'd3_limits',
                                  'joint_names'))
 # The largest solve_ik_batch: a batch of 10^6 poses takes ~1.3 s and ~230 MB of the node's
-# memory (BENCHMARKS.md), and the whole answer is built before it is sent.
-MAX_BATCH_POSES = 'max_batch_poses'
-PARAMETERS += (robot_description_spec(DESCRIPTION.names), PERIOD_PARAMETER, ParameterSpec(
-    MAX_BATCH_POSES, 1_000_000,
-    'The most poses one solve_ik_batch call may hold; a call with more is refused (success '
-    'false, the reason in message) before anything is solved.', 'integer in [1, 10^8]',
-    value_range=(1, 100_000_000)))
+# memory (BENCHMARKS.md).
+PARAMETERS += (robot_description_spec(DESCRIPTION.names), PERIOD_PARAMETER,
+               MAX_BATCH_POSES_PARAMETER)
 
 
 def build_arm(values) -> rrp.RRPArm:

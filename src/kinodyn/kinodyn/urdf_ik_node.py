@@ -21,7 +21,8 @@ from kinodyn.diagnostics import DiagnosticsUpdater, PeriodCounts
 from kinodyn.executors import BackgroundGroupExecutor, holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn.parameters import ValidatedParameters
+from kinodyn import stop_signals
+from kinodyn.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
 from kinodyn.rrp import IKStatus
 from kinodyn.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
 from kinodyn.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
@@ -33,6 +34,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 POSE_VALUES = 7          # x y z qx qy qz qw per pose in SolvePoseIKBatch.poses
+# Poses solved by solve_ik_batch between two looks at whether the node is stopping (about
+# 0.1 to 0.5 s of work): a stop signal does not wait for the whole batch.
+BATCH_CHUNK = 500
 
 
 class URDFIKNode(Node):
@@ -62,7 +66,7 @@ class URDFIKNode(Node):
         ik = self._config.model.ik
         free = f', free {list(ik.free_joints)}' if ik.free_joints else ''
         idealised = (f', idealised by up to {ik.idealised:.3g} m or rad (each solution refined '
-                     'on the real chain)' if ik.idealised else '')
+                     'on the real chain)' if ik.idealised else ', solved as it is')
         self.get_logger().info(
             f'ready: robot {ik.robot_name!r}, chain {ik.base_link} -> {ik.tip_link} of '
             f'{ik.n} joints {list(ik.joint_names)}{free}; EAIK family {ik.family}{idealised}')
@@ -83,8 +87,12 @@ class URDFIKNode(Node):
         except JointStateError as exc:
             return self._invalid(response, f'invalid seed: {exc}')
         position, orientation = request.pose.position, request.pose.orientation
-        result = ik.solve((position.x, position.y, position.z),
-                          (orientation.x, orientation.y, orientation.z, orientation.w), seed)
+        try:
+            result = ik.solve((position.x, position.y, position.z),
+                              (orientation.x, orientation.y, orientation.z, orientation.w),
+                              seed)
+        except Exception as exc:            # noqa: BLE001 - no request may stop the node
+            return self._invalid(response, self._failed(exc))
         self.counts[STATUS_KEYS[result.status]] += 1
         response.status = int(result.status)
         response.success = result.status is IKStatus.SOLVED
@@ -95,6 +103,12 @@ class URDFIKNode(Node):
         response.position_error = result.position_error
         response.orientation_error = result.orientation_error
         return response
+
+    def _failed(self, exc: Exception) -> str:
+        """Log a solver failure (a bug) and return what the answer says of it."""
+        message = f'the solver failed on this request: {type(exc).__name__}: {exc}'
+        self.get_logger().error(message)
+        return message
 
     def _invalid(self, response, message: str):
         self.counts[STATUS_KEYS[IKStatus.INVALID_INPUT]] += 1
@@ -108,6 +122,7 @@ class URDFIKNode(Node):
         """Answer every pose as solve_ik would (on the node's executor: a worker thread)."""
         with self._config_lock:
             ik = self._config.model.batch_ik
+            most = self.get_parameter(MAX_BATCH_POSES).value
         self.counts['batch requests'] += 1
         poses = np.frombuffer(request.poses, float)
         reason = None
@@ -115,6 +130,8 @@ class URDFIKNode(Node):
             reason = (f'poses must hold {POSE_VALUES} values per pose (x y z qx qy qz qw), got '
                       f'{len(poses)} values')
         else:
+            reason = too_many_poses(len(poses) // POSE_VALUES, most)
+        if not reason:
             try:
                 seed = self._seed(request.seed, ik)
                 reason = ik.invalid_seed(seed)
@@ -127,17 +144,36 @@ class URDFIKNode(Node):
             response.success = False
             response.message = reason
             return response
-        answer = ik.solve_batch(poses.reshape(-1, POSE_VALUES), seed, request.follow_path)
-        self.counts['batch poses'] += len(answer.status)
-        response.success, response.message = batch_outcome(answer.status)
-        response.joint_names = list(ik.joint_names)
         # array.array: rclpy converts it with one copy (a list element by element)
-        response.status = array('B', answer.status.tobytes())
-        response.solution_count = array('B', answer.count.tobytes())
-        response.singular = answer.singular.tolist()
-        response.positions = array('d', answer.positions.tobytes())
-        response.position_error = array('d', answer.position_error.tobytes())
-        response.orientation_error = array('d', answer.orientation_error.tobytes())
+        status, count, positions = array('B'), array('B'), array('d')
+        position_error, orientation_error, singular = array('d'), array('d'), []
+        try:
+            for answer in ik.iter_solve_batch(poses.reshape(-1, POSE_VALUES), seed,
+                                              request.follow_path, BATCH_CHUNK):
+                if stop_signals.received() is not None or not self.context.ok():
+                    # (the answer will not be sent: the node is on its way out)
+                    self.counts['batch refused'] += 1
+                    response.success = False
+                    response.message = 'the node is shutting down'
+                    return response
+                status.frombytes(answer.status.tobytes())
+                count.frombytes(answer.count.tobytes())
+                singular += answer.singular.tolist()
+                positions.frombytes(answer.positions.tobytes())
+                position_error.frombytes(answer.position_error.tobytes())
+                orientation_error.frombytes(answer.orientation_error.tobytes())
+        except Exception as exc:            # noqa: BLE001 - no request may stop the node
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = self._failed(exc)
+            return response
+        self.counts['batch poses'] += len(status)
+        response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
+        response.joint_names = list(ik.joint_names)
+        response.status, response.solution_count = status, count
+        response.singular = singular
+        response.positions = positions
+        response.position_error, response.orientation_error = position_error, orientation_error
         return response
 
     def _compute_fk(self, request: ComputePoseFK.Request, response: ComputePoseFK.Response):

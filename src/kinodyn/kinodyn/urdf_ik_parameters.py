@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 from kinodyn import chain_ik
 from kinodyn.diagnostics import PERIOD_PARAMETER
-from kinodyn.parameters import ParameterSpec, ROBOT_DESCRIPTION
+from kinodyn.parameters import MAX_BATCH_POSES_PARAMETER, ParameterSpec, ROBOT_DESCRIPTION
 from rclpy.parameter import Parameter
 
 NODE_NAME = 'urdf_ik'
@@ -40,9 +40,13 @@ PARAMETERS = (
     ParameterSpec('geometry_tolerance', chain_ik.DEFAULT_GEOMETRY_TOLERANCE,
                   "How far [m, rad] an axis may be from a family's ideal geometry (parallel or "
                   'meeting axes) and still be solved through it; each solution is then refined '
-                  'on the real chain until it passes the FK check (1e-9 m, 1e-9 rad).',
+                  'on the real chain until it passes the FK check (1e-9 m, 1e-9 rad). Refused '
+                  '(with the reason) when the idealisation is more than the refinement undoes: '
+                  'the poses of 32 sample configurations are solved at start-up and each must '
+                  'be found again.',
                   'in [0, 0.1)', value_range=(0.0, 0.1)),
     PERIOD_PARAMETER,
+    MAX_BATCH_POSES_PARAMETER,
 )
 
 
