@@ -92,12 +92,16 @@ STALL_STEPS = 20
 # SEARCH_JOINTS joints; for more, from EAIK's branches only).
 SEARCH_ANGLES = (-2.0, 0.0, 2.0)
 SEARCH_JOINTS = 4
-# Two of the search's solutions closer than this [rad] in every joint, modulo 2π, are one.
+# Two refined solutions (or found by a search) closer than this [rad] in every joint, modulo
+# 2π, are one.
 SEARCH_DUPLICATE_TOLERANCE = 1e-6
 # A pose is singular where the Jacobian of the solved joints at an exact solution has a
 # singular value below this fraction of its largest: there the FK check (1e-9) admits
 # solutions about 1e-3 rad apart along the weak direction, of which those reported are some.
 SINGULAR_TOLERANCE = 1e-6
+# Two distinct solutions closer than this [rad] in every joint are branches that merge there:
+# the pose is singular.
+MERGING_TOLERANCE = 1e-3
 DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
 # A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
@@ -108,7 +112,9 @@ _PROBE_ANGLES = (0.4137, -1.1291)
 # The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
 # this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
 PERTURBATION = 1e-3
-PERTURB_RADIUS = 0.05           # times the chain's reach
+PERTURB_RADIUS = 0.15           # times the chain's reach
+# A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
+NEAR_FOUND = 0.1
 _PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
                        for axis in (0, 1) for sign in (1.0, -1.0))
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
@@ -370,7 +376,7 @@ class ChainIK:
         tip0 = base_frame.actInv(data.oMf[self._tip])
         self._tip_rotation0 = tip0.rotation.copy()
         # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
-        H, points = [], []
+        H, points, self._local_axes = [], [], []
         for i in range(1, model.njoints):
             placement = base_frame.actInv(data.oMi[i])
             axis = model.joints[i].shortname()[-1]
@@ -382,6 +388,7 @@ class ChainIK:
                     f'joint {model.names[i]!r}: its axis {local.tolist()} is not a direction '
                     '(a URDF axis is a unit vector; Pinocchio does not normalise it)')
             H.append(placement.rotation @ local)
+            self._local_axes.append(local)
             points.append(placement.translation.copy())
         H = np.array(H)
         points.append(tip0.translation.copy())
@@ -424,9 +431,13 @@ class ChainIK:
         self._solver_h, self._solver_p = solver_h, solver_p
         # Chains of fewer than six solved joints: every branch refined, and a search
         # (SEARCH_ANGLES); rows of the solved joints' starting values.
-        # EAIK's branches at a singular pose can miss by centimetres: where none passes and
-        # one misses by at most this [m], those of nearby poses are tried (_perturbed).
+        # EAIK's branches at a singular pose can miss by centimetres: where one it flags misses
+        # by at most this [m] and is singular, those of nearby poses are tried (_perturbed).
         self._perturb_radius = PERTURB_RADIUS * reach
+        # Pairs of parallel axes at two unremarkable configurations: the chain's own (a UR's
+        # three, a spherical wrist's none); a branch with more has met a degenerate subproblem.
+        self._parallel_pairs = min(self._parallel_axes(np.full(self.n, angle))
+                                   for angle in _PROBE_ANGLES)
         self._search_starts = None
         self._nudge = np.zeros(self.n)
         self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
@@ -543,6 +554,13 @@ class ChainIK:
         values = np.linalg.svd(jacobians, compute_uv=False)
         return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
+    def _parallel_axes(self, q) -> int:
+        """Return how many pairs of the solved joints' axes are parallel at ``q``."""
+        self._tip_placement(q)                  # (the joints' placements in data.oMi)
+        axes = [self._data.oMi[k + 1].rotation @ self._local_axes[k] for k in self._solved_index]
+        return sum(_line_angle(axes[a], axes[b]) <= SINGULAR_TOLERANCE
+                   for a in range(len(axes)) for b in range(a))
+
     def _jacobian(self, q) -> np.ndarray:
         """Return the (6, solved joints) LOCAL Jacobian of the tip at ``q``."""
         jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
@@ -655,7 +673,8 @@ class ChainIK:
     def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
         """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
-        for q in branches:
+        lost = []           # EAIK's flagged branches near the pose that did not pass
+        for q, approximate in zip(branches, flagged):
             error = self._check(q, target)
             if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
                 # Refined only when the tip is near (at a singular pose EAIK can return
@@ -666,19 +685,24 @@ class ChainIK:
                 if refined is None:
                     if math.isfinite(error[0]) and (closest is None or error < closest):
                         closest = error
+                    if approximate and error[0] <= self._perturb_radius:
+                        lost.append(q)
                     continue
-                q, error = refined
+                # (two branches refined onto one solution agree to about the check)
+                self._add_found(exact, errors, refined)
+                continue
             exact.append(q)
             errors.append(error)
         # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
         singular = bool(exact) and self._singular(np.array(exact))
         if self._search_starts is not None:
             self._search(exact, errors, target, seed)
-        elif len(exact) < len(branches) and (
-                singular or (not exact and flagged.any() and closest is not None
-                             and closest[0] <= self._perturb_radius)):
-            # A singular pose (a wrist singularity: EAIK's branches there can miss by
-            # centimetres) and a branch lost: the branches of nearby poses, refined here.
+        elif lost and (singular or any(self._parallel_axes(q) > self._parallel_pairs
+                                       for q in lost)):
+            # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
+            # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
+            # branches there can miss by centimetres): the branches of nearby poses, refined
+            # here. (An elbow out of reach is singular too, but makes no axes parallel.)
             self._perturbed(exact, errors, target, seed)
             singular = singular or (bool(exact) and self._singular(np.array(exact)))
         if not exact:
@@ -697,7 +721,12 @@ class ChainIK:
             difference += math.pi
             np.remainder(difference, TWO_PI, out=difference)
             difference -= math.pi
-            same = np.abs(difference, out=difference).max(axis=2) <= DUPLICATE_TOLERANCE
+            apart = np.abs(difference, out=difference).max(axis=2)
+            same = apart <= DUPLICATE_TOLERANCE
+            # two branches merging (the arm stretched out: the elbow's two branches a few
+            # 1e-5 rad apart, the FK check passing on both) make the pose singular too
+            singular = singular or bool((np.tril(apart, -1)[np.tril(~same, -1)]
+                                         <= MERGING_TOLERANCE).any())
             # a branch goes when it is the same as an earlier one
             repeated = np.tril(same, -1).any(axis=1)
             if repeated.any():
@@ -733,7 +762,9 @@ class ChainIK:
             for q in nearby.Q * self._signs:
                 if self.free_joints:
                     q[list(self._free_index)] = [seed[k] for k in self._free_index]
-                if not self._check(q, target)[0] <= self._perturb_radius:
+                # (one near a solution found would be refined onto it)
+                if not self._check(q, target)[0] <= self._refine_radius or any(
+                        _same(q, other, NEAR_FOUND) for other in exact):
                     continue
                 # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
                 # by Newton steps: then from a point PERTURBATION away in every joint)
@@ -765,8 +796,11 @@ class ChainIK:
 
         The branch so moved replaces the one of ``exact`` if it passes the FK check.
         """
-        for index, row in enumerate(exact):
-            moved = None
+        if not exact or not self._snapped_joints:
+            return
+        _, ok = angles_within(np.array(exact), self._lower, self._upper)
+        for index in np.flatnonzero(~ok.all(axis=1)).tolist():
+            row, moved = exact[index], None
             for j in self._snapped_joints:
                 value = float(row[j])
                 lower, upper = self.limits[j]
@@ -879,7 +913,9 @@ def _errors(error: pin.SE3) -> Tuple[float, float]:
 def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
     """Return the angle [rad] in [0, π/2] between the lines of two unit vectors."""
     # (atan2 of sine and cosine: acos of a cosine near 1 loses half the digits, 2e-10 -> 0)
-    return math.atan2(float(np.linalg.norm(np.cross(h1, h2))), abs(float(h1 @ h2)))
+    (a, b, c), (d, e, f) = h1.tolist(), h2.tolist()       # (np.cross costs 10 µs a call)
+    x, y, z = b * f - c * e, c * d - a * f, a * e - b * d
+    return math.atan2(math.sqrt(x * x + y * y + z * z), abs(a * d + b * e + c * f))
 
 
 def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:

@@ -102,9 +102,10 @@ FILES = (
     ParameterFile('urdf_ik.yaml', (
         'Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name '
         'urdf_ik). SI units: metres and radians. robot_description and tip_link (both '
-        'required) are given on the command line or by a launch file, e.g.:\n'
-        '  urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat '
-        'arm.urdf)" -p tip_link:=tool0\n'
+        'required) are given by a second parameter file (a URDF's comments hold ": ", which '
+        '-p name:=value cannot take) or a launch file, e.g.:\n'
+        '  urdf_ik_node --ros-args --params-file FILE --params-file arm.yaml\n'
+        '(README.md, section urdf_ik, writes arm.yaml)\n'
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
         Section('/**', '"/**" matches the node in any namespace; a node-specific section '
                 '("/**/urdf_ik") would win over command-line -p values, which rcl treats '

@@ -353,3 +353,177 @@ def test_forward_kinematics_is_pinocchios():
     with pytest.raises(ValueError):
         ik.forward_kinematics([0.0] * 5)
     assert chain_ik.POSITION_TOLERANCE == 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# Chains and poses that once broke the contract: short chains, an axis written the other way,
+# angles rounded to 1.57, a large geometry_tolerance, the wrist singularity, a limit reached
+# exactly, degenerate URDFs.
+# --------------------------------------------------------------------------------------------
+
+def joint_block_replaced(text: str, joint: str, old: str, new: str) -> str:
+    """Return ``text`` with ``old`` replaced by ``new`` inside the <joint name=joint> element."""
+    block = re.search(r'<joint name="%s".*?</joint>' % joint, text, re.S).group(0)
+    assert old in block
+    return text.replace(block, block.replace(old, new, 1))
+
+
+def round_trip(ik, oracle, configurations, seeded=True):
+    """Solve the FK of each configuration; assert it is among the solutions, each exact."""
+    for q in configurations:
+        position, quaternion = oracle.pose(q)
+        result = ik.solve(position, quaternion, list(q) if seeded else None)
+        assert result.status == IKStatus.SOLVED, (list(q), result.message)
+        assert any(same(q, s) for s in result.solutions), (list(q), result.message)
+        target = placement(position, quaternion)
+        for s in result.solutions:
+            assert max(oracle.errors(s, target)) <= 1e-9
+            assert all(lower - chain_ik.ANGLE_TOLERANCE <= v <= upper + chain_ik.ANGLE_TOLERANCE
+                       for v, (lower, upper) in zip(s, ik.limits))
+
+
+@pytest.mark.parametrize('base, tip', [('', 'shoulder_link'), ('', 'upper_arm_link'),
+                                       ('upper_arm_link', 'tool0')])
+def test_chains_of_one_two_and_four_joints_find_every_solution_of_a_search(base, tip):
+    ik = ChainIK(UR5, tip, base)
+    oracle = Oracle(UR5, ik.joint_names, tip, base or None)
+    rng = np.random.default_rng(5)
+    configurations = rng.uniform(-math.pi, math.pi, (12, ik.n))
+    round_trip(ik, oracle, configurations, seeded=False)
+    # the solutions of one pose: those a dense Newton search finds (limits of ±2π, ±π: none
+    # lost to them)
+    position, quaternion = oracle.pose(configurations[0])
+    found = oracle.search(placement(position, quaternion), {}, rng, starts=120)
+    result = ik.solve(position, quaternion)
+    assert len(result.solutions) == len(found)
+    assert all(any(same(f, s) for s in result.solutions) for f in found)
+
+
+def test_an_axis_written_the_other_way_is_the_same_arm():
+    flipped = joint_block_replaced(UR5, 'elbow_joint', '<axis xyz="0 0 1"/>',
+                                   '<axis xyz="0 0 -1"/>')
+    for tolerance in (chain_ik.DEFAULT_GEOMETRY_TOLERANCE, 0.0):
+        ik = ChainIK(flipped, 'tool0', geometry_tolerance=tolerance)
+        oracle = Oracle(flipped, ik.joint_names, 'tool0')
+        plain, plain_oracle = ChainIK(UR5, 'tool0'), Oracle(UR5, ik.joint_names, 'tool0')
+        rng = np.random.default_rng(6)
+        configurations = random_configurations(ik, oracle, rng, 10)
+        round_trip(ik, oracle, configurations)
+        # each solution is the plain arm's with the elbow's angle negated, and back
+        negate = np.array([1, 1, -1, 1, 1, 1])
+        for q in configurations:
+            mine = ik.solve(*oracle.pose(q)).solutions
+            theirs = plain.solve(*plain_oracle.pose(q * negate)).solutions
+            assert len(mine) == len(theirs)
+            assert all(any(same(np.array(s) * negate, t) for t in theirs) for s in mine)
+
+
+ROUNDED = {
+    # rpy 1.57 for pi/2 (0.8 mrad off; a KR 6 then idealised by 8e-4, a Panda by 2.5e-4)
+    'kr6': (KR6.replace('1.5708', '1.57'), 'tool0', ()),
+    'panda': (PANDA.replace('1.570796326794897', '1.57'), 'fer_hand_tcp', ('fer_joint7',)),
+}
+
+
+@pytest.mark.parametrize('name', sorted(ROUNDED))
+def test_angles_rounded_to_1_57_are_refined_from_the_idealised_arm(name):
+    text, tip, free = ROUNDED[name]
+    ik = ChainIK(text, tip, '', free)
+    assert 1e-4 < ik.idealised < chain_ik.DEFAULT_GEOMETRY_TOLERANCE
+    oracle = Oracle(text, ik.joint_names, tip)
+    rng = np.random.default_rng(9)
+    round_trip(ik, oracle, random_configurations(ik, oracle, rng, 25))
+    q = random_configurations(ik, oracle, rng, 1)[0]
+    position, quaternion = oracle.pose(q)
+    fixed = {ik.joint_names.index(j): q[ik.joint_names.index(j)] for j in free}
+    found = oracle.search(placement(position, quaternion), fixed, rng, starts=150)
+    lower, upper = np.array(ik.limits).T
+    within = [s for s in found if all(
+        any(lo <= v + k * TWO_PI <= hi for k in range(-2, 3))
+        for v, lo, hi in zip(s, lower, upper))]
+    assert len(ik.solve(position, quaternion, q).solutions) == len(within)
+
+
+def test_a_large_geometry_tolerance_is_refined_or_refused():
+    # 0.03 idealises the KR 6's 25 mm offset of axis 4 away: the refinement recovers it
+    ik = ChainIK(KR6, 'tool0', geometry_tolerance=0.03)
+    assert ik.idealised == pytest.approx(0.025)
+    oracle = Oracle(KR6, ik.joint_names, 'tool0')
+    round_trip(ik, oracle, random_configurations(ik, oracle, np.random.default_rng(10), 25))
+    # more than the refinement recovers: refused, saying why
+    with pytest.raises(InvalidDescription, match='more than the refinement'):
+        ChainIK(PANDA, 'fer_hand_tcp', free_joints=['fer_joint7'], geometry_tolerance=0.01)
+
+
+@pytest.mark.parametrize('wrist', [0.0, 1e-6, -1e-7])
+def test_at_and_near_the_wrist_singularity_solutions_are_found_and_said_singular(wrist):
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    rng = np.random.default_rng(12)
+    for _ in range(15):
+        q = rng.uniform(-3.0, 3.0, 6)
+        q[4] = wrist
+        position, quaternion = oracle.pose(q)
+        result = ik.solve(position, quaternion)
+        assert result.status == IKStatus.SOLVED and result.singular, (list(q), result.message)
+        target = placement(position, quaternion)
+        for s in result.solutions:
+            assert max(oracle.errors(s, target)) <= 1e-9
+        # the original's shoulder and wrist 2 (at q5 = 0 axes 2, 3, 4 and 6 are parallel: the
+        # continuum through the original moves the others)
+        assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-3) for s in result.solutions)
+
+
+def test_the_stretched_arm_is_said_singular():
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    rng = np.random.default_rng(13)
+    for _ in range(15):
+        q = rng.uniform(-3.0, 3.0, 6)
+        q[2] = 0.0
+        result = ik.solve(*oracle.pose(q))
+        assert result.status == IKStatus.SOLVED and result.singular, list(q)
+        # the Jacobian at the original is rank deficient (the oracle's)
+        values = np.linalg.svd(oracle.jacobian(q, oracle.joints), compute_uv=False)
+        assert values[-1] <= chain_ik.SINGULAR_TOLERANCE * values[0]
+
+
+@pytest.mark.parametrize('name', ['kr6', 'panda'])
+def test_a_configuration_exactly_on_a_limit_is_found_on_it(name):
+    text, tip, free, base = ARMS[name]
+    ik = ChainIK(text, tip, base or '', free)
+    oracle = Oracle(text, ik.joint_names, tip, base)
+    rng = np.random.default_rng(14)
+    configurations = []
+    for k, joint in enumerate(ik.joint_names):
+        if joint in free:
+            continue
+        for end in (0, 1):
+            for q in random_configurations(ik, oracle, rng, 2):
+                q[k] = ik.limits[k][end]
+                configurations.append(q)
+    round_trip(ik, oracle, configurations)
+
+
+@pytest.mark.parametrize('old, new, reason', [
+    ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', r"'elbow_joint'.*not a direction"),
+    ('lower="-3.141592653589793" upper="3.141592653589793"', 'lower="1.0" upper="-1.0"',
+     r"'elbow_joint'.*lower 1 > upper -1"),
+])
+def test_a_degenerate_joint_is_refused(old, new, reason):
+    with pytest.raises(InvalidDescription, match=reason):
+        ChainIK(joint_block_replaced(UR5, 'elbow_joint', old, new), 'tool0')
+
+
+def test_a_batch_in_chunks_answers_as_one_call():
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    rng = np.random.default_rng(15)
+    poses = np.array([np.concatenate(oracle.pose(q)) for q in rng.uniform(-3, 3, (10, 6))])
+    poses[4] = [3.0, 0, 0, 0, 0, 0, 1]                  # none: the next seeded as before it
+    whole = ik.solve_batch(poses, [0.1] * 6, follow_path=True)
+    chunks = list(ik.iter_solve_batch(poses, [0.1] * 6, follow_path=True, chunk=3))
+    assert len(chunks) == 4
+    for field in whole._fields:
+        assert np.array_equal(np.concatenate([getattr(c, field) for c in chunks]),
+                              getattr(whole, field))

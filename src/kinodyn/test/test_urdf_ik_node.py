@@ -8,12 +8,13 @@ compute_fk and Pinocchio; solve_ik_batch against solve_ik pose by pose; the refu
 crash the node nor give a non-finite number.
 """
 import math
+import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 from helpers import call, set_parameters
 from hypothesis import given, HealthCheck, settings, strategies as st
 from kinodyn.chain_ik import ChainIK
-from kinodyn.parameters import InvalidParameters
+from kinodyn.parameters import InvalidParameters, too_many_poses
 from kinodyn.processes import NodeProcess
 from kinodyn.qos import SERVICE_CLIENT_QOS
 from kinodyn.urdf_ik_node import URDFIKNode
@@ -23,7 +24,7 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from test_chain_ik import Oracle, PANDA, placement, same, UR5
+from test_chain_ik import joint_block_replaced, Oracle, PANDA, placement, same, UR5
 import yaml
 
 JOINTS = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
@@ -200,6 +201,99 @@ def test_installed_node_serves_and_exits_2_on_a_refused_chain(executor, ros_cont
         code = node.wait(timeout=30.0)
     assert code == 2
     assert "one of ['fer_joint4', 'fer_joint5', 'fer_joint6', 'fer_joint7']" in log.read_text()
+
+
+def test_a_batch_over_max_batch_poses_is_refused_and_the_limit_can_change(executor, rig):
+    server, client, clients = rig
+    descriptor = server.describe_parameter('max_batch_poses')
+    assert server.get_parameter('max_batch_poses').value == 10**6
+    assert (descriptor.integer_range[0].from_value, descriptor.integer_range[0].to_value) == \
+        (1, 10**8)
+    (result,) = set_parameters(executor, 'urdf_ik', client, {'max_batch_poses': 0})
+    assert not result.successful
+    (result,) = set_parameters(executor, 'urdf_ik', client, {'max_batch_poses': 2})
+    assert result.successful
+    position, quaternion = Oracle(UR5, JOINTS, 'tool0').pose(Q)
+    pose = [*position, *quaternion]
+    response = call(executor, clients['solve_ik_batch'],
+                    SolvePoseIKBatch.Request(poses=pose * 3))
+    assert not response.success and response.message == too_many_poses(3, 2)
+    assert list(response.status) == [] and server.counts['batch refused'] == 1
+    response = call(executor, clients['solve_ik_batch'],
+                    SolvePoseIKBatch.Request(poses=pose * 2))
+    assert response.success and list(response.status) == [0, 0]
+
+
+def test_a_solver_failure_is_answered_and_the_node_keeps_serving(executor, rig, monkeypatch):
+    server, _, clients = rig
+    position, quaternion = Oracle(UR5, JOINTS, 'tool0').pose(Q)
+
+    def fails(*args, **kwargs):
+        raise np.linalg.LinAlgError('a failure of the solver')
+    for ik in server._config.model:
+        monkeypatch.setattr(ik, 'solve', fails)
+        monkeypatch.setattr(ik, 'solve_batch', fails)
+    response = call(executor, clients['solve_ik'],
+                    SolvePoseIK.Request(pose=pose_message(position, quaternion)))
+    assert response.status == SolvePoseIK.Response.INVALID_INPUT
+    assert 'LinAlgError: a failure of the solver' in response.message
+    batch = call(executor, clients['solve_ik_batch'],
+                 SolvePoseIKBatch.Request(poses=[*position, *quaternion]))
+    assert not batch.success and 'LinAlgError' in batch.message
+    monkeypatch.undo()
+    response = call(executor, clients['solve_ik'],
+                    SolvePoseIK.Request(pose=pose_message(position, quaternion)))
+    assert response.status == SolvePoseIK.Response.SOLVED
+
+
+def test_degenerate_joints_are_refused_at_run_time(executor, rig):
+    server, client, _ = rig
+    for old, new, reason in (('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>', 'not a direction'),
+                             ('lower="-3.141592653589793" upper="3.141592653589793"',
+                              'lower="1.0" upper="-1.0"', 'lower 1 > upper -1')):
+        text = joint_block_replaced(UR5, 'elbow_joint', old, new)
+        (result,) = set_parameters(executor, 'urdf_ik', client, {'robot_description': text})
+        assert not result.successful and reason in result.reason
+    assert server._config.model.ik.limits[2] == (-math.pi, math.pi)
+
+
+@pytest.mark.timeout(90)
+def test_installed_node_exits_2_on_bad_arguments_and_stops_during_a_batch(
+        executor, ros_context, tmp_path):
+    # ROS arguments rcl cannot parse (a URDF's comment through -p): exit 2, the reason said
+    log = tmp_path / 'arguments.log'
+    with NodeProcess(['urdf_ik_node'], ros_args=['-p', 'robot_description:=a: b # c'],
+                     log_path=str(log)) as node:
+        assert node.wait(timeout=30.0) == 2
+    assert 'cannot start' in log.read_text()
+    # a degenerate joint: refused at start-up
+    log = tmp_path / 'axis.log'
+    axis = joint_block_replaced(UR5, 'elbow_joint', '<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>')
+    with NodeProcess(['urdf_ik_node'], params_file=params_file(tmp_path, axis, 'tool0'),
+                     log_path=str(log)) as node:
+        assert node.wait(timeout=30.0) == 2
+    assert 'not a direction' in log.read_text()
+    # a stop signal during a batch of some 20 s: the node stops after the chunk it is in
+    log = tmp_path / 'batch.log'
+    with NodeProcess(['urdf_ik_node'], params_file=params_file(tmp_path, UR5, 'tool0'),
+                     log_path=str(log)) as node:
+        client_node = Node('urdf_ik_batch_client', context=ros_context)
+        executor.add_node(client_node)
+        client = client_node.create_client(SolvePoseIKBatch, 'solve_ik_batch',
+                                           qos_profile=SERVICE_CLIENT_QOS)
+        oracle = Oracle(UR5, JOINTS, 'tool0')
+        rng = np.random.default_rng(16)
+        poses = [np.concatenate(oracle.pose(q)) for q in rng.uniform(-3, 3, (100, 6))]
+        request = SolvePoseIKBatch.Request(poses=np.tile(np.concatenate(poses), 300).tolist())
+        assert client.wait_for_service(timeout_sec=30.0)
+        client.call_async(request)
+        time.sleep(3.0)
+        assert node.poll() is None
+        sent = time.monotonic()
+        code = node.stop(timeout=15.0)
+        stopped = time.monotonic() - sent
+    assert code == 0, log.read_text()
+    assert stopped < 5.0, stopped
 
 
 FLOAT = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
