@@ -1,8 +1,9 @@
 # Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name urdf_ik). SI
-# units: metres and radians. robot_description and tip_link (both required) are given on the
-# command line or by a launch file, e.g.:
-#   urdf_ik_node --ros-args --params-file FILE -p robot_description:="$(cat arm.urdf)" -p
-#   tip_link:=tool0
+# units: metres and radians. robot_description and tip_link (both required) are given by a second
+# parameter file (the comments of a URDF hold ": ", which -p name:=value cannot take) or a launch
+# file, e.g.:
+#   urdf_ik_node --ros-args --params-file FILE --params-file arm.yaml
+# (README.md, section urdf_ik, writes arm.yaml)
 # Generated from the declarations: python -m kinodyn.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_ik") would win over

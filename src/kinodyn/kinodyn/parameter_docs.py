@@ -102,8 +102,8 @@ FILES = (
     ParameterFile('urdf_ik.yaml', (
         'Parameters of the URDF inverse-kinematics node (executable urdf_ik_node, node name '
         'urdf_ik). SI units: metres and radians. robot_description and tip_link (both '
-        'required) are given by a second parameter file (a URDF's comments hold ": ", which '
-        '-p name:=value cannot take) or a launch file, e.g.:\n'
+        'required) are given by a second parameter file (the comments of a URDF hold ": ", '
+        'which -p name:=value cannot take) or a launch file, e.g.:\n'
         '  urdf_ik_node --ros-args --params-file FILE --params-file arm.yaml\n'
         '(README.md, section urdf_ik, writes arm.yaml)\n'
         'Generated from the declarations: python -m kinodyn.parameter_docs --write'), (
