@@ -920,8 +920,9 @@ def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
 
 def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
     """
-    Return +1 or -1 per axis: -1 for one antiparallel (within ``tolerance`` [rad]) to an
-    earlier axis, as that one is given to EAIK; an axis turned with its angle negated is the
+    Return +1 or -1 per axis: -1 for one antiparallel to an earlier one, as given to EAIK.
+
+    Antiparallel: within ``tolerance`` [rad]; an axis turned with its angle negated is the
     same joint.
     """
     signs = np.ones(len(H))

@@ -16,12 +16,12 @@ import math
 import threading
 
 from geometry_msgs.msg import Point, Pose, Quaternion
+from kinodyn import stop_signals
 from kinodyn.chain_ik import ChainIK
 from kinodyn.diagnostics import DiagnosticsUpdater, PeriodCounts
 from kinodyn.executors import BackgroundGroupExecutor, holding
 from kinodyn.joint_states import JointStateError, select_joints
 from kinodyn.node_main import run_node
-from kinodyn import stop_signals
 from kinodyn.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
 from kinodyn.rrp import IKStatus
 from kinodyn.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
