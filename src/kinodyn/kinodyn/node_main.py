@@ -22,8 +22,8 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     the benchmarks try others). Exit code 0 after SIGINT (Ctrl-C) or SIGTERM (what launch and
     systemd send) at any moment, start-up included, or after an external shutdown; 2 when the
     node refuses its parameters or rcl its ROS arguments (the reason is printed). The signal
-    handlers are kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during start-up stops
-    the node before it spins, one while it spins interrupts the spin.
+    handlers are kinodyn's own (:mod:`kinodyn.stop_signals`), not rclpy's: a signal during
+    start-up stops the node before it spins, one while it spins interrupts the spin.
     """
     stop_signals.install()
     try:

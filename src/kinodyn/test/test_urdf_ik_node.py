@@ -178,15 +178,19 @@ def params_file(directory, description: str, tip: str) -> str:
     return str(path)
 
 
+def process_client(executor, ros_context, kind, service: str):
+    """Return a client of the node process's ``service``, its node on ``executor``."""
+    node = Node(f'urdf_ik_{service}_client', context=ros_context)
+    executor.add_node(node)
+    return node.create_client(kind, service, qos_profile=SERVICE_CLIENT_QOS)
+
+
 @pytest.mark.timeout(60)
 def test_installed_node_serves_and_exits_2_on_a_refused_chain(executor, ros_context, tmp_path):
     log = tmp_path / 'urdf_ik.log'
     with NodeProcess(['urdf_ik_node'], params_file=params_file(tmp_path, UR5, 'tool0'),
                      log_path=str(log)) as node:
-        client_node = Node('urdf_ik_process_client', context=ros_context)
-        executor.add_node(client_node)
-        client = client_node.create_client(SolvePoseIK, 'solve_ik',
-                                           qos_profile=SERVICE_CLIENT_QOS)
+        client = process_client(executor, ros_context, SolvePoseIK, 'solve_ik')
         position, quaternion = Oracle(UR5, JOINTS, 'tool0').pose(Q)
         response = call(executor, client, SolvePoseIK.Request(
             pose=pose_message(position, quaternion)), timeout=20.0)
@@ -277,10 +281,7 @@ def test_installed_node_exits_2_on_bad_arguments_and_stops_during_a_batch(
     log = tmp_path / 'batch.log'
     with NodeProcess(['urdf_ik_node'], params_file=params_file(tmp_path, UR5, 'tool0'),
                      log_path=str(log)) as node:
-        client_node = Node('urdf_ik_batch_client', context=ros_context)
-        executor.add_node(client_node)
-        client = client_node.create_client(SolvePoseIKBatch, 'solve_ik_batch',
-                                           qos_profile=SERVICE_CLIENT_QOS)
+        client = process_client(executor, ros_context, SolvePoseIKBatch, 'solve_ik_batch')
         oracle = Oracle(UR5, JOINTS, 'tool0')
         rng = np.random.default_rng(16)
         poses = [np.concatenate(oracle.pose(q)) for q in rng.uniform(-3, 3, (100, 6))]
