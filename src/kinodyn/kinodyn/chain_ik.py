@@ -16,15 +16,25 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   that are parallel or that meet to within ``geometry_tolerance`` [rad, m] (real URDFs round
   their angles: ``rpy="1.5708 0 0"``) are first made exactly so, and EAIK is given this
   *idealised* chain (for the real axes it may find a slower, more general family, or none);
-  only when the idealised chain has no family is the real one tried.
+  only when the idealised chain has no family is the real one tried. An axis antiparallel to
+  an earlier parallel one is given to EAIK turned, its angle negated. An idealisation of more
+  than SELF_CHECK_IDEALISED is checked at construction (SELF_CHECK_SAMPLES configurations
+  solved from their poses, each found again) and refused when refinement does not undo it.
 - The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
   real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
-  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
-  and is reported only if it then passes. EAIK's own flag of least-squares branches decides
-  nothing (it flags exact solutions at singular poses), but where it flags a branch (a
-  degenerate subproblem) or a branch needed refining, the Jacobians of the solved joints at
-  the solutions are checked: the pose is *singular* when one is rank deficient
-  (SINGULAR_TOLERANCE), and there may be a continuum of solutions there.
+  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt / Gauss-Newton
+  steps on the real chain, and is reported only if it then passes. EAIK's own flag of
+  least-squares branches decides nothing (it flags exact solutions at singular poses). The
+  pose is *singular* when the Jacobian of the solved joints at a solution is rank deficient
+  (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a continuum
+  of solutions there. Where EAIK met a degenerate subproblem (a branch it flags makes two
+  axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was lost, the
+  branches of the pose turned by ±PERTURBATION are refined too.
+- Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
+  it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
+  SEARCH_JOINTS joints); not proven complete.
+- A value beyond a limit by at most LIMIT_SNAP (EAIK's rounding) is put on the limit, the
+  branch kept if it still passes the check.
 - The answer: as :func:`kinodyn.rrp.solve_ik`'s wherever it can be: each angle the
   2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
   larger: :func:`kinodyn.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
@@ -36,7 +46,8 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
 
 Refused at construction (:class:`kinodyn.urdf.InvalidDescription`, the reason): a tip_link not
 below base_link, a prismatic or mimic joint in the chain, fewer than one or more than six
-joints left to solve, and axes of no family EAIK knows, even idealised.
+joints left to solve, an axis that is not a unit vector, a lower limit above its upper, axes
+of no family EAIK knows, even idealised, and an idealisation refinement does not undo.
 
 Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
 """
@@ -132,8 +143,8 @@ class PoseIKResult(NamedTuple):
         (exact solutions, each breaking a limit) or INVALID_INPUT.
     solutions: the solutions' joint values, in ``joint_names`` order, ordered by distance to
         the seed. position_error [m], orientation_error [rad]: each one's FK check.
-    singular: the pose is singular (a subproblem degenerate: e.g. a wrist singularity, or the
-        arm stretched out); there may be a continuum of solutions, of which these are EAIK's.
+    singular: the pose is singular (e.g. a wrist singularity, or the arm stretched out); there
+        may be a continuum of solutions, of which these are some.
     message: the outcome, in words.
     """
 
@@ -749,7 +760,7 @@ class ChainIK:
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
-                        "which these are the closed form's")
+                        'which these are some')
         return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
                             tuple(errors[i][1] for i in order), singular, message)
 
