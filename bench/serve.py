@@ -123,6 +123,7 @@ def make_replay_ik() -> Node:
 
 def make_replay_pose_ik() -> Node:
     from kinodyn_interfaces.srv import SolvePoseIK
+    from sensor_msgs.msg import JointState
 
     from kinodyn.urdf_ik_node import URDFIKNode
     from pose_ik import pose_ik_requests
@@ -133,6 +134,9 @@ def make_replay_pose_ik() -> Node:
             self._answers = {}
             for request in pose_ik_requests():
                 response = URDFIKNode._solve_ik(self, request, SolvePoseIK.Response())
+                # own copies: the node refills the same JointStates for every answer
+                response.solutions = [JointState(name=list(m.name), position=m.position)
+                                      for m in response.solutions]
                 self._answers[_pose_key(request.pose)] = response
 
         def _solve_ik(self, request, response):

@@ -46,8 +46,8 @@ from xml.etree import ElementTree
 
 from eaik.IK_HP import HPRobot
 from kinodyn.reasons import listed
-# rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.rrp import _angles_within as angles_within, ANGLE_TOLERANCE, IKStatus, TWO_PI
+# rrp's angle_within: the same equivalents and tie rule as rrp_ik's answers
+from kinodyn.rrp import ANGLE_TOLERANCE, angle_within, IKStatus, TWO_PI
 from kinodyn.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -68,6 +68,11 @@ NEWTON_STEPS = 8
 SINGULAR_TOLERANCE = 1e-7
 DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
+# Branches checked by one forward-kinematics call (copies of the chain in the check model).
+CHECK_COPIES = 8
+# An angle within its limits and closer than this [rad] (less than pi) to its target is its
+# own closest equivalent: angle_within would return it unchanged.
+_NEAR = 3.0
 # Values of a free joint at which the other joints' family is probed (two unremarkable
 # angles, so that a family that holds only at a special value is not taken for one).
 _PROBE_ANGLES = (0.4137, -1.1291)
@@ -316,6 +321,10 @@ class ChainIK:
         self._solved_index = [k for k in range(self.n) if k not in self._free_index]
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
+        self._check_model, self._check_frames = _check_model(model, self._tip, CHECK_COPIES)
+        self._check_data = self._check_model.createData()
+        self._check_q = pin.neutral(self._check_model)
         data = self._data
         q0 = pin.neutral(model)
         pin.framesForwardKinematics(model, data, q0)
@@ -323,7 +332,8 @@ class ChainIK:
                       else pin.SE3.Identity())
         self._base = base_frame
         tip0 = base_frame.actInv(data.oMf[self._tip])
-        self._tip_rotation0 = tip0.rotation.copy()
+        # EAIK's tool frame is the tip's at q = 0: its pose is the tip's turned by this
+        self._eaik_tool = pin.SE3(tip0.rotation.T, np.zeros(3))
         # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
         H, points = [], []
         for i in range(1, model.njoints):
@@ -377,6 +387,8 @@ class ChainIK:
         twin = object.__new__(ChainIK)
         twin.__dict__.update(self.__dict__)
         twin._data = self._model.createData()
+        twin._check_data = self._check_model.createData()
+        twin._check_q = self._check_q.copy()
         return twin
 
     def _probe_values(self) -> Sequence[float]:
@@ -438,10 +450,31 @@ class ChainIK:
 
     def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
         """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
-        error = target.actInv(self._tip_placement(q))
-        offset = error.translation
-        turn = pin.log3(error.rotation)
-        return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+        return _errors(target.actInv(self._tip_placement(q)))
+
+    def _check_branches(self, branches: np.ndarray, target: pin.SE3):
+        """
+        Return [(position error [m], orientation error [rad]), ...] of ``branches`` (B, n).
+
+        Pinocchio's forward kinematics of the check model: CHECK_COPIES copies of the chain
+        on a free-flyer joint placed at ``target``'s inverse, so that each copy's tip frame
+        is its branch's error placement (target⁻¹ · tip), all from one call.
+        """
+        model, data, config = self._check_model, self._check_data, self._check_q
+        nq = self._model.nq
+        config[:7] = pin.SE3ToXYZQUAT(target.inverse())
+        out = []
+        for start in range(0, len(branches), CHECK_COPIES):
+            chunk = branches[start:start + CHECK_COPIES]
+            if self._all_revolute:
+                config[7:7 + chunk.size] = chunk.ravel()
+            else:
+                for k, q in enumerate(chunk):
+                    config[7 + k * nq:7 + (k + 1) * nq] = self._configuration(q)
+            pin.forwardKinematics(model, data, config)
+            for frame in self._check_frames[:len(chunk)]:
+                out.append(_errors(pin.updateFramePlacement(model, data, frame)))
+        return out
 
     def _singular(self, branches: np.ndarray) -> bool:
         """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
@@ -460,13 +493,13 @@ class ChainIK:
         model, data, tip = self._model, self._data, self._tip
         previous = math.inf
         for _ in range(NEWTON_STEPS):
-            config = self._configuration(q)
-            # (computeFrameJacobian runs the forward kinematics of the joints too)
-            jacobian = pin.computeFrameJacobian(model, data, config, tip, pin.LOCAL)
+            jacobian = pin.computeFrameJacobian(model, data, self._configuration(q), tip,
+                                                pin.LOCAL)
             if self.free_joints:                    # the free joints keep the seed's values
                 jacobian = jacobian[:, self._solved_index]
-            # (the Motion kept in a name: .vector is a view of it, not a copy)
-            motion = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target))
+            # (computeFrameJacobian leaves data.oMi as it was: the forward kinematics here;
+            # the Motion kept in a name: .vector is a view of it, not a copy)
+            motion = pin.log6(self._tip_placement(q).actInv(target))
             error = motion.vector.copy()
             size = float(error @ error)
             if not size < 0.25 * previous:  # not converging (or not finite): no solution
@@ -511,10 +544,7 @@ class ChainIK:
 
     def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
         """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
-        pose = np.eye(4)
-        pose[:3, :3] = target_base.rotation @ self._tip_rotation0.T
-        pose[:3, 3] = target_base.translation
-        return pose
+        return (target_base * self._eaik_tool).homogeneous
 
     def _robot_for(self, seed) -> HPRobot:
         if self._robot is not None:
@@ -542,22 +572,24 @@ class ChainIK:
         # EAIK flags a branch as least squares where a subproblem is degenerate: only then
         # (or after a refinement) can the pose be singular, and the Jacobians are checked.
         suspect = bool(flagged.any())
-        for q in branches:
-            error = self._check(q, target)
-            if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
-                # Refined only when the tip is near (at a singular pose EAIK can return
-                # branches with the position exact and the orientation far off, e.g. a UR
-                # wrist's q6 = 0 where only q4 + q6 is fixed).
-                refined = (self._refine(q, target) if error[0] <= self._refine_radius
-                           else None)
-                if refined is None:
-                    if math.isfinite(error[0]) and (closest is None or error < closest):
-                        closest = error
-                    continue
-                q, error = refined
-                suspect = True
-            exact.append(q)
-            errors.append(error)
+        rows = branches.tolist()
+        for index, error in enumerate(self._check_branches(branches, target)):
+            if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                exact.append(rows[index])
+                errors.append(error)
+                continue
+            # Refined only when the tip is near (at a singular pose EAIK can return
+            # branches with the position exact and the orientation far off, e.g. a UR
+            # wrist's q6 = 0 where only q4 + q6 is fixed).
+            refined = (self._refine(branches[index], target)
+                       if error[0] <= self._refine_radius else None)
+            if refined is None:
+                if math.isfinite(error[0]) and (closest is None or error < closest):
+                    closest = error
+                continue
+            exact.append(refined[0].tolist())
+            errors.append(refined[1])
+            suspect = True
         if not exact:
             if closest is None:
                 message = 'unreachable: EAIK finds no branch for the pose'
@@ -565,41 +597,58 @@ class ChainIK:
                 message = (f"unreachable: no exact solution (the closest of EAIK's "
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
-        values = np.array(exact)
-        singular = suspect and self._singular(values)
-        if self.free_joints:             # exactly the seed's values (EAIK's are copies)
-            values[:, self._free_index] = [seed[k] for k in self._free_index]
-        if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
-            difference = values[:, np.newaxis] - values
-            difference += math.pi
-            np.remainder(difference, TWO_PI, out=difference)
-            difference -= math.pi
-            same = np.abs(difference, out=difference).max(axis=2) <= DUPLICATE_TOLERANCE
-            # a branch goes when it is the same as an earlier one
-            repeated = np.tril(same, -1).any(axis=1)
-            if repeated.any():
-                unique = np.flatnonzero(~repeated).tolist()
-                values = values[unique]
+        singular = suspect and self._singular(np.array(exact))
+        for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
+            for row in exact:
+                row[k] = float(seed[k])
+        if len(exact) > 1:               # two within DUPLICATE_TOLERANCE modulo 2 pi: one
+            unique = [i for i, row in enumerate(exact)
+                      if not any(_same(row, exact[j]) for j in range(i))]
+            if len(unique) < len(exact):
+                exact = [exact[i] for i in unique]
                 errors = [errors[i] for i in unique]
-        target_q = 0.0 if seed is None else np.asarray(seed, dtype=float)
-        placed, ok = angles_within(values, self._lower, self._upper, target=target_q)
-        within = ok.all(axis=1)
-        distance = np.abs(placed - target_q).sum(axis=1)
-        distance[~within] = math.inf                # (last, then cut off)
-        order = np.argsort(distance, kind='stable')[:int(within.sum())].tolist()
-        solutions = tuple(map(tuple, placed[order].tolist()))
+        targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
+        placed, distance, broken = [], [], []
+        for index, row in enumerate(exact):
+            values = self._within(row, targets)
+            if isinstance(values, int):
+                broken.append((index, values, row[values]))
+            else:
+                placed.append(index)
+                distance.append(sum(abs(v - t) for v, t in zip(values, targets)))
+                exact[index] = values
+        order = [placed[i] for i in sorted(range(len(placed)), key=distance.__getitem__)]
+        solutions = tuple(tuple(exact[i]) for i in order)
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
-        if len(solutions) < len(values):
-            broken = [(i, int(np.argmin(ok[i])), float(values[i, np.argmin(ok[i])]))
-                      for i in np.flatnonzero(~within).tolist()]
-            message += (f'; {len(broken)} of {len(values)} branch(es) break a joint limit: '
+        if broken:
+            message += (f'; {len(broken)} of {len(exact)} branch(es) break a joint limit: '
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
                         "which these are the closed form's")
         return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
                             tuple(errors[i][1] for i in order), singular, message)
+
+    def _within(self, row, targets):
+        """
+        Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
+
+        (Plain Python: numpy's per-call cost dominates on one branch of six joints.)
+        """
+        out = []
+        for j, (angle, target, lower, upper) in enumerate(
+                zip(row, targets, self._lower_list, self._upper_list)):
+            if lower <= angle <= upper and -_NEAR < angle - target < _NEAR:
+                out.append(angle)
+            elif self.continuous[j]:
+                out.append(_closest_equivalent(angle, target))
+            else:
+                value = angle_within(angle, lower, upper, target)
+                if value is None:
+                    return j
+                out.append(value)
+        return out
 
     def _broken(self, broken) -> str:
         parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.6g} rad outside '
@@ -664,3 +713,46 @@ def _placement(position, quaternion) -> pin.SE3:
     x, y, z, w = (float(v) for v in quaternion)
     rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
     return pin.SE3(rotation, np.array([float(v) for v in position]))
+
+
+def _errors(error: pin.SE3) -> Tuple[float, float]:
+    """Return (|translation| [m], rotation angle [rad]) of an error placement."""
+    x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
+    return (math.sqrt(x * x + y * y + z * z),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
+
+
+def _same(a, b) -> bool:
+    """Whether two branches are within DUPLICATE_TOLERANCE in every joint, modulo 2π."""
+    for u, v in zip(a, b):
+        if abs((u - v + math.pi) % TWO_PI - math.pi) > DUPLICATE_TOLERANCE:
+            return False
+    return True
+
+
+def _closest_equivalent(angle: float, target: float) -> float:
+    """Return the 2π-equivalent of ``angle`` closest to ``target`` (of two, the larger)."""
+    k = math.floor((target - angle) / TWO_PI)
+    below, above = angle + k * TWO_PI, angle + (k + 1) * TWO_PI
+    return above if abs(above - target) <= abs(below - target) else below
+
+
+def _check_model(model: pin.Model, tip: int, copies: int):
+    """
+    Return (model, tip frame ids) of ``copies`` copies of the chain ``model`` on a free flyer.
+
+    Each copy has the chain's joints and placements and its tip frame (``tip``'s placement
+    on its parent joint); the free flyer is the universe of every copy.
+    """
+    out = pin.Model()
+    flyer = out.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), 'target')
+    frame = model.frames[tip]
+    frames = []
+    for copy in range(copies):
+        ids = {0: flyer}
+        for i in range(1, model.njoints):
+            ids[i] = out.addJoint(ids[model.parents[i]], model.joints[i],
+                                  model.jointPlacements[i], f'{copy}_{model.names[i]}')
+        frames.append(out.addFrame(pin.Frame(f'{copy}_tip', ids[frame.parentJoint],
+                                             frame.placement, pin.FrameType.OP_FRAME)))
+    return out, frames

@@ -41,6 +41,7 @@ class URDFIKNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_config)
+        self._solutions, self._solutions_for = [], None
         # The batch keys exist from the start: the batch group writes them from its own
         # thread, and /diagnostics iterates the counts (a new key would change its size).
         self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
@@ -74,6 +75,20 @@ class URDFIKNode(Node):
         (values,) = select_joints(seed, ik.joint_names, ('position',))
         return values
 
+    def _solution_messages(self, ik: ChainIK, count: int):
+        """
+        ``count`` JointStates named for ``ik``'s chain, made once and refilled for every answer.
+
+        Safe as rrp_ik's (kinodyn.rrp_ik_node.RRPIKNode._solution_messages): solve_ik and
+        compute_fk share the node's mutually exclusive default group, and a response is sent
+        before the group takes the next callback; solve_ik_batch builds no JointState.
+        """
+        if self._solutions_for != ik.joint_names:
+            self._solutions, self._solutions_for = [], ik.joint_names
+        while len(self._solutions) < count:
+            self._solutions.append(JointState(name=list(ik.joint_names)))
+        return self._solutions[:count]
+
     def _solve_ik(self, request: SolvePoseIK.Request, response: SolvePoseIK.Response):
         ik = self._config.model.ik
         self.counts['requests'] += 1
@@ -89,9 +104,11 @@ class URDFIKNode(Node):
         response.status = int(result.status)
         response.success = result.status is IKStatus.SOLVED
         response.message = result.message
-        names = response.joint_names
-        response.solutions = [JointState(name=names, position=list(values))
-                              for values in result.solutions]
+        if result.solutions:                   # (the response's list is empty by default)
+            messages = self._solution_messages(ik, len(result.solutions))
+            for message, values in zip(messages, result.solutions):
+                message.position = values
+            response.solutions = messages
         response.position_error = result.position_error
         response.orientation_error = result.orientation_error
         return response
