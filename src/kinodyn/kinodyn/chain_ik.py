@@ -41,6 +41,7 @@ joints left to solve, and axes of no family EAIK knows, even idealised.
 Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
 """
 import math
+from operator import itemgetter
 from typing import NamedTuple, Optional, Sequence, Tuple
 from xml.etree import ElementTree
 
@@ -485,7 +486,13 @@ class ChainIK:
             jacobians = jacobians[:, :, self._solved_index]
         if jacobians.shape[2] < 6:
             return False            # fewer joints than a pose has: no singularity of rank 6
-        values = np.linalg.svd(jacobians, compute_uv=False)
+        # σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the Frobenius norm: where |det| exceeds
+        # SINGULAR_TOLERANCE · norm⁶, σ_min exceeds SINGULAR_TOLERANCE · σ_max, no SVD needed.
+        square = np.einsum('kij,kij->k', jacobians, jacobians)
+        doubtful = ~(np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3)
+        if not doubtful.any():
+            return False
+        values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
         return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
     def _refine(self, q: np.ndarray, target: pin.SE3):
@@ -603,22 +610,22 @@ class ChainIK:
                 row[k] = float(seed[k])
         if len(exact) > 1:               # two within DUPLICATE_TOLERANCE modulo 2 pi: one
             unique = [i for i, row in enumerate(exact)
-                      if not any(_same(row, exact[j]) for j in range(i))]
+                      if not any(_same(row, other) for other in exact[:i])]
             if len(unique) < len(exact):
                 exact = [exact[i] for i in unique]
                 errors = [errors[i] for i in unique]
         targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
-        placed, distance, broken = [], [], []
+        placed, broken = [], []
         for index, row in enumerate(exact):
             values = self._within(row, targets)
             if isinstance(values, int):
                 broken.append((index, values, row[values]))
             else:
-                placed.append(index)
-                distance.append(sum(abs(v - t) for v, t in zip(values, targets)))
-                exact[index] = values
-        order = [placed[i] for i in sorted(range(len(placed)), key=distance.__getitem__)]
-        solutions = tuple(tuple(exact[i]) for i in order)
+                placed.append((values[-1], index, values))
+        # (values[-1] holds Σ|qᵢ − seedᵢ|; a stable sort on it keeps EAIK's order in ties)
+        placed.sort(key=itemgetter(0))
+        order = [index for _, index, _ in placed]
+        solutions = tuple(tuple(values[:-1]) for _, _, values in placed)
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
         if broken:
@@ -634,20 +641,22 @@ class ChainIK:
         """
         Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
 
-        (Plain Python: numpy's per-call cost dominates on one branch of six joints.)
+        The returned list has one more item: Σ|qᵢ − targetᵢ| of the moved values. (Plain
+        Python: numpy's per-call cost dominates on one branch of six joints.)
         """
-        out = []
+        out, distance = [], 0.0
         for j, (angle, target, lower, upper) in enumerate(
                 zip(row, targets, self._lower_list, self._upper_list)):
-            if lower <= angle <= upper and -_NEAR < angle - target < _NEAR:
-                out.append(angle)
-            elif self.continuous[j]:
-                out.append(_closest_equivalent(angle, target))
-            else:
-                value = angle_within(angle, lower, upper, target)
-                if value is None:
-                    return j
-                out.append(value)
+            if not (lower <= angle <= upper and -_NEAR < angle - target < _NEAR):
+                if self.continuous[j]:
+                    angle = _closest_equivalent(angle, target)
+                else:
+                    angle = angle_within(angle, lower, upper, target)
+                    if angle is None:
+                        return j
+            out.append(angle)
+            distance += abs(angle - target)
+        out.append(distance)
         return out
 
     def _broken(self, broken) -> str:
