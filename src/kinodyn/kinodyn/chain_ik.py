@@ -486,10 +486,7 @@ class ChainIK:
             jacobians = jacobians[:, :, self._solved_index]
         if jacobians.shape[2] < 6:
             return False            # fewer joints than a pose has: no singularity of rank 6
-        # σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the Frobenius norm: where |det| exceeds
-        # SINGULAR_TOLERANCE · norm⁶, σ_min exceeds SINGULAR_TOLERANCE · σ_max, no SVD needed.
-        square = np.einsum('kij,kij->k', jacobians, jacobians)
-        doubtful = ~(np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3)
+        doubtful = ~_well_conditioned(jacobians)
         if not doubtful.any():
             return False
         values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
@@ -513,8 +510,12 @@ class ChainIK:
                 return None
             previous = size
             # least squares: at a singular branch the Jacobian is rank deficient (solve would
-            # return a step of rounding noise); the minimal step keeps the branch's neighbours
-            step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            # return a step of rounding noise); the minimal step keeps the branch's neighbours.
+            # Where the Jacobian is proven well conditioned, both give the same step.
+            if jacobian.shape[1] == 6 and _well_conditioned(jacobian[np.newaxis])[0]:
+                step = np.linalg.solve(jacobian, error)
+            else:
+                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
             q = q.copy()
             q[self._solved_index] += step
             errors = self._check(q, target)
@@ -729,6 +730,17 @@ def _errors(error: pin.SE3) -> Tuple[float, float]:
     x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
     return (math.sqrt(x * x + y * y + z * z),
             2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
+
+
+def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
+    """
+    Return per (6, 6) matrix of ``jacobians`` (K, 6, 6) whether σ_min > SINGULAR_TOLERANCE · σ_max.
+
+    Proven without an SVD (False: not proven): σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the
+    Frobenius norm, so |det| > SINGULAR_TOLERANCE · norm⁶ suffices.
+    """
+    square = np.einsum('kij,kij->k', jacobians, jacobians)
+    return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
 
 
 def _same(a, b) -> bool:
