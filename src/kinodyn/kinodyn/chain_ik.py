@@ -496,19 +496,20 @@ class ChainIK:
         """Gauss-Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
         model, data, tip = self._model, self._data, self._tip
         previous = math.inf
+        # (a copy: computeFrameJacobian may rewrite the frame placement it refers to)
+        placement = self._tip_placement(q).copy()
         for _ in range(NEWTON_STEPS):
-            jacobian = pin.computeFrameJacobian(model, data, self._configuration(q), tip,
-                                                pin.LOCAL)
-            if self.free_joints:                    # the free joints keep the seed's values
-                jacobian = jacobian[:, self._solved_index]
-            # (computeFrameJacobian leaves data.oMi as it was: the forward kinematics here;
-            # the Motion kept in a name: .vector is a view of it, not a copy)
-            motion = pin.log6(self._tip_placement(q).actInv(target))
+            # (the Motion kept in a name: .vector is a view of it, not a copy)
+            motion = pin.log6(placement.actInv(target))
             error = motion.vector.copy()
             size = float(error @ error)
             if not size < 0.25 * previous:  # not converging (or not finite): no solution
                 return None
             previous = size
+            jacobian = pin.computeFrameJacobian(model, data, self._configuration(q), tip,
+                                                pin.LOCAL)
+            if self.free_joints:                    # the free joints keep the seed's values
+                jacobian = jacobian[:, self._solved_index]
             # least squares: at a singular branch the Jacobian is rank deficient (solve would
             # return a step of rounding noise); the minimal step keeps the branch's neighbours.
             # Where the Jacobian is proven well conditioned, both give the same step.
@@ -518,7 +519,9 @@ class ChainIK:
                 step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
             q = q.copy()
             q[self._solved_index] += step
-            errors = self._check(q, target)
+            # (computeFrameJacobian leaves data.oMi as it was: the forward kinematics here)
+            placement = self._tip_placement(q).copy()
+            errors = _errors(target.actInv(placement))
             if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
                 return q, errors
         return None
