@@ -106,11 +106,12 @@ class URDFIKNode(Node):
         response.message = result.message
         if result.solutions:                   # (the response's list is empty by default)
             messages = self._solution_messages(ik, len(result.solutions))
+            # array.array: rclpy takes it as it is (a tuple is checked element by element)
             for message, values in zip(messages, result.solutions):
-                message.position = values
+                message.position = array('d', values)
             response.solutions = messages
-        response.position_error = result.position_error
-        response.orientation_error = result.orientation_error
+        response.position_error = array('d', result.position_error)
+        response.orientation_error = array('d', result.orientation_error)
         return response
 
     def _invalid(self, response, message: str):
