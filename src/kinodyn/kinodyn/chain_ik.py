@@ -18,9 +18,11 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   *idealised* chain (for the real axes it may find a slower, more general family, or none);
   only when the idealised chain has no family is the real one tried.
 - The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
-  real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
-  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
-  and is reported only if it then passes. EAIK's own flag of least-squares branches decides
+  real (not idealised) chain (CHECK_COPIES branches per call: a model of that many copies of
+  the chain on a free-flyer joint at the target's inverse, whose tip frames are then the
+  errors; BENCHMARKS.md says why); one that misses the pose by more than POSITION_TOLERANCE
+  [m] or ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real
+  chain, and is reported only if it then passes. EAIK's own flag of least-squares branches decides
   nothing (it flags exact solutions at singular poses), but where it flags a branch (a
   degenerate subproblem) or a branch needed refining, the Jacobians of the solved joints at
   the solutions are checked: the pose is *singular* when one is rank deficient
