@@ -614,7 +614,7 @@ class ChainIK:
         for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
             for row in exact:
                 row[k] = float(seed[k])
-        if len(exact) > 1:               # two within DUPLICATE_TOLERANCE modulo 2 pi: one
+        if len(exact) > 1 and not _distinct(exact):     # two within DUPLICATE_TOLERANCE: one
             unique = [i for i, row in enumerate(exact)
                       if not any(_same(row, other) for other in exact[:i])]
             if len(unique) < len(exact):
@@ -746,6 +746,22 @@ def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
     """
     square = np.einsum('kij,kij->k', jacobians, jacobians)
     return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
+
+
+def _distinct(rows) -> bool:
+    """
+    Whether one joint proves that no two of ``rows`` are within DUPLICATE_TOLERANCE.
+
+    Per joint in turn: the values wrapped into [0, 2π) and sorted are all further apart than
+    twice the tolerance, also across the wrap (the wrapping rounds by far less than that).
+    """
+    gap = 2.0 * DUPLICATE_TOLERANCE
+    for values in zip(*rows):
+        wrapped = sorted([v % TWO_PI for v in values])
+        if wrapped[0] + TWO_PI - wrapped[-1] > gap and all(
+                high - low > gap for low, high in zip(wrapped, wrapped[1:])):
+            return True
+    return False
 
 
 def _same(a, b) -> bool:
