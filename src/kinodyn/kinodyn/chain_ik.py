@@ -21,15 +21,17 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   than SELF_CHECK_IDEALISED is checked at construction (SELF_CHECK_SAMPLES configurations
   solved from their poses, each found again) and refused when refinement does not undo it.
 - The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
-  real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
-  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt / Gauss-Newton
-  steps on the real chain, and is reported only if it then passes. EAIK's own flag of
-  least-squares branches decides nothing (it flags exact solutions at singular poses). The
-  pose is *singular* when the Jacobian of the solved joints at a solution is rank deficient
-  (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a continuum
-  of solutions there. Where EAIK met a degenerate subproblem (a branch it flags makes two
-  axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was lost, the
-  branches of the pose turned by ±PERTURBATION are refined too.
+  real (not idealised) chain (CHECK_COPIES branches per call: a model of that many copies of
+  the chain on a free-flyer joint at the target's inverse, whose tip frames are then the
+  errors; BENCHMARKS.md says why); one that misses the pose by more than POSITION_TOLERANCE
+  [m] or ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt /
+  Gauss-Newton steps on the real chain, and is reported only if it then passes. EAIK's own
+  flag of least-squares branches decides nothing (it flags exact solutions at singular
+  poses). The pose is *singular* when the Jacobian of the solved joints at a solution is rank
+  deficient (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a
+  continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
+  makes two axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was
+  lost, the branches of the pose turned by ±PERTURBATION are refined too.
 - Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
   it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
   SEARCH_JOINTS joints); not proven complete.
@@ -52,14 +54,14 @@ of no family EAIK knows, even idealised, and an idealisation refinement does not
 Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
 """
 import math
+from operator import itemgetter
 from typing import NamedTuple, Optional, Sequence, Tuple
 from xml.etree import ElementTree
 
 from eaik.IK_HP import HPRobot
 from kinodyn.reasons import listed
-# rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.rrp import (_angles_within as angles_within, ANGLE_TOLERANCE, angle_within,
-                         IKStatus, TWO_PI)
+# rrp's angle_within: the same equivalents and tie rule as rrp_ik's answers
+from kinodyn.rrp import ANGLE_TOLERANCE, angle_within, IKStatus, TWO_PI
 from kinodyn.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -117,6 +119,11 @@ DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
 # A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
 AXIS_TOLERANCE = 1e-6
+# Branches checked by one forward-kinematics call (copies of the chain in the check model).
+CHECK_COPIES = 8
+# An angle within its limits and closer than this [rad] (less than pi) to its target is its
+# own closest equivalent: angle_within would return it unchanged.
+_NEAR = 3.0
 # Values of a free joint at which the other joints' family is probed (two unremarkable
 # angles, so that a family that holds only at a special value is not taken for one).
 _PROBE_ANGLES = (0.4137, -1.1291)
@@ -378,6 +385,10 @@ class ChainIK:
         self._snapped_joints = [k for k in self._solved_index if not self.continuous[k]]
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
+        self._check_model, self._check_frames = _check_model(model, self._tip, CHECK_COPIES)
+        self._check_data = self._check_model.createData()
+        self._check_q = pin.neutral(self._check_model)
         data = self._data
         q0 = pin.neutral(model)
         pin.framesForwardKinematics(model, data, q0)
@@ -385,7 +396,8 @@ class ChainIK:
                       else pin.SE3.Identity())
         self._base = base_frame
         tip0 = base_frame.actInv(data.oMf[self._tip])
-        self._tip_rotation0 = tip0.rotation.copy()
+        # EAIK's tool frame is the tip's at q = 0: its pose is the tip's turned by this
+        self._eaik_tool = pin.SE3(tip0.rotation.T, np.zeros(3))
         # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
         H, points, self._local_axes = [], [], []
         for i in range(1, model.njoints):
@@ -493,6 +505,8 @@ class ChainIK:
         twin = object.__new__(ChainIK)
         twin.__dict__.update(self.__dict__)
         twin._data = self._model.createData()
+        twin._check_data = self._check_model.createData()
+        twin._check_q = self._check_q.copy()
         return twin
 
     def _probe_values(self) -> Sequence[float]:
@@ -557,12 +571,39 @@ class ChainIK:
         """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
         return _errors(target.actInv(self._tip_placement(q)))
 
+    def _check_branches(self, branches: np.ndarray, target: pin.SE3):
+        """
+        Return [(position error [m], orientation error [rad]), ...] of ``branches`` (B, n).
+
+        Pinocchio's forward kinematics of the check model: CHECK_COPIES copies of the chain
+        on a free-flyer joint placed at ``target``'s inverse, so that each copy's tip frame
+        is its branch's error placement (target⁻¹ · tip), all from one call.
+        """
+        model, data, config = self._check_model, self._check_data, self._check_q
+        nq = self._model.nq
+        config[:7] = pin.SE3ToXYZQUAT(target.inverse())
+        out = []
+        for start in range(0, len(branches), CHECK_COPIES):
+            chunk = branches[start:start + CHECK_COPIES]
+            if self._all_revolute:
+                config[7:7 + chunk.size] = chunk.ravel()
+            else:
+                for k, q in enumerate(chunk):
+                    config[7 + k * nq:7 + (k + 1) * nq] = self._configuration(q)
+            pin.forwardKinematics(model, data, config)
+            for frame in self._check_frames[:len(chunk)]:
+                out.append(_errors(pin.updateFramePlacement(model, data, frame)))
+        return out
+
     def _singular(self, branches: np.ndarray) -> bool:
         """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
         jacobians = np.array([self._jacobian(q) for q in branches])
         if jacobians.shape[2] < 6:
             return False            # fewer joints than a pose has: no singularity of rank 6
-        values = np.linalg.svd(jacobians, compute_uv=False)
+        doubtful = ~_well_conditioned(jacobians)
+        if not doubtful.any():
+            return False
+        values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
         return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
     def _parallel_axes(self, q) -> int:
@@ -655,10 +696,7 @@ class ChainIK:
 
     def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
         """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
-        pose = np.eye(4)
-        pose[:3, :3] = target_base.rotation @ self._tip_rotation0.T
-        pose[:3, 3] = target_base.translation
-        return pose
+        return (target_base * self._eaik_tool).homogeneous
 
     def _robot_for(self, seed) -> HPRobot:
         if self._robot is not None:
@@ -685,25 +723,25 @@ class ChainIK:
         """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
         lost = []           # EAIK's flagged branches near the pose that did not pass
-        for q, approximate in zip(branches, flagged):
-            error = self._check(q, target)
-            if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
-                # Refined only when the tip is near (at a singular pose EAIK can return
-                # branches with the position exact and the orientation far off, e.g. a UR
-                # wrist's q6 = 0 where only q4 + q6 is fixed).
-                refined = (self._refine(q, target) if error[0] <= self._refine_radius
-                           else None)
-                if refined is None:
-                    if math.isfinite(error[0]) and (closest is None or error < closest):
-                        closest = error
-                    if approximate and error[0] <= self._perturb_radius:
-                        lost.append(q)
-                    continue
-                # (two branches refined onto one solution agree to about the check)
-                self._add_found(exact, errors, refined)
+        rows = branches.tolist()
+        for index, error in enumerate(self._check_branches(branches, target)):
+            if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                exact.append(rows[index])
+                errors.append(error)
                 continue
-            exact.append(q)
-            errors.append(error)
+            # Refined only when the tip is near (at a singular pose EAIK can return
+            # branches with the position exact and the orientation far off, e.g. a UR
+            # wrist's q6 = 0 where only q4 + q6 is fixed).
+            refined = (self._refine(branches[index], target)
+                       if error[0] <= self._refine_radius else None)
+            if refined is None:
+                if math.isfinite(error[0]) and (closest is None or error < closest):
+                    closest = error
+                if flagged[index] and error[0] <= self._perturb_radius:
+                    lost.append(branches[index])
+                continue
+            # (two branches refined onto one solution agree to about the check)
+            self._add_found(exact, errors, refined)
         # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
         singular = bool(exact) and self._singular(np.array(exact))
         if self._search_starts is not None:
@@ -724,39 +762,36 @@ class ChainIK:
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
         self._onto_limits(exact, errors, target)
-        values = np.array(exact)
-        if self.free_joints:             # exactly the seed's values (EAIK's are copies)
-            values[:, self._free_index] = [seed[k] for k in self._free_index]
-        if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
-            difference = values[:, np.newaxis] - values
-            difference += math.pi
-            np.remainder(difference, TWO_PI, out=difference)
-            difference -= math.pi
-            apart = np.abs(difference, out=difference).max(axis=2)
-            same = apart <= DUPLICATE_TOLERANCE
-            # two branches merging (the arm stretched out: the elbow's two branches a few
-            # 1e-5 rad apart, the FK check passing on both) make the pose singular too
-            singular = singular or bool((np.tril(apart, -1)[np.tril(~same, -1)]
-                                         <= MERGING_TOLERANCE).any())
-            # a branch goes when it is the same as an earlier one
-            repeated = np.tril(same, -1).any(axis=1)
-            if repeated.any():
-                unique = np.flatnonzero(~repeated).tolist()
-                values = values[unique]
+        for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
+            for row in exact:
+                row[k] = float(seed[k])
+        if len(exact) > 1 and not _distinct(exact):     # two within DUPLICATE_TOLERANCE: one
+            unique = [i for i, row in enumerate(exact)
+                      if not any(_same(row, other) for other in exact[:i])]
+            if len(unique) < len(exact):
+                exact = [exact[i] for i in unique]
                 errors = [errors[i] for i in unique]
-        target_q = 0.0 if seed is None else np.asarray(seed, dtype=float)
-        placed, ok = angles_within(values, self._lower, self._upper, target=target_q)
-        within = ok.all(axis=1)
-        distance = np.abs(placed - target_q).sum(axis=1)
-        distance[~within] = math.inf                # (last, then cut off)
-        order = np.argsort(distance, kind='stable')[:int(within.sum())].tolist()
-        solutions = tuple(map(tuple, placed[order].tolist()))
+        # two branches merging (the arm stretched out: the elbow's two branches a few 1e-5 rad
+        # apart, the FK check passing on both) make the pose singular too
+        if not singular and len(exact) > 1 and not _distinct(exact, MERGING_TOLERANCE):
+            singular = any(_same(row, other, MERGING_TOLERANCE)
+                           for i, row in enumerate(exact) for other in exact[:i])
+        targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
+        placed, broken = [], []
+        for index, row in enumerate(exact):
+            values = self._within(row, targets)
+            if isinstance(values, int):
+                broken.append((index, values, row[values]))
+            else:
+                placed.append((values[-1], index, values))
+        # (values[-1] holds Σ|qᵢ − seedᵢ|; a stable sort on it keeps EAIK's order in ties)
+        placed.sort(key=itemgetter(0))
+        order = [index for _, index, _ in placed]
+        solutions = tuple(tuple(values[:-1]) for _, _, values in placed)
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
-        if len(solutions) < len(values):
-            broken = [(i, int(np.argmin(ok[i])), float(values[i, np.argmin(ok[i])]))
-                      for i in np.flatnonzero(~within).tolist()]
-            message += (f'; {len(broken)} of {len(values)} branch(es) break a joint limit: '
+        if broken:
+            message += (f'; {len(broken)} of {len(exact)} branch(es) break a joint limit: '
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
@@ -789,7 +824,7 @@ class ChainIK:
         # (Newton's solutions from two starts agree to about the check, not to the bit)
         if found is not None and not any(
                 _same(found[0], other, SEARCH_DUPLICATE_TOLERANCE) for other in exact):
-            exact.append(found[0])
+            exact.append(found[0].tolist())
             errors.append(found[1])
 
     def _search(self, exact, errors, target: pin.SE3, seed) -> None:
@@ -807,15 +842,14 @@ class ChainIK:
 
         The branch so moved replaces the one of ``exact`` if it passes the FK check.
         """
-        if not exact or not self._snapped_joints:
-            return
-        _, ok = angles_within(np.array(exact), self._lower, self._upper)
-        for index in np.flatnonzero(~ok.all(axis=1)).tolist():
-            row, moved = exact[index], None
+        for index, row in enumerate(exact):
+            moved = None
             for j in self._snapped_joints:
                 value = float(row[j])
                 lower, upper = self.limits[j]
-                if angle_within(value, self._lower[j], self._upper[j]) is not None:
+                # (plain Python: most values lie within their limits as they are)
+                if lower <= value <= upper or angle_within(
+                        value, self._lower_list[j], self._upper_list[j]) is not None:
                     continue
                 for limit in (lower, upper):
                     equivalent = value + TWO_PI * round((limit - value) / TWO_PI)
@@ -826,7 +860,29 @@ class ChainIK:
             if moved is not None:
                 error = self._check(moved, target)
                 if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
-                    exact[index], errors[index] = moved, error
+                    exact[index], errors[index] = moved.tolist(), error
+
+    def _within(self, row, targets):
+        """
+        Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
+
+        The returned list has one more item: Σ|qᵢ − targetᵢ| of the moved values. (Plain
+        Python: numpy's per-call cost dominates on one branch of six joints.)
+        """
+        out, distance = [], 0.0
+        for j, (angle, target, lower, upper) in enumerate(
+                zip(row, targets, self._lower_list, self._upper_list)):
+            if not (lower <= angle <= upper and -_NEAR < angle - target < _NEAR):
+                if self.continuous[j]:
+                    angle = _closest_equivalent(angle, target)
+                else:
+                    angle = angle_within(angle, lower, upper, target)
+                    if angle is None:
+                        return j
+            out.append(angle)
+            distance += abs(angle - target)
+        out.append(distance)
+        return out
 
     def _broken(self, broken) -> str:
         # (digits enough to show how far beyond a limit a value is)
@@ -916,9 +972,9 @@ def _placement(position, quaternion) -> pin.SE3:
 
 def _errors(error: pin.SE3) -> Tuple[float, float]:
     """Return (|translation| [m], rotation angle [rad]) of an error placement."""
-    offset = error.translation
-    turn = pin.log3(error.rotation)
-    return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+    x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
+    return (math.sqrt(x * x + y * y + z * z),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
 
 
 def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
@@ -946,9 +1002,64 @@ def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
     return signs
 
 
-def _same(a, b, tolerance: float) -> bool:
+def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
+    """
+    Return per (6, 6) matrix of ``jacobians`` (K, 6, 6) whether σ_min > SINGULAR_TOLERANCE · σ_max.
+
+    Proven without an SVD (False: not proven): σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the
+    Frobenius norm, so |det| > SINGULAR_TOLERANCE · norm⁶ suffices.
+    """
+    square = np.einsum('kij,kij->k', jacobians, jacobians)
+    return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
+
+
+def _distinct(rows, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
+    """
+    Whether one joint proves that no two of ``rows`` are within ``tolerance`` [rad].
+
+    Per joint in turn: the values wrapped into [0, 2π) and sorted are all further apart than
+    twice the tolerance, also across the wrap (the wrapping rounds by far less than that).
+    """
+    gap = 2.0 * tolerance
+    for values in zip(*rows):
+        wrapped = sorted([v % TWO_PI for v in values])
+        if wrapped[0] + TWO_PI - wrapped[-1] > gap and all(
+                high - low > gap for low, high in zip(wrapped, wrapped[1:])):
+            return True
+    return False
+
+
+def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
     """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
     for u, v in zip(a, b):
         if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
             return False
     return True
+
+
+def _closest_equivalent(angle: float, target: float) -> float:
+    """Return the 2π-equivalent of ``angle`` closest to ``target`` (of two, the larger)."""
+    k = math.floor((target - angle) / TWO_PI)
+    below, above = angle + k * TWO_PI, angle + (k + 1) * TWO_PI
+    return above if abs(above - target) <= abs(below - target) else below
+
+
+def _check_model(model: pin.Model, tip: int, copies: int):
+    """
+    Return (model, tip frame ids) of ``copies`` copies of the chain ``model`` on a free flyer.
+
+    Each copy has the chain's joints and placements and its tip frame (``tip``'s placement
+    on its parent joint); the free flyer is the universe of every copy.
+    """
+    out = pin.Model()
+    flyer = out.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), 'target')
+    frame = model.frames[tip]
+    frames = []
+    for copy in range(copies):
+        ids = {0: flyer}
+        for i in range(1, model.njoints):
+            ids[i] = out.addJoint(ids[model.parents[i]], model.joints[i],
+                                  model.jointPlacements[i], f'{copy}_{model.names[i]}')
+        frames.append(out.addFrame(pin.Frame(f'{copy}_tip', ids[frame.parentJoint],
+                                             frame.placement, pin.FrameType.OP_FRAME)))
+    return out, frames
