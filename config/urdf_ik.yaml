@@ -3,8 +3,8 @@
 # parameter file (the comments of a URDF hold ": ", which -p name:=value cannot take) or a launch
 # file, e.g.:
 #   urdf_ik_node --ros-args --params-file FILE --params-file arm.yaml
-# (README.md, section urdf_ik, writes arm.yaml)
-# Generated from the declarations: python -m kinodyn.parameter_docs --write
+# (docs/urdf_ik.md, "Starting it", writes arm.yaml)
+# Generated from the declarations: python -m kinodyn.tools.parameter_docs --write
 
 # "/**" matches the node in any namespace; a node-specific section ("/**/urdf_ik") would win over
 # command-line -p values, which rcl treats as "/**" too, so there is none.

@@ -1,0 +1,1065 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Every inverse-kinematics branch of a serial chain of a URDF, in closed form, checked by FK.
+
+:class:`ChainIK` reads the chain of moving joints from ``base_link`` to ``tip_link`` out of a
+URDF and solves pose IK for it: every branch, each one verified by forward kinematics.
+
+- The model: Pinocchio's (``pin.buildModelFromXML``), every joint outside the chain locked at
+  0 (``pin.buildReducedModel``), so fingers, mimic pairs and other arms are ignored.
+- The geometry the solver needs: each chain joint's axis ``H[i]`` (a unit vector) and the
+  offsets ``P`` between points of consecutive axes (``P[0]`` from ``base_link``'s origin to
+  the first axis, ``P[n]`` from the last axis to ``tip_link``'s origin), read at q = 0 in
+  ``base_link``'s frame from Pinocchio's joint placements (docs/robots.md, section 4).
+- The solver: EAIK (subproblem decomposition; Ostermeier et al., RA-L 2025), which recognises
+  the chain's kinematic family from ``H`` and ``P`` and returns its closed-form branches. Axes
+  that are parallel or that meet to within ``geometry_tolerance`` [rad, m] (real URDFs round
+  their angles: ``rpy="1.5708 0 0"``) are first made exactly so, and EAIK is given this
+  *idealised* chain (for the real axes it may find a slower, more general family, or none);
+  only when the idealised chain has no family is the real one tried. An axis antiparallel to
+  an earlier parallel one is given to EAIK turned, its angle negated. An idealisation of more
+  than SELF_CHECK_IDEALISED is checked at construction (SELF_CHECK_SAMPLES configurations
+  solved from their poses, each found again) and refused when refinement does not undo it.
+- The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
+  real (not idealised) chain (CHECK_COPIES branches per call: a model of that many copies of
+  the chain on a free-flyer joint at the target's inverse, whose tip frames are then the
+  errors; BENCHMARKS.md says why); one that misses the pose by more than POSITION_TOLERANCE
+  [m] or ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt /
+  Gauss-Newton steps on the real chain, and is reported only if it then passes. EAIK's own
+  flag of least-squares branches decides nothing (it flags exact solutions at singular
+  poses). The pose is *singular* when the Jacobian of the solved joints at a solution is rank
+  deficient (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a
+  continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
+  makes two axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was
+  lost, the branches of the pose turned by ±PERTURBATION are refined too.
+- Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
+  it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
+  SEARCH_JOINTS joints); not proven complete.
+- A value beyond a limit by at most LIMIT_SNAP (EAIK's rounding) is put on the limit, the
+  branch kept if it still passes the check.
+- The answer: as :func:`kinodyn.core.rrp.solve_ik`'s wherever it can be: each angle the
+  2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
+  larger: :func:`kinodyn.core.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
+  is ignored, as URDF says); branches breaking a limit dropped (OUT_OF_LIMITS when all do);
+  two branches within DUPLICATE_TOLERANCE (max over joints, modulo 2π) are one; the branches
+  ordered by Σ|qᵢ − seedᵢ| (without a seed, Σ|qᵢ|), ties in EAIK's order.
+- Chains of more than six joints: ``free_joints`` names joints whose values come from the
+  seed (IKFast's free parameters); EAIK solves the rest with those locked.
+
+Refused at construction (:class:`kinodyn.core.urdf.InvalidDescription`, the reason): a tip_link not
+below base_link, a prismatic or mimic joint in the chain, fewer than one or more than six
+joints left to solve, an axis that is not a unit vector, a lower limit above its upper, axes
+of no family EAIK knows, even idealised, and an idealisation refinement does not undo.
+
+Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
+"""
+import math
+from operator import itemgetter
+from typing import NamedTuple, Optional, Sequence, Tuple
+from xml.etree import ElementTree
+
+from eaik.IK_HP import HPRobot
+from kinodyn.core.reasons import listed
+# rrp's angle_within: the same equivalents and tie rule as rrp_ik's answers
+from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus, TWO_PI
+from kinodyn.core.urdf import InvalidDescription
+import numpy as np
+import pinocchio as pin
+
+# The FK check: a branch is a solution when its tip is this close to the pose [m] and turned
+# from it by at most this angle [rad].
+POSITION_TOLERANCE = 1e-9
+ORIENTATION_TOLERANCE = 1e-9
+# The limits: as rrp_ik's, widened by rrp.ANGLE_TOLERANCE (its answers are exact to
+# rounding). EAIK's angles carry its rounding (about 1e-10 rad), so a solution on a limit can
+# come out just beyond it: a value beyond a limit by at most LIMIT_SNAP [rad] is put on the
+# limit, and the branch kept if it then passes the FK check.
+LIMIT_SNAP = 1e-8
+# An idealisation larger than this [m, rad] is checked at construction: the FK of
+# SELF_CHECK_SAMPLES configurations solved, each found again within SELF_CHECK_TOLERANCE [rad].
+SELF_CHECK_IDEALISED = 1e-6
+SELF_CHECK_SAMPLES = 32
+SELF_CHECK_TOLERANCE = 1e-6
+# Two branches closer than this [rad] in every joint, modulo 2π, are one.
+DUPLICATE_TOLERANCE = 1e-9
+# A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
+QUATERNION_TOLERANCE = 1e-6
+# Newton steps on the real chain for a branch that misses the check: an idealised chain's
+# branches miss by about the idealisation, which near a singularity (a wrist almost
+# stretched) moves the solution by much more. While the miss |log6| is above UNDAMPED
+# [m, rad], Levenberg-Marquardt steps: the damping starts at DAMPING, is divided by 10
+# after a step that lowers the miss and multiplied by 10 after one that does not (which is
+# not taken), within [MIN_DAMPING, MAX_DAMPING]; steps of at most MAX_STEP [rad]. Below it,
+# Gauss-Newton steps, which square the error. A refinement that has not halved the miss in
+# STALL_STEPS steps is given up.
+NEWTON_STEPS = 60
+DAMPING = 1e-2
+MIN_DAMPING = 1e-6
+MAX_DAMPING = 1e6
+UNDAMPED = 1e-3
+MAX_STEP = 0.5
+STALL_STEPS = 20
+# Chains of fewer than six joints: EAIK's branches solve a part of the pose (they can miss
+# it by centimetres), so the solutions are searched by the same Newton steps from each of
+# them and from every combination of these angles [rad] of the joints (up to
+# SEARCH_JOINTS joints; for more, from EAIK's branches only).
+SEARCH_ANGLES = (-2.0, 0.0, 2.0)
+SEARCH_JOINTS = 4
+# Two refined solutions (or found by a search) closer than this [rad] in every joint, modulo
+# 2π, are one.
+SEARCH_DUPLICATE_TOLERANCE = 1e-6
+# A pose is singular where the Jacobian of the solved joints at an exact solution has a
+# singular value below this fraction of its largest: there the FK check (1e-9) admits
+# solutions about 1e-3 rad apart along the weak direction, of which those reported are some.
+SINGULAR_TOLERANCE = 1e-6
+# Two distinct solutions closer than this [rad] in every joint are branches that merge there:
+# the pose is singular.
+MERGING_TOLERANCE = 1e-3
+DEFAULT_GEOMETRY_TOLERANCE = 1e-3
+MAX_JOINTS = 6
+# A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
+AXIS_TOLERANCE = 1e-6
+# Branches checked by one forward-kinematics call (copies of the chain in the check model).
+CHECK_COPIES = 8
+# An angle within its limits and closer than this [rad] (less than pi) to its target is its
+# own closest equivalent: angle_within would return it unchanged.
+_NEAR = 3.0
+# Values of a free joint at which the other joints' family is probed (two unremarkable
+# angles, so that a family that holds only at a special value is not taken for one).
+_PROBE_ANGLES = (0.4137, -1.1291)
+# The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
+# this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
+PERTURBATION = 1e-3
+PERTURB_RADIUS = 0.15           # times the chain's reach
+# A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
+NEAR_FOUND = 0.1
+_PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
+                       for axis in (0, 1) for sign in (1.0, -1.0))
+_REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
+    'JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned'}
+FAMILIES_LOOKED_FOR = ('three consecutive axes that meet in one point (a spherical wrist or '
+                       "shoulder) or three consecutive parallel axes (as a UR arm's), with the "
+                       'other axes in any of the arrangements EAIK solves')
+
+
+class PoseIKResult(NamedTuple):
+    """
+    Answer of :meth:`ChainIK.solve`.
+
+    status: SOLVED (at least one solution), UNREACHABLE (no exact solution), OUT_OF_LIMITS
+        (exact solutions, each breaking a limit) or INVALID_INPUT.
+    solutions: the solutions' joint values, in ``joint_names`` order, ordered by distance to
+        the seed. position_error [m], orientation_error [rad]: each one's FK check.
+    singular: the pose is singular (e.g. a wrist singularity, or the arm stretched out); there
+        may be a continuum of solutions, of which these are some.
+    message: the outcome, in words.
+    """
+
+    status: IKStatus
+    solutions: Tuple[Tuple[float, ...], ...]
+    position_error: Tuple[float, ...]
+    orientation_error: Tuple[float, ...]
+    singular: bool
+    message: str
+
+
+class PoseIKBatch(NamedTuple):
+    """
+    Answer of :meth:`ChainIK.solve_batch` for N poses, compressed rows.
+
+    status (N,) uint8, count (N,) uint8, singular (N,) bool per pose; positions (M, n),
+    position_error (M,), orientation_error (M,) for the M = Σ count solutions, the poses in
+    order, each pose's solutions as :meth:`ChainIK.solve` orders them.
+    """
+
+    status: np.ndarray
+    count: np.ndarray
+    singular: np.ndarray
+    positions: np.ndarray
+    position_error: np.ndarray
+    orientation_error: np.ndarray
+
+
+def _chain_from_xml(text: str, base_link: str, tip_link: str):
+    """
+    Return (root link, base link, [(joint, type), ...] from base to tip) of the URDF ``text``.
+
+    Only the tree structure and the mimic tags are read here (Pinocchio reads the rest).
+    """
+    try:
+        robot = ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise InvalidDescription(f'XML: {exc}') from None
+    if robot.tag != 'robot':
+        raise InvalidDescription(f'XML: the root element is <{robot.tag}>, a URDF has <robot>')
+    links = [link.get('name') for link in robot.findall('link')]
+    parent_joint = {}
+    for joint in robot.findall('joint'):
+        parent, child = joint.find('parent'), joint.find('child')
+        if parent is None or child is None:
+            raise InvalidDescription(f'joint {joint.get("name")!r}: no parent or child link')
+        parent_joint[child.get('link')] = (joint.get('name'), joint.get('type'),
+                                           parent.get('link'), joint.find('mimic') is not None)
+    roots = [link for link in links if link not in parent_joint]
+    if len(roots) != 1:
+        raise InvalidDescription(f'robot {robot.get("name", "")!r}: {len(roots)} root links '
+                                 f'{listed(roots)}; a URDF is one tree with one root link')
+    base = base_link or roots[0]
+    for name, role in ((base, 'base_link'), (tip_link, 'tip_link')):
+        if name not in links:
+            raise InvalidDescription(f'{role} {name!r}: no such link in the URDF')
+    chain, link = [], tip_link
+    while link != base:
+        if link not in parent_joint:
+            raise InvalidDescription(f'tip_link {tip_link!r} is not below base_link {base!r}: '
+                                     f'the path from the root to it does not pass {base!r}')
+        name, kind, parent, mimic = parent_joint[link]
+        if kind != 'fixed':
+            if mimic:
+                raise InvalidDescription(
+                    f'joint {name!r}: a mimic joint in the chain from {base!r} to '
+                    f'{tip_link!r}; its motion is not free, so the chain has no IK here')
+            if kind != 'revolute' and kind != 'continuous':
+                raise InvalidDescription(
+                    f'joint {name!r}: a {kind} joint in the chain from {base!r} to '
+                    f'{tip_link!r}; only revolute and continuous joints are solved')
+            chain.append((name, kind))
+        link = parent
+    return roots[0], base, chain[::-1]
+
+
+def _skew_distance(p1, h1, p2, h2) -> Tuple[float, np.ndarray]:
+    """Return (distance, vector from line 1 to line 2 along the common normal) of two lines."""
+    normal = np.cross(h1, h2)
+    norm = float(np.linalg.norm(normal))
+    d = p2 - p1
+    if norm < 1e-12:                                   # parallel: the offset across them
+        across = d - h1 * float(d @ h1)
+        return float(np.linalg.norm(across)), across
+    normal /= norm
+    along = float(d @ normal)
+    return abs(along), normal * along
+
+
+def idealise(H: np.ndarray, P: np.ndarray, tolerance: float):
+    """
+    Return (H', P', largest change) with near relations made exact.
+
+    An axis whose direction is within ``tolerance`` [rad] of an earlier axis's (or its
+    opposite) takes that direction; one whose line passes within ``tolerance`` [m] of an
+    earlier line's point where two earlier lines meet is moved through that point, else one
+    that passes within ``tolerance`` of an earlier line (crossing or parallel) is moved onto
+    it. Each axis is moved parallel to itself; the offsets P follow from the moved points.
+    """
+    n = len(H)
+    points = np.cumsum(P[:n], axis=0)                  # a point of each axis (the joint origin)
+    tip = points[-1] + P[n]
+    ideal_h = H.copy()
+    change = 0.0
+    for i in range(n):
+        for j in range(i):
+            cosine = float(H[i] @ ideal_h[j])
+            angle = _line_angle(H[i], ideal_h[j])
+            if angle <= tolerance:
+                ideal_h[i] = ideal_h[j] if cosine > 0 else -ideal_h[j]
+                change = max(change, angle)
+                break
+    ideal_p = points.copy()
+    meets = []                                         # points where two ideal lines meet
+    for i in range(n):
+        moved = None
+        for point in meets:
+            offset = point - ideal_p[i]
+            offset -= ideal_h[i] * float(offset @ ideal_h[i])
+            distance = float(np.linalg.norm(offset))
+            if 0.0 < distance <= tolerance:
+                moved = offset
+                break
+        if moved is None:
+            for j in range(i):
+                distance, across = _skew_distance(ideal_p[i], ideal_h[i], ideal_p[j],
+                                                  ideal_h[j])
+                if 0.0 < distance <= tolerance:
+                    moved = across
+                    break
+        if moved is not None:
+            change = max(change, float(np.linalg.norm(moved)))
+            ideal_p[i] = ideal_p[i] + moved
+        for j in range(i):
+            if abs(float(ideal_h[i] @ ideal_h[j])) > 1.0 - 1e-15:
+                continue
+            distance, across = _skew_distance(ideal_p[i], ideal_h[i], ideal_p[j], ideal_h[j])
+            if distance <= 1e-12:                      # they meet: where
+                h1, h2 = ideal_h[i], ideal_h[j]
+                d = ideal_p[j] - ideal_p[i]
+                c = float(h1 @ h2)
+                t = (float(d @ h1) - c * float(d @ h2)) / (1.0 - c * c)
+                meets.append(ideal_p[i] + t * h1)
+    offsets = np.diff(np.vstack([np.zeros(3), ideal_p, tip]), axis=0)
+    return ideal_h, offsets, change
+
+
+class ChainIK:
+    """
+    Pose IK of the chain from ``base_link`` (empty: the URDF's root link) to ``tip_link``.
+
+    ``free_joints``: chain joints whose values the seed gives (for chains of more than six).
+    ``geometry_tolerance``: [m, rad], how far axes may be from a family's geometry (see the
+    module documentation). Raises :class:`kinodyn.core.urdf.InvalidDescription` (a ValueError)
+    saying why a chain is refused, ValueError for a bad free_joints or tolerance.
+
+    Attributes: ``joint_names`` (the chain's joints, base first), ``free_joints``,
+    ``continuous`` (per joint), ``limits`` ((lower, upper) per joint; ±inf for a continuous
+    one), ``family`` (EAIK's name of the kinematic family), ``idealised`` (the largest change
+    the idealisation made, 0.0 when the chain was solved as it is), ``base_link``,
+    ``tip_link``, ``robot_name``.
+    """
+
+    def __init__(self, description: str, tip_link: str, base_link: str = '',
+                 free_joints: Sequence[str] = (),
+                 geometry_tolerance: float = DEFAULT_GEOMETRY_TOLERANCE):
+        """Build the model and the solver; see the class documentation for the refusals."""
+        if not isinstance(description, str) or not description.strip():
+            raise InvalidDescription('empty: the URDF of the arm is needed')
+        if not tip_link:
+            raise InvalidDescription('tip_link is empty: name the link to place')
+        if not (math.isfinite(geometry_tolerance) and 0.0 <= geometry_tolerance < 0.1):
+            raise ValueError(f'geometry_tolerance must be in [0, 0.1) m or rad, got '
+                             f'{geometry_tolerance}')
+        root, base, chain = _chain_from_xml(description, base_link, tip_link)
+        self.base_link, self.tip_link = base, tip_link
+        self.joint_names = tuple(name for name, _ in chain)
+        free = tuple(free_joints)
+        unknown = [name for name in free if name not in self.joint_names]
+        if unknown or len(set(free)) != len(free):
+            raise ValueError(f'free_joints {listed(free)} must name joints of the chain '
+                             f'{listed(self.joint_names)}, each once')
+        self.free_joints = tuple(name for name in self.joint_names if name in free)
+        solved = len(chain) - len(free)
+        if solved < 1 or solved > MAX_JOINTS:
+            reason = (f'the chain from {base!r} to {tip_link!r} has {len(chain)} moving '
+                      f'joint(s) {listed(self.joint_names, 8)}')
+            if free:
+                reason += f', {len(free)} of them free'
+            # (for more than six, the advice which to free needs the geometry: below)
+            count_refusal = (f'{reason}: {solved} to solve, EAIK solves 1 to {MAX_JOINTS}')
+            if solved < 1:
+                raise InvalidDescription(count_refusal)
+        else:
+            count_refusal = None
+        try:
+            full = pin.buildModelFromXML(description)
+        except Exception as exc:        # noqa: BLE001 - Pinocchio raises several types
+            text = ' '.join(str(exc).split())[:300]
+            raise InvalidDescription(f'Pinocchio cannot build a model of the description: '
+                                     f'{text}') from None
+        self.robot_name = full.name
+        locked = [i for i in range(1, full.njoints) if full.names[i] not in self.joint_names]
+        model = pin.buildReducedModel(full, locked, pin.neutral(full))
+        if tuple(model.names)[1:] != self.joint_names:
+            raise InvalidDescription(f'Pinocchio loads the chain as {listed(model.names[1:])}'
+                                     f', the URDF has {listed(self.joint_names)}')
+        self._model, self._data = model, model.createData()
+        joints = [model.joints[i] for i in range(1, model.njoints)]
+        for name, joint in zip(self.joint_names, joints):
+            if joint.shortname() not in _REVOLUTE:
+                raise InvalidDescription(f'joint {name!r}: Pinocchio loads it as '
+                                         f'{joint.shortname()}, not a revolute joint')
+        self.continuous = tuple(joint.nq == 2 for joint in joints)
+        self.n = len(joints)
+        self._all_revolute = not any(self.continuous)
+        self._idx_q = [joint.idx_q for joint in joints]
+        self.limits = tuple(
+            (-math.inf, math.inf) if turning else
+            (float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q]))
+            for turning, j in zip(self.continuous, joints))
+        for name, (lower, upper) in zip(self.joint_names, self.limits):
+            if not lower <= upper:       # (also a NaN limit)
+                raise InvalidDescription(f'joint {name!r}: its limits lower {lower:g} > upper '
+                                         f'{upper:g} rad leave no angle to it')
+        # the limits the checks use, widened as rrp_ik's (a value on a limit stays within)
+        self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
+        self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
+        self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
+        self._solved_index = [k for k in range(self.n) if k not in self._free_index]
+        self._snapped_joints = [k for k in self._solved_index if not self.continuous[k]]
+        self._tip = model.getFrameId(tip_link)
+        self._last_joint = model.njoints - 1
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
+        self._check_model, self._check_frames = _check_model(model, self._tip, CHECK_COPIES)
+        self._check_data = self._check_model.createData()
+        self._check_q = pin.neutral(self._check_model)
+        data = self._data
+        q0 = pin.neutral(model)
+        pin.framesForwardKinematics(model, data, q0)
+        base_frame = (pin.SE3(data.oMf[model.getFrameId(base)]) if base != root
+                      else pin.SE3.Identity())
+        self._base = base_frame
+        tip0 = base_frame.actInv(data.oMf[self._tip])
+        # EAIK's tool frame is the tip's at q = 0: its pose is the tip's turned by this
+        self._eaik_tool = pin.SE3(tip0.rotation.T, np.zeros(3))
+        # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
+        H, points, self._local_axes = [], [], []
+        for i in range(1, model.njoints):
+            placement = base_frame.actInv(data.oMi[i])
+            axis = model.joints[i].shortname()[-1]
+            local = (np.asarray(model.joints[i].extract().axis, dtype=float)
+                     if 'Unaligned' in model.joints[i].shortname()
+                     else np.eye(3)['XYZ'.index(axis)])
+            if not abs(float(np.linalg.norm(local)) - 1.0) <= AXIS_TOLERANCE:
+                raise InvalidDescription(
+                    f'joint {model.names[i]!r}: its axis {local.tolist()} is not a direction '
+                    '(a URDF axis is a unit vector; Pinocchio does not normalise it)')
+            H.append(placement.rotation @ local)
+            self._local_axes.append(local)
+            points.append(placement.translation.copy())
+        H = np.array(H)
+        points.append(tip0.translation.copy())
+        P = np.diff(np.vstack([np.zeros(3), points]), axis=0)
+        self.H, self.P = H, P
+        self.geometry_tolerance = float(geometry_tolerance)
+        self.idealised = 0.0
+        # The idealised chain first: a family EAIK finds for the real axes through their
+        # near relations can be a slower, more general one (a spherical wrist after three
+        # general axes, solved by a one-dimensional search, where two axes are parallel to
+        # within 4e-6 rad and a closed form applies).
+        # EAIK misses the branches of parallel axes that point opposite ways (a UR arm's
+        # elbow written with xyz="0 0 -1"): such an axis is given to it turned, with its
+        # angle negated (the same joint), SIGNS per joint.
+        self._signs = _signs(H, geometry_tolerance)
+        solver_h, solver_p, self.idealised = idealise(H * self._signs[:, np.newaxis], P,
+                                                      geometry_tolerance)
+        if count_refusal is not None:
+            raise InvalidDescription(count_refusal + self._free_joint_advice(solver_h, solver_p))
+        probe = self._solver(solver_h, solver_p, self._probe_values())
+        if not probe.hasKnownDecomposition() and self.idealised > 0.0:
+            solver_h, solver_p, self.idealised = H * self._signs[:, np.newaxis], P, 0.0
+            probe = self._solver(H, P, self._probe_values())
+        if not probe.hasKnownDecomposition():
+            reason = (f'no known decomposition for the {solved} axes from {base!r} to '
+                      f'{tip_link!r}: EAIK looked for {FAMILIES_LOOKED_FOR}, within '
+                      f'geometry_tolerance {geometry_tolerance:g} m, rad '
+                      f'({probe.getKinematicFamily()})')
+            if free:
+                reason += (f', with free_joints {listed(self.free_joints)}'
+                           + self._free_joint_advice(H, P))
+            raise InvalidDescription(reason)
+        self.family = probe.getKinematicFamily()
+        # How far [m, rad] a branch may miss and still be refined: EAIK's rounding, plus what
+        # the idealisation may move (EAIK's own family tests are looser than exact), over the
+        # chain's reach.
+        reach = float(np.linalg.norm(P, axis=1).sum())
+        self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
+            1.0 + reach)
+        self._solver_h, self._solver_p = solver_h, solver_p
+        # Chains of fewer than six solved joints: every branch refined, and a search
+        # (SEARCH_ANGLES); rows of the solved joints' starting values.
+        # EAIK's branches at a singular pose can miss by centimetres: where one it flags misses
+        # by at most this [m] and is singular, those of nearby poses are tried (_perturbed).
+        self._perturb_radius = PERTURB_RADIUS * reach
+        # Pairs of parallel axes at two unremarkable configurations: the chain's own (a UR's
+        # three, a spherical wrist's none); a branch with more has met a degenerate subproblem.
+        self._parallel_pairs = min(self._parallel_axes(np.full(self.n, angle))
+                                   for angle in _PROBE_ANGLES)
+        self._search_starts = None
+        self._nudge = np.zeros(self.n)
+        self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
+        if solved < MAX_JOINTS:
+            self._refine_radius = math.inf
+            if solved <= SEARCH_JOINTS:
+                grid = np.meshgrid(*[SEARCH_ANGLES] * solved, indexing='ij')
+                self._search_starts = np.stack([axis.ravel() for axis in grid], axis=1)
+        self._robot = probe if not self.free_joints else None
+        if self.idealised > SELF_CHECK_IDEALISED:
+            self._self_check()
+
+    # ----------------------------------------------------------------------------------------
+
+    def _self_check(self) -> None:
+        """
+        Refuse an idealisation that refinement does not undo (InvalidDescription).
+
+        The chain's FK at SELF_CHECK_SAMPLES configurations (fixed, within the limits) is
+        solved; each configuration must be among the answers (within SELF_CHECK_TOLERANCE,
+        modulo 2π) unless its pose is singular.
+        """
+        rng = np.random.default_rng(0)
+        lower = np.maximum([lower for lower, _ in self.limits], -math.pi)
+        upper = np.minimum([upper for _, upper in self.limits], math.pi)
+        missed = 0
+        for _ in range(SELF_CHECK_SAMPLES):
+            q = lower + (upper - lower) * rng.random(self.n)
+            result = self.solve(*self.forward_kinematics(q), q.tolist())
+            if not result.singular and not any(
+                    _same(solution, q, SELF_CHECK_TOLERANCE) for solution in result.solutions):
+                missed += 1
+        if missed:
+            raise InvalidDescription(
+                f'geometry_tolerance {self.geometry_tolerance:g} m, rad idealises the chain by '
+                f'{self.idealised:.3g}, more than the refinement on the real chain recovers: '
+                f'{missed} of {SELF_CHECK_SAMPLES} sample configurations are not found from '
+                'their poses; a smaller geometry_tolerance solves the real chain more closely')
+
+    def with_own_data(self) -> 'ChainIK':
+        """Return this solver with Pinocchio data of its own (for another thread)."""
+        twin = object.__new__(ChainIK)
+        twin.__dict__.update(self.__dict__)
+        twin._data = self._model.createData()
+        twin._check_data = self._check_model.createData()
+        twin._check_q = self._check_q.copy()
+        return twin
+
+    def _probe_values(self) -> Sequence[float]:
+        return [_PROBE_ANGLES[k % 2] for k in range(len(self._free_index))]
+
+    def _solver(self, H, P, free_values: Sequence[float]) -> HPRobot:
+        """Return EAIK's robot for ``H``, ``P``, the free joints locked at ``free_values``."""
+        return HPRobot(H, P, fixed_axes=[(k, float(self._signs[k]) * float(value))
+                                         for k, value in zip(self._free_index, free_values)])
+
+    def _free_joint_advice(self, H, P) -> str:
+        """Say which single joints, given as free, would leave a chain EAIK solves."""
+        if len(self.joint_names) != MAX_JOINTS + 1:
+            return (f'; name {len(self.joint_names) - MAX_JOINTS} of them in free_joints, '
+                    'so that at most six are solved')
+        good = _single_free_joints(self.joint_names, H * self._signs[:, np.newaxis], P)
+        if not good:
+            return '; and no single free joint of the chain leaves six that EAIK solves'
+        return (f'; a closed form: name one of {listed(good, 7)} in free_joints (its value '
+                'then comes from the seed)')
+
+    # ----------------------------------------------------------------------------------------
+    # Forward kinematics and the check
+    # ----------------------------------------------------------------------------------------
+
+    def _configuration(self, q) -> np.ndarray:
+        """Pinocchio's configuration of the joint angles ``q`` (chain order)."""
+        if self._all_revolute:
+            return np.asarray(q, dtype=float)
+        out = np.empty(self._model.nq)
+        for value, turning, index in zip(q, self.continuous, self._idx_q):
+            if turning:
+                out[index] = math.cos(value)
+                out[index + 1] = math.sin(value)
+            else:
+                out[index] = value
+        return out
+
+    def _tip_placement(self, q) -> pin.SE3:
+        """Return the tip's placement in the root link's frame at joint angles ``q``."""
+        config = self._configuration(q)
+        pin.forwardKinematics(self._model, self._data, config)
+        return pin.updateFramePlacement(self._model, self._data, self._tip)
+
+    def forward_kinematics(self, q: Sequence[float]):
+        """
+        Return (position (3,) [m], quaternion (x, y, z, w)) of tip_link in base_link's frame.
+
+        ``q``: the chain's joint angles [rad] in ``joint_names`` order (ValueError unless n
+        finite values).
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n,) or not np.isfinite(q).all():
+            raise ValueError(f'forward kinematics needs {self.n} finite joint angles '
+                             f'{listed(self.joint_names, 7)}, got {q.tolist()!r:.200}')
+        placement = self._base.actInv(self._tip_placement(q))
+        # (the quaternion kept in a name: coeffs() is a view of it, not a copy)
+        quaternion = pin.Quaternion(placement.rotation)
+        return placement.translation.copy(), quaternion.coeffs().copy()
+
+    def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
+        """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
+        return _errors(target.actInv(self._tip_placement(q)))
+
+    def _check_branches(self, branches: np.ndarray, target: pin.SE3):
+        """
+        Return [(position error [m], orientation error [rad]), ...] of ``branches`` (B, n).
+
+        Pinocchio's forward kinematics of the check model: CHECK_COPIES copies of the chain
+        on a free-flyer joint placed at ``target``'s inverse, so that each copy's tip frame
+        is its branch's error placement (target⁻¹ · tip), all from one call.
+        """
+        model, data, config = self._check_model, self._check_data, self._check_q
+        nq = self._model.nq
+        config[:7] = pin.SE3ToXYZQUAT(target.inverse())
+        out = []
+        for start in range(0, len(branches), CHECK_COPIES):
+            chunk = branches[start:start + CHECK_COPIES]
+            if self._all_revolute:
+                config[7:7 + chunk.size] = chunk.ravel()
+            else:
+                for k, q in enumerate(chunk):
+                    config[7 + k * nq:7 + (k + 1) * nq] = self._configuration(q)
+            pin.forwardKinematics(model, data, config)
+            for frame in self._check_frames[:len(chunk)]:
+                out.append(_errors(pin.updateFramePlacement(model, data, frame)))
+        return out
+
+    def _singular(self, branches: np.ndarray) -> bool:
+        """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
+        jacobians = np.array([self._jacobian(q) for q in branches])
+        if jacobians.shape[2] < 6:
+            return False            # fewer joints than a pose has: no singularity of rank 6
+        doubtful = ~_well_conditioned(jacobians)
+        if not doubtful.any():
+            return False
+        values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
+        return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
+
+    def _parallel_axes(self, q) -> int:
+        """Return how many pairs of the solved joints' axes are parallel at ``q``."""
+        self._tip_placement(q)                  # (the joints' placements in data.oMi)
+        axes = [self._data.oMi[k + 1].rotation @ self._local_axes[k] for k in self._solved_index]
+        return sum(_line_angle(axes[a], axes[b]) <= SINGULAR_TOLERANCE
+                   for a in range(len(axes)) for b in range(a))
+
+    def _jacobian(self, q) -> np.ndarray:
+        """Return the (6, solved joints) LOCAL Jacobian of the tip at ``q``."""
+        jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
+                                            self._tip, pin.LOCAL)
+        # (eigenpy gives the 6x1 Jacobian of a one-joint chain as a vector)
+        jacobian = np.asarray(jacobian).reshape(6, -1)
+        return jacobian[:, self._solved_index] if self.free_joints else jacobian
+
+    def _refine(self, q: np.ndarray, target: pin.SE3):
+        """Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
+        q = np.array(q, dtype=float)
+        # (the Motion kept in a name: .vector is a view of it, not a copy)
+        motion = pin.log6(self._tip_placement(q).actInv(target))
+        error = motion.vector.copy()
+        size = math.sqrt(float(error @ error))
+        damping, best, stalled = DAMPING, size, 0
+        for _ in range(NEWTON_STEPS):
+            if not math.isfinite(size) or damping > MAX_DAMPING or stalled >= STALL_STEPS:
+                return None                 # not converging: no solution near
+            jacobian = self._jacobian(q)
+            newton = size <= UNDAMPED
+            if newton:
+                # Gauss-Newton by least squares: at a singular branch the Jacobian is rank
+                # deficient (solve would return a step of rounding noise); the minimal step
+                # keeps the branch's neighbours
+                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            else:
+                # Levenberg-Marquardt: the damping keeps a far branch's steps short
+                normal = jacobian.T @ jacobian
+                normal[np.diag_indices_from(normal)] += damping
+                step = np.linalg.solve(normal, jacobian.T @ error)
+                length = float(np.linalg.norm(step))
+                if length > MAX_STEP:
+                    step *= MAX_STEP / length
+            trial = q.copy()
+            trial[self._solved_index] += step
+            placement = self._tip_placement(trial)
+            errors = _errors(target.actInv(placement))
+            if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
+                return trial, errors
+            motion = pin.log6(placement.actInv(target))
+            trial_error = motion.vector.copy()
+            trial_size = math.sqrt(float(trial_error @ trial_error))
+            if newton or trial_size < size:     # taken: less damping
+                q, error, size = trial, trial_error, trial_size
+                damping = max(damping * 0.1, MIN_DAMPING)
+            else:                               # refused: more damping
+                damping *= 10.0
+            if size < 0.5 * best:
+                best, stalled = size, 0
+            else:
+                stalled += 1
+        return None
+
+    # ----------------------------------------------------------------------------------------
+    # Inverse kinematics
+    # ----------------------------------------------------------------------------------------
+
+    def invalid_pose(self, position, quaternion) -> Optional[str]:
+        """Return why a pose is refused (non-finite, quaternion norm off 1), or None."""
+        values = [*position, *quaternion]
+        if not all(math.isfinite(v) for v in values):
+            return f'the pose holds a non-finite value: {values!r:.200}'
+        norm = math.sqrt(sum(v * v for v in quaternion))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            return (f'the orientation quaternion has norm {norm:.9g}, not 1 (within '
+                    f'{QUATERNION_TOLERANCE:g})')
+        return None
+
+    def invalid_seed(self, seed) -> Optional[str]:
+        """Return why a seed (None or n joint values) is refused, or None."""
+        if seed is None:
+            if self.free_joints:
+                return (f'a seed is required: it gives the free joints '
+                        f'{listed(self.free_joints)} their values')
+            return None
+        if len(seed) != self.n or not all(math.isfinite(v) for v in seed):
+            return (f'the seed must be {self.n} finite joint values, got '
+                    f'{list(seed)!r:.200}')
+        return None
+
+    def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
+        """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
+        return (target_base * self._eaik_tool).homogeneous
+
+    def _robot_for(self, seed) -> HPRobot:
+        if self._robot is not None:
+            return self._robot
+        return self._solver(self._solver_h, self._solver_p, [seed[k] for k in self._free_index])
+
+    def solve(self, position: Sequence[float], quaternion: Sequence[float],
+              seed: Optional[Sequence[float]] = None) -> PoseIKResult:
+        """
+        Return every solution that puts tip_link at the pose, in base_link's frame.
+
+        ``position`` [m], ``quaternion`` (x, y, z, w) of unit norm; ``seed``: None or the
+        chain's n joint values [rad] (required with free joints). Never raises for float input.
+        """
+        reason = self.invalid_pose(position, quaternion) or self.invalid_seed(seed)
+        if reason:
+            return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
+        target = _placement(position, quaternion)
+        solution = self._robot_for(seed).IK(self._eaik_pose(target))
+        return self._answer(solution.Q * self._signs, solution.is_LS, self._base.act(target),
+                            seed)
+
+    def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
+        """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
+        exact, errors, closest = [], [], None
+        lost = []           # EAIK's flagged branches near the pose that did not pass
+        rows = branches.tolist()
+        for index, error in enumerate(self._check_branches(branches, target)):
+            if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                exact.append(rows[index])
+                errors.append(error)
+                continue
+            # Refined only when the tip is near (at a singular pose EAIK can return
+            # branches with the position exact and the orientation far off, e.g. a UR
+            # wrist's q6 = 0 where only q4 + q6 is fixed).
+            refined = (self._refine(branches[index], target)
+                       if error[0] <= self._refine_radius else None)
+            if refined is None:
+                if math.isfinite(error[0]) and (closest is None or error < closest):
+                    closest = error
+                if flagged[index] and error[0] <= self._perturb_radius:
+                    lost.append(branches[index])
+                continue
+            # (two branches refined onto one solution agree to about the check)
+            self._add_found(exact, errors, refined)
+        # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
+        singular = bool(exact) and self._singular(np.array(exact))
+        if self._search_starts is not None:
+            self._search(exact, errors, target, seed)
+        elif lost and (singular or any(self._parallel_axes(q) > self._parallel_pairs
+                                       for q in lost)):
+            # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
+            # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
+            # branches there can miss by centimetres): the branches of nearby poses, refined
+            # here. (An elbow out of reach is singular too, but makes no axes parallel.)
+            self._perturbed(exact, errors, target, seed)
+            singular = singular or (bool(exact) and self._singular(np.array(exact)))
+        if not exact:
+            if closest is None:
+                message = 'unreachable: EAIK finds no branch for the pose'
+            else:
+                message = (f"unreachable: no exact solution (the closest of EAIK's "
+                           f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
+            return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
+        self._onto_limits(exact, errors, target)
+        for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
+            for row in exact:
+                row[k] = float(seed[k])
+        if len(exact) > 1 and not _distinct(exact):     # two within DUPLICATE_TOLERANCE: one
+            unique = [i for i, row in enumerate(exact)
+                      if not any(_same(row, other) for other in exact[:i])]
+            if len(unique) < len(exact):
+                exact = [exact[i] for i in unique]
+                errors = [errors[i] for i in unique]
+        # two branches merging (the arm stretched out: the elbow's two branches a few 1e-5 rad
+        # apart, the FK check passing on both) make the pose singular too
+        if not singular and len(exact) > 1 and not _distinct(exact, MERGING_TOLERANCE):
+            singular = any(_same(row, other, MERGING_TOLERANCE)
+                           for i, row in enumerate(exact) for other in exact[:i])
+        targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
+        placed, broken = [], []
+        for index, row in enumerate(exact):
+            values = self._within(row, targets)
+            if isinstance(values, int):
+                broken.append((index, values, row[values]))
+            else:
+                placed.append((values[-1], index, values))
+        # (values[-1] holds Σ|qᵢ − seedᵢ|; a stable sort on it keeps EAIK's order in ties)
+        placed.sort(key=itemgetter(0))
+        order = [index for _, index, _ in placed]
+        solutions = tuple(tuple(values[:-1]) for _, _, values in placed)
+        status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
+        message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
+        if broken:
+            message += (f'; {len(broken)} of {len(exact)} branch(es) break a joint limit: '
+                        + self._broken(broken))
+        if singular:
+            message += ('; the pose is singular: there may be a continuum of solutions, of '
+                        'which these are some')
+        return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
+                            tuple(errors[i][1] for i in order), singular, message)
+
+    def _perturbed(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from EAIK's branches of nearby poses."""
+        robot = self._robot_for(seed)
+        target_base = self._base.actInv(target)
+        for turn in _PERTURBATIONS:
+            nearby = robot.IK(self._eaik_pose(target_base * turn))
+            for q in nearby.Q * self._signs:
+                if self.free_joints:
+                    q[list(self._free_index)] = [seed[k] for k in self._free_index]
+                # (one near a solution found would be refined onto it)
+                if not self._check(q, target)[0] <= self._refine_radius or any(
+                        _same(q, other, NEAR_FOUND) for other in exact):
+                    continue
+                # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
+                # by Newton steps: then from a point PERTURBATION away in every joint)
+                found = self._refine(q, target)
+                if found is None:
+                    found = self._refine(q + self._nudge, target)
+                self._add_found(exact, errors, found)
+
+    def _add_found(self, exact, errors, found) -> None:
+        """Add a refined solution (or None) unless it is one of ``exact`` already."""
+        # (Newton's solutions from two starts agree to about the check, not to the bit)
+        if found is not None and not any(
+                _same(found[0], other, SEARCH_DUPLICATE_TOLERANCE) for other in exact):
+            exact.append(found[0].tolist())
+            errors.append(found[1])
+
+    def _search(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from the search starts (a short chain)."""
+        start = np.zeros(self.n)
+        if self.free_joints:
+            start[list(self._free_index)] = [seed[k] for k in self._free_index]
+        for values in self._search_starts:
+            start[self._solved_index] = values
+            self._add_found(exact, errors, self._refine(start, target))
+
+    def _onto_limits(self, exact, errors, target: pin.SE3) -> None:
+        """
+        Put each value of ``exact`` beyond its limit by at most LIMIT_SNAP [rad] on the limit.
+
+        The branch so moved replaces the one of ``exact`` if it passes the FK check.
+        """
+        for index, row in enumerate(exact):
+            moved = None
+            for j in self._snapped_joints:
+                value = float(row[j])
+                lower, upper = self.limits[j]
+                # (plain Python: most values lie within their limits as they are)
+                if lower <= value <= upper or angle_within(
+                        value, self._lower_list[j], self._upper_list[j]) is not None:
+                    continue
+                for limit in (lower, upper):
+                    equivalent = value + TWO_PI * round((limit - value) / TWO_PI)
+                    if abs(equivalent - limit) <= LIMIT_SNAP:
+                        moved = np.array(row, dtype=float) if moved is None else moved
+                        moved[j] = limit
+                        break
+            if moved is not None:
+                error = self._check(moved, target)
+                if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                    exact[index], errors[index] = moved.tolist(), error
+
+    def _within(self, row, targets):
+        """
+        Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
+
+        The returned list has one more item: Σ|qᵢ − targetᵢ| of the moved values. (Plain
+        Python: numpy's per-call cost dominates on one branch of six joints.)
+        """
+        out, distance = [], 0.0
+        for j, (angle, target, lower, upper) in enumerate(
+                zip(row, targets, self._lower_list, self._upper_list)):
+            if not (lower <= angle <= upper and -_NEAR < angle - target < _NEAR):
+                if self.continuous[j]:
+                    angle = _closest_equivalent(angle, target)
+                else:
+                    angle = angle_within(angle, lower, upper, target)
+                    if angle is None:
+                        return j
+            out.append(angle)
+            distance += abs(angle - target)
+        out.append(distance)
+        return out
+
+    def _broken(self, broken) -> str:
+        # (digits enough to show how far beyond a limit a value is)
+        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.12g} rad outside '
+                 f'[{self.limits[j][0]:.12g}, {self.limits[j][1]:.12g}]'
+                 for index, j, value in broken]
+        shown = '; '.join(parts[:5])
+        return shown + (f'; ... and {len(parts) - 5} more' if len(parts) > 5 else '')
+
+    def solve_batch(self, poses, seed: Optional[Sequence[float]] = None,
+                    follow_path: bool = False, threads: int = 2) -> PoseIKBatch:
+        """
+        Solve N poses: ``poses`` (N, 7) rows x y z qx qy qz qw; as :meth:`solve` each.
+
+        ``seed``: None or n joint values for every pose (ValueError when invalid); with
+        ``follow_path`` pose i is seeded by the first solution of the last earlier pose that
+        has one (the poses before any by ``seed``). EAIK solves the valid poses in one call
+        on ``threads`` threads; the checks run here.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        reason = self.invalid_seed(seed)
+        if reason:
+            raise ValueError(reason)
+        count = len(poses)
+        status = np.zeros(count, np.uint8)
+        counts = np.zeros(count, np.uint8)
+        singular = np.zeros(count, bool)
+        valid = np.isfinite(poses).all(axis=1)
+        with np.errstate(over='ignore', invalid='ignore'):     # huge values: refused below
+            valid &= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) <= QUATERNION_TOLERANCE
+        status[~valid] = IKStatus.INVALID_INPUT
+        targets = [_placement(row[:3], row[3:]) for row in poses[valid]]
+        eaik_poses = [self._eaik_pose(target) for target in targets]
+        answers = (self._robot_for(seed).IK_batched(eaik_poses, threads)
+                   if eaik_poses else [])
+        positions, position_error, orientation_error = [], [], []
+        current = None if seed is None else list(seed)
+        for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
+            result = self._answer(answer.Q * self._signs, answer.is_LS,
+                                  self._base.act(target), current)
+            status[index] = result.status
+            counts[index] = len(result.solutions)
+            singular[index] = result.singular
+            positions += result.solutions
+            position_error += result.position_error
+            orientation_error += result.orientation_error
+            if follow_path and result.solutions:
+                current = result.solutions[0]
+        return PoseIKBatch(status, counts, singular,
+                           np.array(positions, dtype=float).reshape(-1, self.n),
+                           np.array(position_error, dtype=float),
+                           np.array(orientation_error, dtype=float))
+
+    def iter_solve_batch(self, poses, seed: Optional[Sequence[float]] = None,
+                         follow_path: bool = False, chunk: int = 500, threads: int = 2):
+        """
+        Yield the :class:`PoseIKBatch` of each ``chunk`` poses of ``poses`` in turn.
+
+        The same answers as :meth:`solve_batch` of all of them (with ``follow_path`` each
+        chunk is seeded by the last solution of the ones before), so that a caller can stop
+        between two chunks.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        current = seed
+        for start in range(0, len(poses), chunk):
+            answer = self.solve_batch(poses[start:start + chunk], current, follow_path, threads)
+            if follow_path and len(answer.positions):
+                # the first solution of the chunk's last pose with one
+                last = int(np.flatnonzero(answer.count)[-1])
+                current = answer.positions[int(answer.count[:last].sum())].tolist()
+            yield answer
+
+
+def _single_free_joints(names, H, P) -> Tuple[str, ...]:
+    """Return the joints of a 7-joint chain that, locked alone, leave six EAIK solves."""
+    return tuple(name for k, name in enumerate(names)
+                 if all(HPRobot(H, P, fixed_axes=[(k, angle)]).hasKnownDecomposition()
+                        for angle in _PROBE_ANGLES))
+
+
+def _placement(position, quaternion) -> pin.SE3:
+    """Return the SE3 of a position and a (x, y, z, w) quaternion (normalised)."""
+    x, y, z, w = (float(v) for v in quaternion)
+    rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    return pin.SE3(rotation, np.array([float(v) for v in position]))
+
+
+def _errors(error: pin.SE3) -> Tuple[float, float]:
+    """Return (|translation| [m], rotation angle [rad]) of an error placement."""
+    x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
+    return (math.sqrt(x * x + y * y + z * z),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
+
+
+def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
+    """Return the angle [rad] in [0, π/2] between the lines of two unit vectors."""
+    # (atan2 of sine and cosine: acos of a cosine near 1 loses half the digits, 2e-10 -> 0)
+    (a, b, c), (d, e, f) = h1.tolist(), h2.tolist()       # (np.cross costs 10 µs a call)
+    x, y, z = b * f - c * e, c * d - a * f, a * e - b * d
+    return math.atan2(math.sqrt(x * x + y * y + z * z), abs(a * d + b * e + c * f))
+
+
+def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
+    """
+    Return +1 or -1 per axis: -1 for one antiparallel to an earlier one, as given to EAIK.
+
+    Antiparallel: within ``tolerance`` [rad]; an axis turned with its angle negated is the
+    same joint.
+    """
+    signs = np.ones(len(H))
+    for i in range(len(H)):
+        for j in range(i):
+            cosine = float(H[i] @ H[j]) * signs[j]
+            if _line_angle(H[i], H[j]) <= tolerance:
+                signs[i] = 1.0 if cosine > 0 else -1.0
+                break
+    return signs
+
+
+def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
+    """
+    Return per (6, 6) matrix of ``jacobians`` (K, 6, 6) whether σ_min > SINGULAR_TOLERANCE · σ_max.
+
+    Proven without an SVD (False: not proven): σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the
+    Frobenius norm, so |det| > SINGULAR_TOLERANCE · norm⁶ suffices.
+    """
+    square = np.einsum('kij,kij->k', jacobians, jacobians)
+    return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
+
+
+def _distinct(rows, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
+    """
+    Whether one joint proves that no two of ``rows`` are within ``tolerance`` [rad].
+
+    Per joint in turn: the values wrapped into [0, 2π) and sorted are all further apart than
+    twice the tolerance, also across the wrap (the wrapping rounds by far less than that).
+    """
+    gap = 2.0 * tolerance
+    for values in zip(*rows):
+        wrapped = sorted([v % TWO_PI for v in values])
+        if wrapped[0] + TWO_PI - wrapped[-1] > gap and all(
+                high - low > gap for low, high in zip(wrapped, wrapped[1:])):
+            return True
+    return False
+
+
+def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
+    """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
+    for u, v in zip(a, b):
+        if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
+            return False
+    return True
+
+
+def _closest_equivalent(angle: float, target: float) -> float:
+    """Return the 2π-equivalent of ``angle`` closest to ``target`` (of two, the larger)."""
+    k = math.floor((target - angle) / TWO_PI)
+    below, above = angle + k * TWO_PI, angle + (k + 1) * TWO_PI
+    return above if abs(above - target) <= abs(below - target) else below
+
+
+def _check_model(model: pin.Model, tip: int, copies: int):
+    """
+    Return (model, tip frame ids) of ``copies`` copies of the chain ``model`` on a free flyer.
+
+    Each copy has the chain's joints and placements and its tip frame (``tip``'s placement
+    on its parent joint); the free flyer is the universe of every copy.
+    """
+    out = pin.Model()
+    flyer = out.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), 'target')
+    frame = model.frames[tip]
+    frames = []
+    for copy in range(copies):
+        ids = {0: flyer}
+        for i in range(1, model.njoints):
+            ids[i] = out.addJoint(ids[model.parents[i]], model.joints[i],
+                                  model.jointPlacements[i], f'{copy}_{model.names[i]}')
+        frames.append(out.addFrame(pin.Frame(f'{copy}_tip', ids[frame.parentJoint],
+                                             frame.placement, pin.FrameType.OP_FRAME)))
+    return out, frames
