@@ -642,7 +642,7 @@ class ChainIK:
             else:
                 # Levenberg-Marquardt: the damping keeps a far branch's steps short
                 normal = jacobian.T @ jacobian
-                normal[np.diag_indices_from(normal)] += damping
+                normal.flat[::len(normal) + 1] += damping      # (the diagonal)
                 step = np.linalg.solve(normal, jacobian.T @ error)
                 length = float(np.linalg.norm(step))
                 if length > MAX_STEP:
