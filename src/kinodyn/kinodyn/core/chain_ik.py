@@ -16,15 +16,27 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   that are parallel or that meet to within ``geometry_tolerance`` [rad, m] (real URDFs round
   their angles: ``rpy="1.5708 0 0"``) are first made exactly so, and EAIK is given this
   *idealised* chain (for the real axes it may find a slower, more general family, or none);
-  only when the idealised chain has no family is the real one tried.
+  only when the idealised chain has no family is the real one tried. An axis antiparallel to
+  an earlier parallel one is given to EAIK turned, its angle negated. An idealisation of more
+  than SELF_CHECK_IDEALISED is checked at construction (SELF_CHECK_SAMPLES configurations
+  solved from their poses, each found again) and refused when refinement does not undo it.
 - The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
-  real (not idealised) chain; one that misses the pose by more than POSITION_TOLERANCE [m] or
-  ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Gauss-Newton steps on the real chain,
-  and is reported only if it then passes. EAIK's own flag of least-squares branches decides
-  nothing (it flags exact solutions at singular poses), but where it flags a branch (a
-  degenerate subproblem) or a branch needed refining, the Jacobians of the solved joints at
-  the solutions are checked: the pose is *singular* when one is rank deficient
-  (SINGULAR_TOLERANCE), and there may be a continuum of solutions there.
+  real (not idealised) chain (CHECK_COPIES branches per call: a model of that many copies of
+  the chain on a free-flyer joint at the target's inverse, whose tip frames are then the
+  errors; BENCHMARKS.md says why); one that misses the pose by more than POSITION_TOLERANCE
+  [m] or ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt /
+  Gauss-Newton steps on the real chain, and is reported only if it then passes. EAIK's own
+  flag of least-squares branches decides nothing (it flags exact solutions at singular
+  poses). The pose is *singular* when the Jacobian of the solved joints at a solution is rank
+  deficient (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a
+  continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
+  makes two axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was
+  lost, the branches of the pose turned by ±PERTURBATION are refined too.
+- Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
+  it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
+  SEARCH_JOINTS joints); not proven complete.
+- A value beyond a limit by at most LIMIT_SNAP (EAIK's rounding) is put on the limit, the
+  branch kept if it still passes the check.
 - The answer: as :func:`kinodyn.core.rrp.solve_ik`'s wherever it can be: each angle the
   2π-equivalent within its limits closest to the seed's (else to 0; of two equally close, the
   larger: :func:`kinodyn.core.rrp.angle_within`), a continuous joint unlimited (a ``<limit>`` on it
@@ -36,19 +48,20 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
 
 Refused at construction (:class:`kinodyn.core.urdf.InvalidDescription`, the reason): a tip_link not
 below base_link, a prismatic or mimic joint in the chain, fewer than one or more than six
-joints left to solve, and axes of no family EAIK knows, even idealised.
+joints left to solve, an axis that is not a unit vector, a lower limit above its upper, axes
+of no family EAIK knows, even idealised, and an idealisation refinement does not undo.
 
 Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
 """
 import math
+from operator import itemgetter
 from typing import NamedTuple, Optional, Sequence, Tuple
 from xml.etree import ElementTree
 
 from eaik.IK_HP import HPRobot
 from kinodyn.core.reasons import listed
-# rrp's vectorised angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.core.rrp import ANGLE_TOLERANCE, IKStatus, TWO_PI
-from kinodyn.core.rrp_batch import angles_within
+# rrp's angle_within: the same equivalents and tie rule as rrp_ik's answers
+from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus, TWO_PI
 from kinodyn.core.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -57,21 +70,71 @@ import pinocchio as pin
 # from it by at most this angle [rad].
 POSITION_TOLERANCE = 1e-9
 ORIENTATION_TOLERANCE = 1e-9
+# The limits: as rrp_ik's, widened by rrp.ANGLE_TOLERANCE (its answers are exact to
+# rounding). EAIK's angles carry its rounding (about 1e-10 rad), so a solution on a limit can
+# come out just beyond it: a value beyond a limit by at most LIMIT_SNAP [rad] is put on the
+# limit, and the branch kept if it then passes the FK check.
+LIMIT_SNAP = 1e-8
+# An idealisation larger than this [m, rad] is checked at construction: the FK of
+# SELF_CHECK_SAMPLES configurations solved, each found again within SELF_CHECK_TOLERANCE [rad].
+SELF_CHECK_IDEALISED = 1e-6
+SELF_CHECK_SAMPLES = 32
+SELF_CHECK_TOLERANCE = 1e-6
 # Two branches closer than this [rad] in every joint, modulo 2π, are one.
 DUPLICATE_TOLERANCE = 1e-9
 # A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
 QUATERNION_TOLERANCE = 1e-6
-# Gauss-Newton steps on the real chain for a branch that misses the check (an idealised
-# chain's branches miss by about the idealisation, and each step squares the error).
-NEWTON_STEPS = 8
+# Newton steps on the real chain for a branch that misses the check: an idealised chain's
+# branches miss by about the idealisation, which near a singularity (a wrist almost
+# stretched) moves the solution by much more. While the miss |log6| is above UNDAMPED
+# [m, rad], Levenberg-Marquardt steps: the damping starts at DAMPING, is divided by 10
+# after a step that lowers the miss and multiplied by 10 after one that does not (which is
+# not taken), within [MIN_DAMPING, MAX_DAMPING]; steps of at most MAX_STEP [rad]. Below it,
+# Gauss-Newton steps, which square the error. A refinement that has not halved the miss in
+# STALL_STEPS steps is given up.
+NEWTON_STEPS = 60
+DAMPING = 1e-2
+MIN_DAMPING = 1e-6
+MAX_DAMPING = 1e6
+UNDAMPED = 1e-3
+MAX_STEP = 0.5
+STALL_STEPS = 20
+# Chains of fewer than six joints: EAIK's branches solve a part of the pose (they can miss
+# it by centimetres), so the solutions are searched by the same Newton steps from each of
+# them and from every combination of these angles [rad] of the joints (up to
+# SEARCH_JOINTS joints; for more, from EAIK's branches only).
+SEARCH_ANGLES = (-2.0, 0.0, 2.0)
+SEARCH_JOINTS = 4
+# Two refined solutions (or found by a search) closer than this [rad] in every joint, modulo
+# 2π, are one.
+SEARCH_DUPLICATE_TOLERANCE = 1e-6
 # A pose is singular where the Jacobian of the solved joints at an exact solution has a
-# singular value below this fraction of its largest.
-SINGULAR_TOLERANCE = 1e-7
+# singular value below this fraction of its largest: there the FK check (1e-9) admits
+# solutions about 1e-3 rad apart along the weak direction, of which those reported are some.
+SINGULAR_TOLERANCE = 1e-6
+# Two distinct solutions closer than this [rad] in every joint are branches that merge there:
+# the pose is singular.
+MERGING_TOLERANCE = 1e-3
 DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
+# A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
+AXIS_TOLERANCE = 1e-6
+# Branches checked by one forward-kinematics call (copies of the chain in the check model).
+CHECK_COPIES = 8
+# An angle within its limits and closer than this [rad] (less than pi) to its target is its
+# own closest equivalent: angle_within would return it unchanged.
+_NEAR = 3.0
 # Values of a free joint at which the other joints' family is probed (two unremarkable
 # angles, so that a family that holds only at a special value is not taken for one).
 _PROBE_ANGLES = (0.4137, -1.1291)
+# The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
+# this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
+PERTURBATION = 1e-3
+PERTURB_RADIUS = 0.15           # times the chain's reach
+# A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
+NEAR_FOUND = 0.1
+_PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
+                       for axis in (0, 1) for sign in (1.0, -1.0))
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
     'JointModelRevoluteUnaligned', 'JointModelRevoluteUnboundedUnaligned'}
 FAMILIES_LOOKED_FOR = ('three consecutive axes that meet in one point (a spherical wrist or '
@@ -87,8 +150,8 @@ class PoseIKResult(NamedTuple):
         (exact solutions, each breaking a limit) or INVALID_INPUT.
     solutions: the solutions' joint values, in ``joint_names`` order, ordered by distance to
         the seed. position_error [m], orientation_error [rad]: each one's FK check.
-    singular: the pose is singular (a subproblem degenerate: e.g. a wrist singularity, or the
-        arm stretched out); there may be a continuum of solutions, of which these are EAIK's.
+    singular: the pose is singular (e.g. a wrist singularity, or the arm stretched out); there
+        may be a continuum of solutions, of which these are some.
     message: the outcome, in words.
     """
 
@@ -196,7 +259,7 @@ def idealise(H: np.ndarray, P: np.ndarray, tolerance: float):
     for i in range(n):
         for j in range(i):
             cosine = float(H[i] @ ideal_h[j])
-            angle = math.acos(min(1.0, abs(cosine)))
+            angle = _line_angle(H[i], ideal_h[j])
             if angle <= tolerance:
                 ideal_h[i] = ideal_h[j] if cosine > 0 else -ideal_h[j]
                 change = max(change, angle)
@@ -310,13 +373,22 @@ class ChainIK:
             (-math.inf, math.inf) if turning else
             (float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q]))
             for turning, j in zip(self.continuous, joints))
+        for name, (lower, upper) in zip(self.joint_names, self.limits):
+            if not lower <= upper:       # (also a NaN limit)
+                raise InvalidDescription(f'joint {name!r}: its limits lower {lower:g} > upper '
+                                         f'{upper:g} rad leave no angle to it')
         # the limits the checks use, widened as rrp_ik's (a value on a limit stays within)
         self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
         self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
         self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
         self._solved_index = [k for k in range(self.n) if k not in self._free_index]
+        self._snapped_joints = [k for k in self._solved_index if not self.continuous[k]]
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
+        self._check_model, self._check_frames = _check_model(model, self._tip, CHECK_COPIES)
+        self._check_data = self._check_model.createData()
+        self._check_q = pin.neutral(self._check_model)
         data = self._data
         q0 = pin.neutral(model)
         pin.framesForwardKinematics(model, data, q0)
@@ -324,16 +396,22 @@ class ChainIK:
                       else pin.SE3.Identity())
         self._base = base_frame
         tip0 = base_frame.actInv(data.oMf[self._tip])
-        self._tip_rotation0 = tip0.rotation.copy()
+        # EAIK's tool frame is the tip's at q = 0: its pose is the tip's turned by this
+        self._eaik_tool = pin.SE3(tip0.rotation.T, np.zeros(3))
         # H and P at q = 0 in base_link's frame (docs/robots.md, section 4)
-        H, points = [], []
+        H, points, self._local_axes = [], [], []
         for i in range(1, model.njoints):
             placement = base_frame.actInv(data.oMi[i])
             axis = model.joints[i].shortname()[-1]
             local = (np.asarray(model.joints[i].extract().axis, dtype=float)
                      if 'Unaligned' in model.joints[i].shortname()
                      else np.eye(3)['XYZ'.index(axis)])
+            if not abs(float(np.linalg.norm(local)) - 1.0) <= AXIS_TOLERANCE:
+                raise InvalidDescription(
+                    f'joint {model.names[i]!r}: its axis {local.tolist()} is not a direction '
+                    '(a URDF axis is a unit vector; Pinocchio does not normalise it)')
             H.append(placement.rotation @ local)
+            self._local_axes.append(local)
             points.append(placement.translation.copy())
         H = np.array(H)
         points.append(tip0.translation.copy())
@@ -345,12 +423,17 @@ class ChainIK:
         # near relations can be a slower, more general one (a spherical wrist after three
         # general axes, solved by a one-dimensional search, where two axes are parallel to
         # within 4e-6 rad and a closed form applies).
-        solver_h, solver_p, self.idealised = idealise(H, P, geometry_tolerance)
+        # EAIK misses the branches of parallel axes that point opposite ways (a UR arm's
+        # elbow written with xyz="0 0 -1"): such an axis is given to it turned, with its
+        # angle negated (the same joint), SIGNS per joint.
+        self._signs = _signs(H, geometry_tolerance)
+        solver_h, solver_p, self.idealised = idealise(H * self._signs[:, np.newaxis], P,
+                                                      geometry_tolerance)
         if count_refusal is not None:
             raise InvalidDescription(count_refusal + self._free_joint_advice(solver_h, solver_p))
         probe = self._solver(solver_h, solver_p, self._probe_values())
         if not probe.hasKnownDecomposition() and self.idealised > 0.0:
-            solver_h, solver_p, self.idealised = H, P, 0.0
+            solver_h, solver_p, self.idealised = H * self._signs[:, np.newaxis], P, 0.0
             probe = self._solver(H, P, self._probe_values())
         if not probe.hasKnownDecomposition():
             reason = (f'no known decomposition for the {solved} axes from {base!r} to '
@@ -369,15 +452,61 @@ class ChainIK:
         self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
             1.0 + reach)
         self._solver_h, self._solver_p = solver_h, solver_p
+        # Chains of fewer than six solved joints: every branch refined, and a search
+        # (SEARCH_ANGLES); rows of the solved joints' starting values.
+        # EAIK's branches at a singular pose can miss by centimetres: where one it flags misses
+        # by at most this [m] and is singular, those of nearby poses are tried (_perturbed).
+        self._perturb_radius = PERTURB_RADIUS * reach
+        # Pairs of parallel axes at two unremarkable configurations: the chain's own (a UR's
+        # three, a spherical wrist's none); a branch with more has met a degenerate subproblem.
+        self._parallel_pairs = min(self._parallel_axes(np.full(self.n, angle))
+                                   for angle in _PROBE_ANGLES)
+        self._search_starts = None
+        self._nudge = np.zeros(self.n)
+        self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
+        if solved < MAX_JOINTS:
+            self._refine_radius = math.inf
+            if solved <= SEARCH_JOINTS:
+                grid = np.meshgrid(*[SEARCH_ANGLES] * solved, indexing='ij')
+                self._search_starts = np.stack([axis.ravel() for axis in grid], axis=1)
         self._robot = probe if not self.free_joints else None
+        if self.idealised > SELF_CHECK_IDEALISED:
+            self._self_check()
 
     # ----------------------------------------------------------------------------------------
+
+    def _self_check(self) -> None:
+        """
+        Refuse an idealisation that refinement does not undo (InvalidDescription).
+
+        The chain's FK at SELF_CHECK_SAMPLES configurations (fixed, within the limits) is
+        solved; each configuration must be among the answers (within SELF_CHECK_TOLERANCE,
+        modulo 2π) unless its pose is singular.
+        """
+        rng = np.random.default_rng(0)
+        lower = np.maximum([lower for lower, _ in self.limits], -math.pi)
+        upper = np.minimum([upper for _, upper in self.limits], math.pi)
+        missed = 0
+        for _ in range(SELF_CHECK_SAMPLES):
+            q = lower + (upper - lower) * rng.random(self.n)
+            result = self.solve(*self.forward_kinematics(q), q.tolist())
+            if not result.singular and not any(
+                    _same(solution, q, SELF_CHECK_TOLERANCE) for solution in result.solutions):
+                missed += 1
+        if missed:
+            raise InvalidDescription(
+                f'geometry_tolerance {self.geometry_tolerance:g} m, rad idealises the chain by '
+                f'{self.idealised:.3g}, more than the refinement on the real chain recovers: '
+                f'{missed} of {SELF_CHECK_SAMPLES} sample configurations are not found from '
+                'their poses; a smaller geometry_tolerance solves the real chain more closely')
 
     def with_own_data(self) -> 'ChainIK':
         """Return this solver with Pinocchio data of its own (for another thread)."""
         twin = object.__new__(ChainIK)
         twin.__dict__.update(self.__dict__)
         twin._data = self._model.createData()
+        twin._check_data = self._check_model.createData()
+        twin._check_q = self._check_q.copy()
         return twin
 
     def _probe_values(self) -> Sequence[float]:
@@ -385,14 +514,15 @@ class ChainIK:
 
     def _solver(self, H, P, free_values: Sequence[float]) -> HPRobot:
         """Return EAIK's robot for ``H``, ``P``, the free joints locked at ``free_values``."""
-        return HPRobot(H, P, fixed_axes=list(zip(self._free_index, map(float, free_values))))
+        return HPRobot(H, P, fixed_axes=[(k, float(self._signs[k]) * float(value))
+                                         for k, value in zip(self._free_index, free_values)])
 
     def _free_joint_advice(self, H, P) -> str:
         """Say which single joints, given as free, would leave a chain EAIK solves."""
         if len(self.joint_names) != MAX_JOINTS + 1:
             return (f'; name {len(self.joint_names) - MAX_JOINTS} of them in free_joints, '
                     'so that at most six are solved')
-        good = _single_free_joints(self.joint_names, H, P)
+        good = _single_free_joints(self.joint_names, H * self._signs[:, np.newaxis], P)
         if not good:
             return '; and no single free joint of the chain leaves six that EAIK solves'
         return (f'; a closed form: name one of {listed(good, 7)} in free_joints (its value '
@@ -439,48 +569,102 @@ class ChainIK:
 
     def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
         """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
-        error = target.actInv(self._tip_placement(q))
-        offset = error.translation
-        turn = pin.log3(error.rotation)
-        return math.sqrt(offset @ offset), math.sqrt(turn @ turn)
+        return _errors(target.actInv(self._tip_placement(q)))
+
+    def _check_branches(self, branches: np.ndarray, target: pin.SE3):
+        """
+        Return [(position error [m], orientation error [rad]), ...] of ``branches`` (B, n).
+
+        Pinocchio's forward kinematics of the check model: CHECK_COPIES copies of the chain
+        on a free-flyer joint placed at ``target``'s inverse, so that each copy's tip frame
+        is its branch's error placement (target⁻¹ · tip), all from one call.
+        """
+        model, data, config = self._check_model, self._check_data, self._check_q
+        nq = self._model.nq
+        config[:7] = pin.SE3ToXYZQUAT(target.inverse())
+        out = []
+        for start in range(0, len(branches), CHECK_COPIES):
+            chunk = branches[start:start + CHECK_COPIES]
+            if self._all_revolute:
+                config[7:7 + chunk.size] = chunk.ravel()
+            else:
+                for k, q in enumerate(chunk):
+                    config[7 + k * nq:7 + (k + 1) * nq] = self._configuration(q)
+            pin.forwardKinematics(model, data, config)
+            for frame in self._check_frames[:len(chunk)]:
+                out.append(_errors(pin.updateFramePlacement(model, data, frame)))
+        return out
 
     def _singular(self, branches: np.ndarray) -> bool:
         """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
-        model, data, tip = self._model, self._data, self._tip
-        jacobians = np.array([pin.computeFrameJacobian(model, data, self._configuration(q),
-                                                       tip, pin.LOCAL) for q in branches])
-        if self.free_joints:
-            jacobians = jacobians[:, :, self._solved_index]
+        jacobians = np.array([self._jacobian(q) for q in branches])
         if jacobians.shape[2] < 6:
             return False            # fewer joints than a pose has: no singularity of rank 6
-        values = np.linalg.svd(jacobians, compute_uv=False)
+        doubtful = ~_well_conditioned(jacobians)
+        if not doubtful.any():
+            return False
+        values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
         return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
 
+    def _parallel_axes(self, q) -> int:
+        """Return how many pairs of the solved joints' axes are parallel at ``q``."""
+        self._tip_placement(q)                  # (the joints' placements in data.oMi)
+        axes = [self._data.oMi[k + 1].rotation @ self._local_axes[k] for k in self._solved_index]
+        return sum(_line_angle(axes[a], axes[b]) <= SINGULAR_TOLERANCE
+                   for a in range(len(axes)) for b in range(a))
+
+    def _jacobian(self, q) -> np.ndarray:
+        """Return the (6, solved joints) LOCAL Jacobian of the tip at ``q``."""
+        jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
+                                            self._tip, pin.LOCAL)
+        # (eigenpy gives the 6x1 Jacobian of a one-joint chain as a vector)
+        jacobian = np.asarray(jacobian).reshape(6, -1)
+        return jacobian[:, self._solved_index] if self.free_joints else jacobian
+
     def _refine(self, q: np.ndarray, target: pin.SE3):
-        """Gauss-Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
-        model, data, tip = self._model, self._data, self._tip
-        previous = math.inf
+        """Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
+        q = np.array(q, dtype=float)
+        # (the Motion kept in a name: .vector is a view of it, not a copy)
+        motion = pin.log6(self._tip_placement(q).actInv(target))
+        error = motion.vector.copy()
+        size = math.sqrt(float(error @ error))
+        damping, best, stalled = DAMPING, size, 0
         for _ in range(NEWTON_STEPS):
-            config = self._configuration(q)
-            # (computeFrameJacobian runs the forward kinematics of the joints too)
-            jacobian = pin.computeFrameJacobian(model, data, config, tip, pin.LOCAL)
-            if self.free_joints:                    # the free joints keep the seed's values
-                jacobian = jacobian[:, self._solved_index]
-            # (the Motion kept in a name: .vector is a view of it, not a copy)
-            motion = pin.log6(pin.updateFramePlacement(model, data, tip).actInv(target))
-            error = motion.vector.copy()
-            size = float(error @ error)
-            if not size < 0.25 * previous:  # not converging (or not finite): no solution
-                return None
-            previous = size
-            # least squares: at a singular branch the Jacobian is rank deficient (solve would
-            # return a step of rounding noise); the minimal step keeps the branch's neighbours
-            step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
-            q = q.copy()
-            q[self._solved_index] += step
-            errors = self._check(q, target)
+            if not math.isfinite(size) or damping > MAX_DAMPING or stalled >= STALL_STEPS:
+                return None                 # not converging: no solution near
+            jacobian = self._jacobian(q)
+            newton = size <= UNDAMPED
+            if newton:
+                # Gauss-Newton by least squares: at a singular branch the Jacobian is rank
+                # deficient (solve would return a step of rounding noise); the minimal step
+                # keeps the branch's neighbours
+                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
+            else:
+                # Levenberg-Marquardt: the damping keeps a far branch's steps short
+                normal = jacobian.T @ jacobian
+                normal.flat[::len(normal) + 1] += damping      # (the diagonal)
+                step = np.linalg.solve(normal, jacobian.T @ error)
+                length = float(np.linalg.norm(step))
+                if length > MAX_STEP:
+                    step *= MAX_STEP / length
+            trial = q.copy()
+            trial[self._solved_index] += step
+            placement = self._tip_placement(trial)
+            errors = _errors(target.actInv(placement))
             if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
-                return q, errors
+                return trial, errors
+            motion = pin.log6(placement.actInv(target))
+            trial_error = motion.vector.copy()
+            trial_size = math.sqrt(float(trial_error @ trial_error))
+            if newton or trial_size < size:     # taken: less damping
+                q, error, size = trial, trial_error, trial_size
+                damping = max(damping * 0.1, MIN_DAMPING)
+            else:                               # refused: more damping
+                damping *= 10.0
+            if size < 0.5 * best:
+                best, stalled = size, 0
+            else:
+                stalled += 1
         return None
 
     # ----------------------------------------------------------------------------------------
@@ -512,10 +696,7 @@ class ChainIK:
 
     def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
         """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
-        pose = np.eye(4)
-        pose[:3, :3] = target_base.rotation @ self._tip_rotation0.T
-        pose[:3, 3] = target_base.translation
-        return pose
+        return (target_base * self._eaik_tool).homogeneous
 
     def _robot_for(self, seed) -> HPRobot:
         if self._robot is not None:
@@ -535,30 +716,44 @@ class ChainIK:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
         target = _placement(position, quaternion)
         solution = self._robot_for(seed).IK(self._eaik_pose(target))
-        return self._answer(solution.Q, solution.is_LS, self._base.act(target), seed)
+        return self._answer(solution.Q * self._signs, solution.is_LS, self._base.act(target),
+                            seed)
 
     def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
         """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
         exact, errors, closest = [], [], None
-        # EAIK flags a branch as least squares where a subproblem is degenerate: only then
-        # (or after a refinement) can the pose be singular, and the Jacobians are checked.
-        suspect = bool(flagged.any())
-        for q in branches:
-            error = self._check(q, target)
-            if not (error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE):
-                # Refined only when the tip is near (at a singular pose EAIK can return
-                # branches with the position exact and the orientation far off, e.g. a UR
-                # wrist's q6 = 0 where only q4 + q6 is fixed).
-                refined = (self._refine(q, target) if error[0] <= self._refine_radius
-                           else None)
-                if refined is None:
-                    if math.isfinite(error[0]) and (closest is None or error < closest):
-                        closest = error
-                    continue
-                q, error = refined
-                suspect = True
-            exact.append(q)
-            errors.append(error)
+        lost = []           # EAIK's flagged branches near the pose that did not pass
+        rows = branches.tolist()
+        for index, error in enumerate(self._check_branches(branches, target)):
+            if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                exact.append(rows[index])
+                errors.append(error)
+                continue
+            # Refined only when the tip is near (at a singular pose EAIK can return
+            # branches with the position exact and the orientation far off, e.g. a UR
+            # wrist's q6 = 0 where only q4 + q6 is fixed).
+            refined = (self._refine(branches[index], target)
+                       if error[0] <= self._refine_radius else None)
+            if refined is None:
+                if math.isfinite(error[0]) and (closest is None or error < closest):
+                    closest = error
+                if flagged[index] and error[0] <= self._perturb_radius:
+                    lost.append(branches[index])
+                continue
+            # (two branches refined onto one solution agree to about the check)
+            self._add_found(exact, errors, refined)
+        # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
+        singular = bool(exact) and self._singular(np.array(exact))
+        if self._search_starts is not None:
+            self._search(exact, errors, target, seed)
+        elif lost and (singular or any(self._parallel_axes(q) > self._parallel_pairs
+                                       for q in lost)):
+            # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
+            # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
+            # branches there can miss by centimetres): the branches of nearby poses, refined
+            # here. (An elbow out of reach is singular too, but makes no axes parallel.)
+            self._perturbed(exact, errors, target, seed)
+            singular = singular or (bool(exact) and self._singular(np.array(exact)))
         if not exact:
             if closest is None:
                 message = 'unreachable: EAIK finds no branch for the pose'
@@ -566,45 +761,133 @@ class ChainIK:
                 message = (f"unreachable: no exact solution (the closest of EAIK's "
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
-        values = np.array(exact)
-        singular = suspect and self._singular(values)
-        if self.free_joints:             # exactly the seed's values (EAIK's are copies)
-            values[:, self._free_index] = [seed[k] for k in self._free_index]
-        if len(values) > 1:              # two within DUPLICATE_TOLERANCE modulo 2 pi: one
-            difference = values[:, np.newaxis] - values
-            difference += math.pi
-            np.remainder(difference, TWO_PI, out=difference)
-            difference -= math.pi
-            same = np.abs(difference, out=difference).max(axis=2) <= DUPLICATE_TOLERANCE
-            # a branch goes when it is the same as an earlier one
-            repeated = np.tril(same, -1).any(axis=1)
-            if repeated.any():
-                unique = np.flatnonzero(~repeated).tolist()
-                values = values[unique]
+        self._onto_limits(exact, errors, target)
+        for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
+            for row in exact:
+                row[k] = float(seed[k])
+        if len(exact) > 1 and not _distinct(exact):     # two within DUPLICATE_TOLERANCE: one
+            unique = [i for i, row in enumerate(exact)
+                      if not any(_same(row, other) for other in exact[:i])]
+            if len(unique) < len(exact):
+                exact = [exact[i] for i in unique]
                 errors = [errors[i] for i in unique]
-        target_q = 0.0 if seed is None else np.asarray(seed, dtype=float)
-        placed, ok = angles_within(values, self._lower, self._upper, target=target_q)
-        within = ok.all(axis=1)
-        distance = np.abs(placed - target_q).sum(axis=1)
-        distance[~within] = math.inf                # (last, then cut off)
-        order = np.argsort(distance, kind='stable')[:int(within.sum())].tolist()
-        solutions = tuple(map(tuple, placed[order].tolist()))
+        # two branches merging (the arm stretched out: the elbow's two branches a few 1e-5 rad
+        # apart, the FK check passing on both) make the pose singular too
+        if not singular and len(exact) > 1 and not _distinct(exact, MERGING_TOLERANCE):
+            singular = any(_same(row, other, MERGING_TOLERANCE)
+                           for i, row in enumerate(exact) for other in exact[:i])
+        targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
+        placed, broken = [], []
+        for index, row in enumerate(exact):
+            values = self._within(row, targets)
+            if isinstance(values, int):
+                broken.append((index, values, row[values]))
+            else:
+                placed.append((values[-1], index, values))
+        # (values[-1] holds Σ|qᵢ − seedᵢ|; a stable sort on it keeps EAIK's order in ties)
+        placed.sort(key=itemgetter(0))
+        order = [index for _, index, _ in placed]
+        solutions = tuple(tuple(values[:-1]) for _, _, values in placed)
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
-        if len(solutions) < len(values):
-            broken = [(i, int(np.argmin(ok[i])), float(values[i, np.argmin(ok[i])]))
-                      for i in np.flatnonzero(~within).tolist()]
-            message += (f'; {len(broken)} of {len(values)} branch(es) break a joint limit: '
+        if broken:
+            message += (f'; {len(broken)} of {len(exact)} branch(es) break a joint limit: '
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
-                        "which these are the closed form's")
+                        'which these are some')
         return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
                             tuple(errors[i][1] for i in order), singular, message)
 
+    def _perturbed(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from EAIK's branches of nearby poses."""
+        robot = self._robot_for(seed)
+        target_base = self._base.actInv(target)
+        for turn in _PERTURBATIONS:
+            nearby = robot.IK(self._eaik_pose(target_base * turn))
+            for q in nearby.Q * self._signs:
+                if self.free_joints:
+                    q[list(self._free_index)] = [seed[k] for k in self._free_index]
+                # (one near a solution found would be refined onto it)
+                if not self._check(q, target)[0] <= self._refine_radius or any(
+                        _same(q, other, NEAR_FOUND) for other in exact):
+                    continue
+                # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
+                # by Newton steps: then from a point PERTURBATION away in every joint)
+                found = self._refine(q, target)
+                if found is None:
+                    found = self._refine(q + self._nudge, target)
+                self._add_found(exact, errors, found)
+
+    def _add_found(self, exact, errors, found) -> None:
+        """Add a refined solution (or None) unless it is one of ``exact`` already."""
+        # (Newton's solutions from two starts agree to about the check, not to the bit)
+        if found is not None and not any(
+                _same(found[0], other, SEARCH_DUPLICATE_TOLERANCE) for other in exact):
+            exact.append(found[0].tolist())
+            errors.append(found[1])
+
+    def _search(self, exact, errors, target: pin.SE3, seed) -> None:
+        """Add to ``exact`` the solutions Newton finds from the search starts (a short chain)."""
+        start = np.zeros(self.n)
+        if self.free_joints:
+            start[list(self._free_index)] = [seed[k] for k in self._free_index]
+        for values in self._search_starts:
+            start[self._solved_index] = values
+            self._add_found(exact, errors, self._refine(start, target))
+
+    def _onto_limits(self, exact, errors, target: pin.SE3) -> None:
+        """
+        Put each value of ``exact`` beyond its limit by at most LIMIT_SNAP [rad] on the limit.
+
+        The branch so moved replaces the one of ``exact`` if it passes the FK check.
+        """
+        for index, row in enumerate(exact):
+            moved = None
+            for j in self._snapped_joints:
+                value = float(row[j])
+                lower, upper = self.limits[j]
+                # (plain Python: most values lie within their limits as they are)
+                if lower <= value <= upper or angle_within(
+                        value, self._lower_list[j], self._upper_list[j]) is not None:
+                    continue
+                for limit in (lower, upper):
+                    equivalent = value + TWO_PI * round((limit - value) / TWO_PI)
+                    if abs(equivalent - limit) <= LIMIT_SNAP:
+                        moved = np.array(row, dtype=float) if moved is None else moved
+                        moved[j] = limit
+                        break
+            if moved is not None:
+                error = self._check(moved, target)
+                if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
+                    exact[index], errors[index] = moved.tolist(), error
+
+    def _within(self, row, targets):
+        """
+        Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
+
+        The returned list has one more item: Σ|qᵢ − targetᵢ| of the moved values. (Plain
+        Python: numpy's per-call cost dominates on one branch of six joints.)
+        """
+        out, distance = [], 0.0
+        for j, (angle, target, lower, upper) in enumerate(
+                zip(row, targets, self._lower_list, self._upper_list)):
+            if not (lower <= angle <= upper and -_NEAR < angle - target < _NEAR):
+                if self.continuous[j]:
+                    angle = _closest_equivalent(angle, target)
+                else:
+                    angle = angle_within(angle, lower, upper, target)
+                    if angle is None:
+                        return j
+            out.append(angle)
+            distance += abs(angle - target)
+        out.append(distance)
+        return out
+
     def _broken(self, broken) -> str:
-        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.6g} rad outside '
-                 f'[{self.limits[j][0]:.6g}, {self.limits[j][1]:.6g}]'
+        # (digits enough to show how far beyond a limit a value is)
+        parts = [f'branch {index + 1}: {self.joint_names[j]} = {value:.12g} rad outside '
+                 f'[{self.limits[j][0]:.12g}, {self.limits[j][1]:.12g}]'
                  for index, j, value in broken]
         shown = '; '.join(parts[:5])
         return shown + (f'; ... and {len(parts) - 5} more' if len(parts) > 5 else '')
@@ -638,7 +921,8 @@ class ChainIK:
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
-            result = self._answer(answer.Q, answer.is_LS, self._base.act(target), current)
+            result = self._answer(answer.Q * self._signs, answer.is_LS,
+                                  self._base.act(target), current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
@@ -651,6 +935,25 @@ class ChainIK:
                            np.array(positions, dtype=float).reshape(-1, self.n),
                            np.array(position_error, dtype=float),
                            np.array(orientation_error, dtype=float))
+
+    def iter_solve_batch(self, poses, seed: Optional[Sequence[float]] = None,
+                         follow_path: bool = False, chunk: int = 500, threads: int = 2):
+        """
+        Yield the :class:`PoseIKBatch` of each ``chunk`` poses of ``poses`` in turn.
+
+        The same answers as :meth:`solve_batch` of all of them (with ``follow_path`` each
+        chunk is seeded by the last solution of the ones before), so that a caller can stop
+        between two chunks.
+        """
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        current = seed
+        for start in range(0, len(poses), chunk):
+            answer = self.solve_batch(poses[start:start + chunk], current, follow_path, threads)
+            if follow_path and len(answer.positions):
+                # the first solution of the chunk's last pose with one
+                last = int(np.flatnonzero(answer.count)[-1])
+                current = answer.positions[int(answer.count[:last].sum())].tolist()
+            yield answer
 
 
 def _single_free_joints(names, H, P) -> Tuple[str, ...]:
@@ -665,3 +968,98 @@ def _placement(position, quaternion) -> pin.SE3:
     x, y, z, w = (float(v) for v in quaternion)
     rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
     return pin.SE3(rotation, np.array([float(v) for v in position]))
+
+
+def _errors(error: pin.SE3) -> Tuple[float, float]:
+    """Return (|translation| [m], rotation angle [rad]) of an error placement."""
+    x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
+    return (math.sqrt(x * x + y * y + z * z),
+            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
+
+
+def _line_angle(h1: np.ndarray, h2: np.ndarray) -> float:
+    """Return the angle [rad] in [0, π/2] between the lines of two unit vectors."""
+    # (atan2 of sine and cosine: acos of a cosine near 1 loses half the digits, 2e-10 -> 0)
+    (a, b, c), (d, e, f) = h1.tolist(), h2.tolist()       # (np.cross costs 10 µs a call)
+    x, y, z = b * f - c * e, c * d - a * f, a * e - b * d
+    return math.atan2(math.sqrt(x * x + y * y + z * z), abs(a * d + b * e + c * f))
+
+
+def _signs(H: np.ndarray, tolerance: float) -> np.ndarray:
+    """
+    Return +1 or -1 per axis: -1 for one antiparallel to an earlier one, as given to EAIK.
+
+    Antiparallel: within ``tolerance`` [rad]; an axis turned with its angle negated is the
+    same joint.
+    """
+    signs = np.ones(len(H))
+    for i in range(len(H)):
+        for j in range(i):
+            cosine = float(H[i] @ H[j]) * signs[j]
+            if _line_angle(H[i], H[j]) <= tolerance:
+                signs[i] = 1.0 if cosine > 0 else -1.0
+                break
+    return signs
+
+
+def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
+    """
+    Return per (6, 6) matrix of ``jacobians`` (K, 6, 6) whether σ_min > SINGULAR_TOLERANCE · σ_max.
+
+    Proven without an SVD (False: not proven): σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the
+    Frobenius norm, so |det| > SINGULAR_TOLERANCE · norm⁶ suffices.
+    """
+    square = np.einsum('kij,kij->k', jacobians, jacobians)
+    return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
+
+
+def _distinct(rows, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
+    """
+    Whether one joint proves that no two of ``rows`` are within ``tolerance`` [rad].
+
+    Per joint in turn: the values wrapped into [0, 2π) and sorted are all further apart than
+    twice the tolerance, also across the wrap (the wrapping rounds by far less than that).
+    """
+    gap = 2.0 * tolerance
+    for values in zip(*rows):
+        wrapped = sorted([v % TWO_PI for v in values])
+        if wrapped[0] + TWO_PI - wrapped[-1] > gap and all(
+                high - low > gap for low, high in zip(wrapped, wrapped[1:])):
+            return True
+    return False
+
+
+def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
+    """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
+    for u, v in zip(a, b):
+        if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
+            return False
+    return True
+
+
+def _closest_equivalent(angle: float, target: float) -> float:
+    """Return the 2π-equivalent of ``angle`` closest to ``target`` (of two, the larger)."""
+    k = math.floor((target - angle) / TWO_PI)
+    below, above = angle + k * TWO_PI, angle + (k + 1) * TWO_PI
+    return above if abs(above - target) <= abs(below - target) else below
+
+
+def _check_model(model: pin.Model, tip: int, copies: int):
+    """
+    Return (model, tip frame ids) of ``copies`` copies of the chain ``model`` on a free flyer.
+
+    Each copy has the chain's joints and placements and its tip frame (``tip``'s placement
+    on its parent joint); the free flyer is the universe of every copy.
+    """
+    out = pin.Model()
+    flyer = out.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), 'target')
+    frame = model.frames[tip]
+    frames = []
+    for copy in range(copies):
+        ids = {0: flyer}
+        for i in range(1, model.njoints):
+            ids[i] = out.addJoint(ids[model.parents[i]], model.joints[i],
+                                  model.jointPlacements[i], f'{copy}_{model.names[i]}')
+        frames.append(out.addFrame(pin.Frame(f'{copy}_tip', ids[frame.parentJoint],
+                                             frame.placement, pin.FrameType.OP_FRAME)))
+    return out, frames

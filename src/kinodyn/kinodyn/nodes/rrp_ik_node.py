@@ -16,13 +16,12 @@ import threading
 
 from geometry_msgs.msg import Pose2D
 from kinodyn.core import rrp, rrp_batch
-from kinodyn.nodes.rrp_parameters import (build_arm, DESCRIPTION, MAX_BATCH_POSES, NODE_NAME,
-                                          PARAMETERS)
+from kinodyn.nodes.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.executors import holding
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
-from kinodyn.ros.parameters import ValidatedParameters
+from kinodyn.ros.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
 from kinodyn.ros.qos import SERVICE_QOS
 from kinodyn.ros.rclpy_compat import lean_executor
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
@@ -141,11 +140,11 @@ class RRPIKNode(Node):
             response.message = (f'x, y and theta must have one value per pose, got {len(x)}, '
                                 f'{len(y)} and {len(theta)} values')
             return response
-        if len(x) > most:
+        reason = too_many_poses(len(x), most)
+        if reason:
             self.counts['batch refused'] += 1
             response.success = False
-            response.message = (f'{len(x)} poses is more than max_batch_poses ({most}): split '
-                                'the batch, or raise the parameter')
+            response.message = reason
             return response
         seed = None
         if request.seed.name:

@@ -20,11 +20,12 @@ from kinodyn.core.chain_ik import ChainIK
 from kinodyn.core.rrp import IKStatus
 from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
 from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
+from kinodyn.ros import stop_signals
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
 from kinodyn.ros.executors import BackgroundGroupExecutor, holding
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
-from kinodyn.ros.parameters import ValidatedParameters
+from kinodyn.ros.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
 from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -33,6 +34,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 POSE_VALUES = 7          # x y z qx qy qz qw per pose in SolvePoseIKBatch.poses
+# Poses solved by solve_ik_batch between two looks at whether the node is stopping (about
+# 0.1 to 0.5 s of work): a stop signal does not wait for the whole batch.
+BATCH_CHUNK = 500
 
 
 class URDFIKNode(Node):
@@ -41,6 +45,7 @@ class URDFIKNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_config)
+        self._solutions, self._solutions_for = [], None
         # The batch keys exist from the start: the batch group writes them from its own
         # thread, and /diagnostics iterates the counts (a new key would change its size).
         self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
@@ -62,7 +67,7 @@ class URDFIKNode(Node):
         ik = self._config.model.ik
         free = f', free {list(ik.free_joints)}' if ik.free_joints else ''
         idealised = (f', idealised by up to {ik.idealised:.3g} m or rad (each solution refined '
-                     'on the real chain)' if ik.idealised else '')
+                     'on the real chain)' if ik.idealised else ', solved as it is')
         self.get_logger().info(
             f'ready: robot {ik.robot_name!r}, chain {ik.base_link} -> {ik.tip_link} of '
             f'{ik.n} joints {list(ik.joint_names)}{free}; EAIK family {ik.family}{idealised}')
@@ -74,6 +79,20 @@ class URDFIKNode(Node):
         (values,) = select_joints(seed, ik.joint_names, ('position',))
         return values
 
+    def _solution_messages(self, ik: ChainIK, count: int):
+        """
+        ``count`` JointStates named for ``ik``'s chain, made once and refilled for every answer.
+
+        Safe as rrp_ik's (kinodyn.rrp_ik_node.RRPIKNode._solution_messages): solve_ik and
+        compute_fk share the node's mutually exclusive default group, and a response is sent
+        before the group takes the next callback; solve_ik_batch builds no JointState.
+        """
+        if self._solutions_for != ik.joint_names:
+            self._solutions, self._solutions_for = [], ik.joint_names
+        while len(self._solutions) < count:
+            self._solutions.append(JointState(name=list(ik.joint_names)))
+        return self._solutions[:count]
+
     def _solve_ik(self, request: SolvePoseIK.Request, response: SolvePoseIK.Response):
         ik = self._config.model.ik
         self.counts['requests'] += 1
@@ -83,18 +102,31 @@ class URDFIKNode(Node):
         except JointStateError as exc:
             return self._invalid(response, f'invalid seed: {exc}')
         position, orientation = request.pose.position, request.pose.orientation
-        result = ik.solve((position.x, position.y, position.z),
-                          (orientation.x, orientation.y, orientation.z, orientation.w), seed)
+        try:
+            result = ik.solve((position.x, position.y, position.z),
+                              (orientation.x, orientation.y, orientation.z, orientation.w),
+                              seed)
+        except Exception as exc:            # noqa: BLE001 - no request may stop the node
+            return self._invalid(response, self._failed(exc))
         self.counts[STATUS_KEYS[result.status]] += 1
         response.status = int(result.status)
         response.success = result.status is IKStatus.SOLVED
         response.message = result.message
-        names = response.joint_names
-        response.solutions = [JointState(name=names, position=list(values))
-                              for values in result.solutions]
-        response.position_error = result.position_error
-        response.orientation_error = result.orientation_error
+        if result.solutions:                   # (the response's list is empty by default)
+            messages = self._solution_messages(ik, len(result.solutions))
+            # array.array: rclpy takes it as it is (a tuple is checked element by element)
+            for message, values in zip(messages, result.solutions):
+                message.position = array('d', values)
+            response.solutions = messages
+        response.position_error = array('d', result.position_error)
+        response.orientation_error = array('d', result.orientation_error)
         return response
+
+    def _failed(self, exc: Exception) -> str:
+        """Log a solver failure (a bug) and return what the answer says of it."""
+        message = f'the solver failed on this request: {type(exc).__name__}: {exc}'
+        self.get_logger().error(message)
+        return message
 
     def _invalid(self, response, message: str):
         self.counts[STATUS_KEYS[IKStatus.INVALID_INPUT]] += 1
@@ -108,6 +140,7 @@ class URDFIKNode(Node):
         """Answer every pose as solve_ik would (on the node's executor: a worker thread)."""
         with self._config_lock:
             ik = self._config.model.batch_ik
+            most = self.get_parameter(MAX_BATCH_POSES).value
         self.counts['batch requests'] += 1
         poses = np.frombuffer(request.poses, float)
         reason = None
@@ -115,6 +148,8 @@ class URDFIKNode(Node):
             reason = (f'poses must hold {POSE_VALUES} values per pose (x y z qx qy qz qw), got '
                       f'{len(poses)} values')
         else:
+            reason = too_many_poses(len(poses) // POSE_VALUES, most)
+        if not reason:
             try:
                 seed = self._seed(request.seed, ik)
                 reason = ik.invalid_seed(seed)
@@ -127,17 +162,36 @@ class URDFIKNode(Node):
             response.success = False
             response.message = reason
             return response
-        answer = ik.solve_batch(poses.reshape(-1, POSE_VALUES), seed, request.follow_path)
-        self.counts['batch poses'] += len(answer.status)
-        response.success, response.message = batch_outcome(answer.status)
-        response.joint_names = list(ik.joint_names)
         # array.array: rclpy converts it with one copy (a list element by element)
-        response.status = array('B', answer.status.tobytes())
-        response.solution_count = array('B', answer.count.tobytes())
-        response.singular = answer.singular.tolist()
-        response.positions = array('d', answer.positions.tobytes())
-        response.position_error = array('d', answer.position_error.tobytes())
-        response.orientation_error = array('d', answer.orientation_error.tobytes())
+        status, count, positions = array('B'), array('B'), array('d')
+        position_error, orientation_error, singular = array('d'), array('d'), []
+        try:
+            for answer in ik.iter_solve_batch(poses.reshape(-1, POSE_VALUES), seed,
+                                              request.follow_path, BATCH_CHUNK):
+                if stop_signals.received() is not None or not self.context.ok():
+                    # (the answer will not be sent: the node is on its way out)
+                    self.counts['batch refused'] += 1
+                    response.success = False
+                    response.message = 'the node is shutting down'
+                    return response
+                status.frombytes(answer.status.tobytes())
+                count.frombytes(answer.count.tobytes())
+                singular += answer.singular.tolist()
+                positions.frombytes(answer.positions.tobytes())
+                position_error.frombytes(answer.position_error.tobytes())
+                orientation_error.frombytes(answer.orientation_error.tobytes())
+        except Exception as exc:            # noqa: BLE001 - no request may stop the node
+            self.counts['batch refused'] += 1
+            response.success = False
+            response.message = self._failed(exc)
+            return response
+        self.counts['batch poses'] += len(status)
+        response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
+        response.joint_names = list(ik.joint_names)
+        response.status, response.solution_count = status, count
+        response.singular = singular
+        response.positions = positions
+        response.position_error, response.orientation_error = position_error, orientation_error
         return response
 
     def _compute_fk(self, request: ComputePoseFK.Request, response: ComputePoseFK.Response):
