@@ -22,14 +22,16 @@ from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
 from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
 from kinodyn.ros import stop_signals
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
-from kinodyn.ros.executors import BackgroundGroupExecutor, holding
+from kinodyn.ros.executors import holding
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
 from kinodyn.ros.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
+from kinodyn.ros.rclpy_compat import lean_executor
 from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
 import numpy as np
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import Executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -224,9 +226,13 @@ class URDFIKNode(Node):
         return ik_report(self.counts, self._period_counts, period)
 
 
-def make_executor(node: URDFIKNode) -> BackgroundGroupExecutor:
-    """Return the node's executor: solve_ik_batch on a worker thread, the rest here."""
-    return BackgroundGroupExecutor(node.batch_group, context=node.context)
+def make_executor(node: URDFIKNode) -> Executor:
+    """
+    Return the node's executor: solve_ik_batch on a worker thread, the rest in the spinning one.
+
+    kinodyn's lean wait loop, as rrp_ik's (:func:`kinodyn.nodes.rrp_ik_node.make_executor`).
+    """
+    return lean_executor(node, node.batch_group)
 
 
 def main(args=None):
