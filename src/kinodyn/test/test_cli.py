@@ -310,7 +310,7 @@ def test_efforts_stops_cleanly_on_ctrl_c(nodes, ros_context):
         process.kill()
     assert code == 0, err
     assert 'Traceback' not in err and 'KeyboardInterrupt' not in err
-    fields = re.match(r'^(\d+)\.(\d{9})  d1 = (\S+) N  d2 = (\S+) N  theta3 = (\S+) N\.m$',
+    fields = re.match(r'^(\d+)\.(\d{9})  d1 = (\S+)  d2 = (\S+)  theta3 = (\S+)$',
                       lines.lines[0].rstrip('\n'))
     assert fields, lines.lines[0]
     assert [float(v) for v in fields.groups()[2:]] == pytest.approx(

@@ -231,10 +231,10 @@ def format_dynamics_answer(request, answer) -> str:
 
 
 def format_efforts(msg) -> str:
+    """Return a joint_efforts message as one line: the stamp, then each joint's effort."""
+    # no units: a JointState does not say which joints are prismatic [N] and which turn [N.m]
     stamp = msg.header.stamp
-    units = EFFORT_UNITS + ('',) * max(0, len(msg.effort) - 3)
-    values = '  '.join(f'{n} = {v:+.9g} {u}'.rstrip()
-                       for n, v, u in zip(msg.name, msg.effort, units))
+    values = '  '.join(f'{n} = {v:+.9g}' for n, v in zip(msg.name, msg.effort))
     return f'{stamp.sec}.{stamp.nanosec:09d}  {values}'
 
 
