@@ -12,13 +12,12 @@ The mathematics lives in :mod:`kinodyn.core.rrp`; this node only converts messag
 from array import array
 from collections import Counter
 import math
-import threading
 
 from geometry_msgs.msg import Pose2D
 from kinodyn.core import rrp, rrp_batch
 from kinodyn.nodes.rrp_parameters import build_arm, DESCRIPTION, NODE_NAME, PARAMETERS
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.ros.executors import holding
+from kinodyn.ros.executors import lock_parameter_services
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
 from kinodyn.ros.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
@@ -26,7 +25,6 @@ from kinodyn.ros.qos import SERVICE_QOS
 from kinodyn.ros.rclpy_compat import lean_executor
 from kinodyn_interfaces.srv import ComputeFK, SolveIK, SolveIKBatch
 import numpy as np
-from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -67,10 +65,7 @@ class RRPIKNode(Node):
         # A SetParameters call sets its parameters one at a time (it is not atomic): the batch,
         # on the other thread, takes the arm only between two whole parameter calls, never an
         # arm that is half of one call's change.
-        self._arm_lock = threading.Lock()
-        for service in self.services:
-            if service.srv_type in (SetParameters, SetParametersAtomically):
-                service.callback = holding(self._arm_lock, service.callback)
+        self._arm_lock = lock_parameter_services(self)
         arm = self._config.model
         self.get_logger().info(
             f'ready: a1={arm.a1} m, limits {arm.joint_names[0]} {list(arm.theta1_limits)} rad, '

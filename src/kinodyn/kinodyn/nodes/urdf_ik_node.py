@@ -13,7 +13,6 @@ the mathematics lives in :mod:`kinodyn.core.chain_ik`; this node only converts m
 from array import array
 from collections import Counter
 import math
-import threading
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 from kinodyn.core.chain_ik import ChainIK
@@ -22,14 +21,14 @@ from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
 from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
 from kinodyn.ros import stop_signals
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
-from kinodyn.ros.executors import holding
+from kinodyn.ros.executors import lock_parameter_services
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
 from kinodyn.ros.parameters import MAX_BATCH_POSES, too_many_poses, ValidatedParameters
+from kinodyn.ros.qos import SERVICE_QOS
 from kinodyn.ros.rclpy_compat import lean_executor
 from kinodyn_interfaces.srv import ComputePoseFK, SolvePoseIK, SolvePoseIKBatch
 import numpy as np
-from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import Executor
 from rclpy.node import Node
@@ -55,17 +54,15 @@ class URDFIKNode(Node):
         self._diagnostics = DiagnosticsUpdater(
             self, 'inverse kinematics', self._report,
             self.get_parameter('diagnostics_period').value)
-        self.create_service(SolvePoseIK, 'solve_ik', self._solve_ik)
-        self.create_service(ComputePoseFK, 'compute_fk', self._compute_fk)
+        self.create_service(SolvePoseIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
+        self.create_service(ComputePoseFK, 'compute_fk', self._compute_fk,
+                            qos_profile=SERVICE_QOS)
         # solve_ik_batch in a group of its own, run on a worker thread (make_executor), with
         # Pinocchio data of its own (URDFIKConfig.batch_ik).
         self.batch_group = MutuallyExclusiveCallbackGroup()
         self.create_service(SolvePoseIKBatch, 'solve_ik_batch', self._solve_ik_batch,
                             callback_group=self.batch_group)
-        self._config_lock = threading.Lock()
-        for service in self.services:
-            if service.srv_type in (SetParameters, SetParametersAtomically):
-                service.callback = holding(self._config_lock, service.callback)
+        self._config_lock = lock_parameter_services(self)
         ik = self._config.model.ik
         free = f', free {list(ik.free_joints)}' if ik.free_joints else ''
         idealised = (f', idealised by up to {ik.idealised:.3g} m or rad (each solution refined '

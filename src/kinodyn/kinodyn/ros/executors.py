@@ -19,6 +19,7 @@ import queue
 import threading
 from typing import Callable, List, Optional
 
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
 from rclpy.executors import (ConditionReachedException, Executor, ExternalShutdownException,
@@ -90,6 +91,20 @@ class BackgroundGroupExecutor(Executor):
         self._handlers.put(None)
         self._worker.join()
         return super().shutdown(timeout_sec)
+
+
+def lock_parameter_services(node) -> threading.Lock:
+    """
+    Return a lock that ``node``'s SetParameters and SetParametersAtomically services hold.
+
+    A callback on another thread that takes it reads the node's model only between two whole
+    parameter calls (see :func:`holding`).
+    """
+    lock = threading.Lock()
+    for service in node.services:
+        if service.srv_type in (SetParameters, SetParametersAtomically):
+            service.callback = holding(lock, service.callback)
+    return lock
 
 
 def holding(lock: threading.Lock, callback):
