@@ -72,6 +72,7 @@ from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.joint_states import JointStateError, KINDS, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
 from kinodyn.ros.rclpy_compat import QueuedTaker
+from kinodyn.ros.throttle import Throttle
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 import numpy as np
@@ -90,6 +91,7 @@ OUTPUT_TOPICS = ('joint_efforts', 'dynamics_terms', 'gravity_efforts')
 PUBLISHED = {topic: f'published: {topic}' for topic in OUTPUT_TOPICS}
 _PUBLISHED_EFFORTS, _PUBLISHED_TERMS, _PUBLISHED_GRAVITY = PUBLISHED.values()
 LOSS_LOG_PERIOD = 5.0                       # [s] between two warnings about lost states
+REJECTION_LOG_PERIOD = 1.0                  # [s] between two warnings about rejected states
 
 
 def doubles(values) -> array.array:
@@ -146,6 +148,8 @@ class DynamicsNode(Node):
         self.counts = Counter(dict.fromkeys(PUBLISHED.values(), 0))
         self._loss = LossCounter()
         self._last_rejection = ''
+        self._loss_log = Throttle(LOSS_LOG_PERIOD)
+        self._rejection_log = Throttle(REJECTION_LOG_PERIOD)
         self._period_counts = PeriodCounts()
         self._effort_pub, self._terms_pub, self._gravity_pub = (
             qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
@@ -218,16 +222,17 @@ class DynamicsNode(Node):
         lost = self._loss.update(info.get('publication_sequence_number'))
         if lost:
             self.counts['lost'] += lost
-            self.get_logger().warning(
-                f'{self.counts["lost"]} joint states lost since start: they arrived faster than '
-                'the node took them and the keep-last queue dropped the oldest',
-                throttle_duration_sec=LOSS_LOG_PERIOD)
+            if self._loss_log.due():
+                self.get_logger().warning(
+                    f'{self.counts["lost"]} joint states lost since start: they arrived faster '
+                    'than the node took them and the keep-last queue dropped the oldest')
 
     def _reject(self, kind: str, reason: str) -> None:
         self.counts['rejected'] += 1
         self.counts[f'rejected: {kind}'] += 1
         self._last_rejection = reason
-        self.get_logger().warning(f'joint state rejected: {reason}', throttle_duration_sec=1.0)
+        if self._rejection_log.due():
+            self.get_logger().warning(f'joint state rejected: {reason}')
 
     def _report(self, period: float):
         """Return the /diagnostics status: counts since start, the input rate, the level."""

@@ -36,6 +36,7 @@ from kinodyn.ros import qos
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
+from kinodyn.ros.throttle import Throttle
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -56,6 +57,8 @@ class SimNode(Node):
         self._start, self._ticks = 0.0, 0     # simulated time [s] and timer ticks since
         self._applied = config
         self.counts = Counter()
+        self._rejection_log = Throttle(1.0)       # [s] between two warnings, per kind
+        self._refusal_log = Throttle(1.0)
         self._saturating = False              # in an episode of saturated commands
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
@@ -124,8 +127,8 @@ class SimNode(Node):
 
     def _reject(self, reason: str) -> None:
         self.counts['commands rejected'] += 1
-        self.get_logger().warning(f'effort command rejected: {reason}',
-                                  throttle_duration_sec=1.0)
+        if self._rejection_log.due():
+            self.get_logger().warning(f'effort command rejected: {reason}')
 
     def _command(self, effort) -> None:
         """Apply a valid command from the next step on, saturated to the effort limits."""
@@ -155,10 +158,10 @@ class SimNode(Node):
         if sim.refused_steps != self._refused_reported:
             self.counts['refused steps'] += sim.refused_steps - self._refused_reported
             self._refused_reported = sim.refused_steps
-            self.get_logger().warning(
-                f'{self.counts["refused steps"]} integration steps refused since start: the '
-                f'state would not be finite; holding q = {listed(sim.q, 10)}',
-                throttle_duration_sec=1.0)
+            if self._refusal_log.due():
+                self.get_logger().warning(
+                    f'{self.counts["refused steps"]} integration steps refused since start: the '
+                    f'state would not be finite; holding q = {listed(sim.q, 10)}')
         state = self._state
         seconds = math.floor(sim.time)
         state.header.stamp.sec = int(seconds)
