@@ -155,7 +155,7 @@ class DynamicsNode(Node):
             qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
                 (JointState, DynamicsTerms, Float64MultiArray), OUTPUT_TOPICS))
         self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
-                                                     self._on_joint_state)
+                                                     self._on_joint_state, qos.JOINT_STATES_QOS)
         self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         self.create_service(ComputeTrajectoryEfforts, 'compute_trajectory_efforts',

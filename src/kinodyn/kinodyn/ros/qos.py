@@ -11,6 +11,15 @@ TOPIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
+# The dynamics nodes' joint_states in: the same, keep last 100. Every state counts (q̈ is a
+# difference of consecutive states), and 100 states are 0.1 s at 1 kHz during which the node may
+# be off the CPU (a neighbour's start-up, discovery) without losing one: with 10, the closed loop
+# urdf_sim -> urdf_dynamics at 1 kHz lost 12-30 states in some runs on a loaded machine, with
+# 100 none (BENCHMARKS.md, section 8). Overridable like every endpoint.
+JOINT_STATES_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+
 # Every node publisher and subscription takes these: reliability, history, depth and durability
 # can then be overridden from the parameters, as in robot_state_publisher, e.g.
 #   qos_overrides./joint_states.subscription.reliability: best_effort
