@@ -19,12 +19,13 @@ from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.nodes.ppr_sim_node import PPRSimNode
 from kinodyn.nodes.rrp_ik_node import RRPIKNode
 from kinodyn.ros.joint_states import JointStateError, select_joints
-from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.ros.qos import JOINT_STATES_QOS, SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import pytest
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -170,11 +171,29 @@ def test_lost_joint_states_are_counted_exactly(executor, ros_context, peer):
 
     publish(0)
     assert spin_until(executor, lambda: node.counts['accepted'] == 1)
-    for k in range(1, 51):                     # nobody takes them: the queue keeps the last 10
+    depth = JOINT_STATES_QOS.depth
+    for k in range(1, depth + 41):             # nobody takes them: the queue keeps the last
         publish(k)
     time.sleep(0.5)
-    assert spin_until(executor, lambda: node.counts['accepted'] == 11)
+    assert spin_until(executor, lambda: node.counts['accepted'] == 1 + depth)
     assert node.counts['lost'] == 40
+
+
+def test_bytes_that_are_no_joint_state_are_rejected_and_the_stream_goes_on(
+        executor, ros_context, peer):
+    node = PPRDynamicsNode(context=ros_context)
+    executor.add_node(node)
+    states = peer.create_publisher(JointState, 'joint_states', TOPIC_QOS)
+    assert spin_until(executor, lambda: states.get_subscription_count() == 1)
+    good = JointState(name=NAMES, position=[0.0, 0.0, 0.1], velocity=[0.0] * 3)
+    good.header.stamp = Time(sec=100)
+    data = serialize_message(good)
+    for broken in (b'', b'\x00\x01\x00\x00', data[:30], b'\x00\x01\x00\x00' + b'\xff' * 64):
+        states.publish(broken)                 # (bytes: published as they are)
+    states.publish(data)
+    assert spin_until(executor, lambda: node.counts['accepted'] == 1)
+    assert node.counts['rejected: malformed message'] == 4, dict(node.counts)
+    assert node.counts['rejected'] == 4
 
 
 def test_clients_with_the_project_qos_keep_every_answer(executor, ros_context):

@@ -20,6 +20,7 @@ from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import pytest
 import rclpy
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -194,8 +195,8 @@ def test_compute_fk_handler(ik_node, names, position, velocity):
          effort=[], sec=5, nanosec=0)
 def test_joint_state_handler(dynamics_node, names, position, velocity, effort, sec, nanosec):
     counts = dict(dynamics_node.counts)
-    dynamics_node._handle_joint_state(joint_state(names, position, velocity, effort, sec,
-                                                  nanosec))
+    dynamics_node._handle_joint_state(serialize_message(
+        joint_state(names, position, velocity, effort, sec, nanosec)))
     new = {key: dynamics_node.counts[key] - counts.get(key, 0) for key in dynamics_node.counts}
     assert new.get('accepted', 0) + new.get('rejected', 0) == 1     # each state is one or other
     response = dynamics_node._compute_dynamics(

@@ -31,6 +31,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from test_rigid_body import ARM6, ARM6_JOINTS, edit, joint, PPR, PPR_URDF, REFUSALS
@@ -539,7 +540,7 @@ def test_handlers_answer_any_input(ros_context):
         counts = dict(node.counts)
         msg = JointState(name=names, position=position, velocity=velocity)
         msg.header.stamp = Time(sec=sec)
-        node._handle_joint_state(msg)
+        node._handle_joint_state(serialize_message(msg))
         new = {key: node.counts[key] - counts.get(key, 0) for key in node.counts}
         assert new.get('accepted', 0) + new.get('rejected', 0) == 1
         request = ComputeTrajectoryEfforts.Request(trajectory=JointTrajectory(

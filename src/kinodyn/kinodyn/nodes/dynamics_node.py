@@ -45,7 +45,9 @@ output topic (``published: joint_efforts`` ...), on ``/diagnostics`` (a WARN lev
 while states were rejected or lost in the last period; :mod:`kinodyn.ros.diagnostics`), and its
 endpoints take QoS overrides from parameters (:mod:`kinodyn.ros.qos`).
 
-Per message cost is kept low: the outgoing messages are allocated once and refilled in place
+Per message cost is kept low: joint states are taken serialized and read by
+:class:`kinodyn.ros.joint_states.JointStateReader` (a message that does not deserialize is
+rejected as malformed), the outgoing messages are allocated once and refilled in place
 (publishing serialises them synchronously), an output message without subscribers is not built
 (with volatile durability nobody could receive it), and the joint states that arrive while one
 is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
@@ -69,7 +71,7 @@ from kinodyn.core.loss import LossCounter
 from kinodyn.core.reasons import listed, not_a_permutation
 from kinodyn.ros import qos
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
-from kinodyn.ros.joint_states import JointStateError, KINDS, select_joints
+from kinodyn.ros.joint_states import JointStateError, JointStateReader, KINDS, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
 from kinodyn.ros.rclpy_compat import QueuedTaker
 from kinodyn.ros.throttle import Throttle
@@ -78,7 +80,7 @@ from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 # Joint states handled per callback at most: the ones that arrived while one was handled are
@@ -121,6 +123,14 @@ def fill_terms(out: DynamicsTerms, position, velocity, acceleration, estimated: 
     out.lagrangian = float(terms.lagrangian)
 
 
+def _stamp(header, sec: int, nanosec: int, frame_id: str) -> None:
+    """Write a stamp and a frame_id into an output message's header (kept, not replaced)."""
+    stamp = header.stamp
+    stamp.sec = sec
+    stamp.nanosec = nanosec
+    header.frame_id = frame_id
+
+
 class DynamicsNode(Node):
     """Efforts of an arm for its joint states, on topics and as services (module docstring)."""
 
@@ -154,8 +164,11 @@ class DynamicsNode(Node):
         self._effort_pub, self._terms_pub, self._gravity_pub = (
             qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
                 (JointState, DynamicsTerms, Float64MultiArray), OUTPUT_TOPICS))
+        # (taken as bytes: JointStateReader reads them faster than rclpy converts a message)
+        self._reader = JointStateReader()
         self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
-                                                     self._on_joint_state, qos.JOINT_STATES_QOS)
+                                                     self._on_joint_state, qos.JOINT_STATES_QOS,
+                                                     raw=True)
         self._taker = QueuedTaker(self._joint_states)
         self.create_service(ComputeDynamics, 'compute_dynamics', self._compute_dynamics)
         self.create_service(ComputeTrajectoryEfforts, 'compute_trajectory_efforts',
@@ -207,16 +220,16 @@ class DynamicsNode(Node):
 
     # The stream --------------------------------------------------------------------------
 
-    def _on_joint_state(self, msg: JointState, info) -> None:
+    def _on_joint_state(self, data: bytes, info) -> None:
         self._count_lost(info)
-        self._handle_joint_state(msg)
+        self._handle_joint_state(data)
         for _ in range(MAX_TAKES_PER_CALLBACK - 1):
             taken = self._taker.take()
             if taken is None:                  # nothing more has arrived
                 return
-            msg, info = taken
+            data, info = taken
             self._count_lost(info)
-            self._handle_joint_state(msg)
+            self._handle_joint_state(data)
 
     def _count_lost(self, info) -> None:
         lost = self._loss.update(info.get('publication_sequence_number'))
@@ -251,21 +264,22 @@ class DynamicsNode(Node):
                     'in the last period', values)
         return OK, 'ok', values
 
-    def _handle_joint_state(self, msg: JointState) -> None:
+    def _handle_joint_state(self, data: bytes) -> None:
+        """Handle one serialized JointState (module docstring)."""
         arm = self._current_arm()
         try:
-            position, velocity = select_joints(msg, self._names, ('position',), ('velocity',))
+            state = self._reader.read(data)
+            position, velocity = select_joints(state, self._names, ('position',), ('velocity',))
         except JointStateError as exc:
             self._reject(exc.kind, str(exc))
             return
-        header = msg.header
-        stamp = header.stamp
-        if stamp.sec == 0 and stamp.nanosec == 0:
+        sec, nanosec = state.sec, state.nanosec
+        if sec == 0 and nanosec == 0:
             now = self._clock.now()
             t_ns = now.nanoseconds
-            header = Header(stamp=now.to_msg(), frame_id=header.frame_id)
+            sec, nanosec = now.seconds_nanoseconds()
         else:
-            t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+            t_ns = sec * 1_000_000_000 + nanosec
         streams = self._estimator.streams
         velocity, acceleration, estimated = self._estimator.update(t_ns, position, velocity)
         # An output without subscribers is not built (publishing it would deliver nothing:
@@ -292,7 +306,7 @@ class DynamicsNode(Node):
         counts['stream restarts'] += self._estimator.streams - streams
         if to_efforts:
             efforts = self._efforts
-            efforts.header = header
+            _stamp(efforts.header, sec, nanosec, state.frame_id)
             efforts.position = doubles(position)
             efforts.velocity = doubles(velocity)
             efforts.effort = doubles(terms.effort)
@@ -300,7 +314,7 @@ class DynamicsNode(Node):
             counts[_PUBLISHED_EFFORTS] += 1
         if to_terms:
             out = self._terms
-            out.header = header
+            _stamp(out.header, sec, nanosec, state.frame_id)
             fill_terms(out, position, velocity, acceleration, estimated, terms)
             terms_pub.publish(out)
             counts[_PUBLISHED_TERMS] += 1

@@ -1,9 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Looking joints up by name in a sensor_msgs/JointState, shared by the kinodyn nodes."""
 import math
-from typing import Optional, Sequence, Tuple
+import struct
+import sys
+from typing import NamedTuple, Optional, Sequence, Tuple
 
 from kinodyn.core.reasons import listed
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
 _ARRAYS = ('position', 'velocity', 'effort')
 
@@ -18,9 +22,11 @@ class JointStateError(ValueError):
 
 
 # The classes of fault, for counting rejections (message text varies, these do not).
-LENGTH_MISMATCH, MISSING_JOINT, DUPLICATE_JOINT, EMPTY_FIELD, NON_FINITE_VALUE = (
-    'length mismatch', 'missing joint', 'duplicate joint', 'empty field', 'non-finite value')
-KINDS = (LENGTH_MISMATCH, MISSING_JOINT, DUPLICATE_JOINT, EMPTY_FIELD, NON_FINITE_VALUE)
+LENGTH_MISMATCH, MISSING_JOINT, DUPLICATE_JOINT, EMPTY_FIELD, NON_FINITE_VALUE, MALFORMED = (
+    'length mismatch', 'missing joint', 'duplicate joint', 'empty field', 'non-finite value',
+    'malformed message')
+KINDS = (LENGTH_MISMATCH, MISSING_JOINT, DUPLICATE_JOINT, EMPTY_FIELD, NON_FINITE_VALUE,
+         MALFORMED)
 
 
 def select_joints(msg, names: Sequence[str], required: Sequence[str],
@@ -63,3 +69,111 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
                                       NON_FINITE_VALUE)
         selected.append(picked)
     return tuple(selected)
+
+
+class JointStateFields(NamedTuple):
+    """A JointState's fields as :class:`JointStateReader` reads them; select_joints takes it."""
+
+    sec: int                    # header.stamp
+    nanosec: int
+    frame_id: str               # header.frame_id
+    name: Tuple[str, ...]
+    position: Sequence[float]   # float64 views of the message's bytes, or ()
+    velocity: Sequence[float]
+    effort: Sequence[float]
+
+
+_STAMP_AND_FRAME = struct.Struct('<iII')      # sec, nanosec, length of frame_id (with its NUL)
+_UINT32 = struct.Struct('<I').unpack_from
+# The CDR encapsulation kind a ROS 2 publisher on this machine writes: CDR, little-endian.
+_CDR_LE = b'\x00\x01'
+_FAST = sys.byteorder == 'little'             # the float64 views read native doubles
+
+
+class JointStateReader:
+    """
+    Reads a serialized sensor_msgs/JointState (what a raw subscription takes) into its fields.
+
+    rclpy's conversion of a taken JointState into Python objects (the C message, then the
+    message classes' constructors and setters) was 35-40 µs of a dynamics node's ~200 µs per
+    state at 5 kHz; this reads the CDR bytes directly in ~7 µs (BENCHMARKS.md, section 4):
+    the stamp, the frame_id, the names (decoded again only when their bytes change: a stream
+    names the same joints every time) and float64 views of the three arrays. Anything else —
+    another encapsulation, a big-endian machine, bytes that do not parse — goes through
+    rclpy's own ``deserialize_message``; what that refuses too is a JointStateError
+    (MALFORMED).
+    """
+
+    def __init__(self):
+        """Start with no names read."""
+        self._names_bytes = None
+        self._names: Tuple[str, ...] = ()
+
+    def read(self, data: bytes) -> JointStateFields:
+        """Return the fields of the serialized JointState ``data``; JointStateError if none."""
+        if _FAST and data[:2] == _CDR_LE:
+            try:
+                fields = self._parse(data)
+            except (struct.error, UnicodeDecodeError, ValueError, TypeError):
+                fields = None
+            if fields is not None:
+                return fields
+        return _deserialized(data)
+
+    def _parse(self, data: bytes) -> Optional[JointStateFields]:
+        """Read CDR (offsets from the start of ``data``; alignment from the 4 bytes after)."""
+        size = len(data)
+        sec, nanosec, length = _STAMP_AND_FRAME.unpack_from(data, 4)
+        offset = 16 + length
+        if length == 0 or offset > size or data[offset - 1] != 0:
+            return None
+        frame_id = data[16:offset - 1].decode()
+        offset = (offset + 3) & ~3
+        (count,) = _UINT32(data, offset)
+        offset += 4
+        if count * 5 > size - offset:             # each name takes 5 bytes at least
+            return None
+        start = offset
+        for _ in range(count):
+            offset = (offset + 3) & ~3
+            (length,) = _UINT32(data, offset)
+            offset += 4 + length
+            if length == 0 or offset > size or data[offset - 1] != 0:
+                return None
+        names_bytes = data[start:offset]
+        if names_bytes != self._names_bytes:
+            names, at = [], start
+            for _ in range(count):
+                at = (at + 3) & ~3
+                (length,) = _UINT32(data, at)
+                names.append(data[at + 4:at + 3 + length].decode())
+                at += 4 + length
+            self._names, self._names_bytes = tuple(names), names_bytes
+        arrays = []
+        view = memoryview(data)
+        for _ in range(3):
+            offset = (offset + 3) & ~3
+            (count,) = _UINT32(data, offset)
+            offset += 4
+            if count:
+                offset = ((offset + 3) & ~7) + 4  # 8-aligned counted from byte 4
+                end = offset + 8 * count
+                if end > size:
+                    return None
+                arrays.append(view[offset:end].cast('d'))
+                offset = end
+            else:
+                arrays.append(())
+        return JointStateFields(sec, nanosec, frame_id, self._names, *arrays)
+
+
+def _deserialized(data: bytes) -> JointStateFields:
+    """Return the fields of ``data`` through rclpy's deserialization; JointStateError if none."""
+    try:
+        msg = deserialize_message(data, JointState)
+    except Exception as exc:      # noqa: BLE001 - rclpy raises several kinds for bad bytes
+        raise JointStateError(f'the message does not deserialize as a JointState ({exc})',
+                              MALFORMED) from None
+    stamp = msg.header.stamp
+    return JointStateFields(stamp.sec, stamp.nanosec, msg.header.frame_id, tuple(msg.name),
+                            msg.position, msg.velocity, msg.effort)

@@ -37,10 +37,14 @@ def create_publisher(node, msg_type, topic: str, profile: QoSProfile = TOPIC_QOS
 
 
 def create_subscription(node, msg_type, topic: str, callback,
-                        profile: QoSProfile = TOPIC_QOS):
-    """Create a node's subscription with ``profile`` and the QoS overrides (OVERRIDES)."""
+                        profile: QoSProfile = TOPIC_QOS, raw: bool = False):
+    """
+    Create a node's subscription with ``profile`` and the QoS overrides (OVERRIDES).
+
+    ``raw``: the callback receives the serialized message (bytes), as rclpy's ``raw``.
+    """
     return node.create_subscription(msg_type, topic, callback, copy.copy(profile),
-                                    qos_overriding_options=OVERRIDES)
+                                    qos_overriding_options=OVERRIDES, raw=raw)
 
 
 # /clock of the simulator: the latest time only (rclpy's time source takes it best-effort,

@@ -1,0 +1,111 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.ros.joint_states.JointStateReader against rclpy's own deserialization.
+
+The oracle is ``rclpy.serialization.deserialize_message``: every JointState rclpy serializes
+reads back field for field as rclpy reads it (values compared bit for bit, NaN included), with
+one reader over a stream of messages (the names are decoded again only when their bytes
+change); bytes that are not a JointState are refused with JointStateError (MALFORMED) or read as
+rclpy reads them, never another exception.
+"""
+import struct
+from unittest import mock
+
+from builtin_interfaces.msg import Time
+from hypothesis import example, given, settings, strategies as st
+from kinodyn.ros import joint_states
+from kinodyn.ros.joint_states import JointStateError, JointStateReader, MALFORMED
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+VALUES = st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), max_size=9)
+NAMES = st.lists(st.one_of(st.sampled_from(['d1', 'd2', 'theta3', 'shoulder_pan_joint']),
+                           st.text(max_size=12)), max_size=9)
+
+
+def bits(values):
+    return [struct.pack('<d', v) for v in values]
+
+
+def assert_reads_as_rclpy(fields, data):
+    expected = deserialize_message(data, JointState)
+    assert (fields.sec, fields.nanosec) == (expected.header.stamp.sec,
+                                            expected.header.stamp.nanosec)
+    assert fields.frame_id == expected.header.frame_id
+    assert list(fields.name) == list(expected.name)
+    for field in ('position', 'velocity', 'effort'):
+        assert bits(getattr(fields, field)) == bits(getattr(expected, field)), field
+
+
+def JointState_(**kwargs):      # noqa: N802 - a header given as a dict
+    header = kwargs.pop('header')
+    msg = JointState(**kwargs)
+    msg.header.stamp = header['stamp']
+    msg.header.frame_id = header['frame_id']
+    return msg
+
+
+MESSAGES = st.builds(
+    lambda names, position, velocity, effort, sec, nanosec, frame_id: JointState_(
+        name=names, position=position, velocity=velocity, effort=effort,
+        header={'stamp': Time(sec=sec, nanosec=nanosec), 'frame_id': frame_id}),
+    NAMES, VALUES, VALUES, VALUES, st.integers(-2**31, 2**31 - 1),
+    st.integers(0, 2**32 - 1), st.text(max_size=20))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(MESSAGES, min_size=1, max_size=6))
+def test_reads_every_message_as_rclpy(messages):
+    reader = JointStateReader()
+    # (read by the reader itself: rclpy's deserialization, its fallback, is not called)
+    with mock.patch.object(joint_states, '_deserialized', side_effect=AssertionError):
+        for msg in messages + messages[::-1]:       # names that change and come back
+            data = serialize_message(msg)
+            assert_reads_as_rclpy(reader.read(data), data)
+
+
+def test_the_stream_case():
+    reader = JointStateReader()
+    for k in range(3):
+        msg = JointState_(name=['d1', 'd2', 'theta3'], position=[0.1 * k, 0.2, 0.3],
+                          velocity=[1.0, 2.0, 3.0], effort=[],
+                          header={'stamp': Time(sec=5, nanosec=k), 'frame_id': 'base'})
+        fields = reader.read(serialize_message(msg))
+        assert fields.name == ('d1', 'd2', 'theta3') and fields.nanosec == k
+        assert list(fields.position) == [0.1 * k, 0.2, 0.3] and fields.effort == ()
+
+
+def read_or_refuse(data):
+    """Return the fields, or None when refused as MALFORMED (any other error fails)."""
+    try:
+        return JointStateReader().read(data)
+    except JointStateError as exc:
+        assert exc.kind == MALFORMED and 'does not deserialize' in str(exc)
+        return None
+
+
+@settings(max_examples=300, deadline=None)
+@given(MESSAGES, st.data())
+def test_broken_bytes_are_refused_or_read_as_rclpy(msg, data):
+    good = serialize_message(msg)
+    cut = data.draw(st.integers(0, len(good)))
+    position = data.draw(st.integers(0, len(good) - 1))
+    flipped = bytearray(good)
+    flipped[position] ^= data.draw(st.integers(1, 255))
+    for broken in (good[:cut], bytes(flipped)):
+        fields = read_or_refuse(broken)
+        if fields is not None:
+            try:
+                expected = deserialize_message(broken, JointState)
+            except Exception:       # noqa: BLE001 - the fast reader read what rclpy refuses
+                expected = None
+            if expected is not None:
+                assert_reads_as_rclpy(fields, broken)
+
+
+@example(b'')
+@example(b'\x00\x01')
+@example(b'\x00\x00' + bytes(60))        # big-endian CDR: rclpy's own reading
+@given(st.binary(max_size=200))
+def test_any_bytes(data):
+    read_or_refuse(data)
