@@ -262,6 +262,14 @@ def lean_rows(t: Table, section: str, label: str, s: dict, subject: str, echo: s
 
 def topics_rows(t: Table, r: dict, s: dict):
     lean_rows(t, '4', 'ppr_dynamics', s, 'dyn', 'echo', 'dyn_rclpy')
+    c = r.get('per_message')
+    if c:
+        t.add('4', '(info) reading one JointState in-process, µs: kinodyn JointStateReader',
+              fmt(c['reader_us']), f"rclpy deserialize_message {fmt(c['deserialize_us'])} µs",
+              c['reader_us'] / c['deserialize_us'])
+        t.add('4', '(info) a warning that is not due, µs per call: kinodyn Throttle.due',
+              fmt(c['throttle_us']), f"rclpy throttle_duration_sec {fmt(c['rclpy_throttle_us'])} µs",
+              c['throttle_us'] / c['rclpy_throttle_us'])
     if 'node_counted_lost' in r:
         t.add('4', '(info) states lost over the whole run, counted by the node itself (its '
               'final log line) / measured (published − received)',

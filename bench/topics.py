@@ -275,13 +275,45 @@ def stream_phases(bench: 'TopicBench', subjects: dict, plan: Dict[float, int], r
     return raw
 
 
+def per_message_costs(count: int = 20000) -> dict:
+    """µs per call, in this process (best of 3): the two per-message savings of the nodes.
+
+    Reading the publisher's JointState: kinodyn's JointStateReader against rclpy's
+    deserialize_message (what a typed take converts); a warning that is not due: a Throttle
+    against rclpy's ``throttle_duration_sec`` (the first call logs, the rest are held back).
+    """
+    from rclpy.serialization import deserialize_message
+    from kinodyn.ros.joint_states import JointStateReader
+    from kinodyn.ros.throttle import Throttle
+    import publisher
+
+    data = bytes(publisher.ring('p00001', 1000.0)[1])
+    reader, throttle = JointStateReader(), Throttle(60.0)
+    logger = rclpy.logging.get_logger('bench_throttle')
+
+    def best(call, n=count):
+        times = []
+        for _ in range(3):
+            start = time.perf_counter()
+            for _ in range(n):
+                call()
+            times.append((time.perf_counter() - start) / n * 1e6)
+        return min(times)
+    return {'reader_us': best(lambda: reader.read(data)),
+            'deserialize_us': best(lambda: deserialize_message(data, JointState)),
+            'throttle_us': best(throttle.due),
+            'rclpy_throttle_us': best(lambda: logger.warning('held back',
+                                                             throttle_duration_sec=60.0),
+                                      count // 20)}
+
+
 def run(quick: bool = False) -> dict:
     """All the figures of section 4 and the dynamics node's memory; a dict for the runner."""
     reps = 2 if quick else 3
     plan = rate_plan(quick)
     mem_counts = (10**3, 10**4 if quick else 10**5)
     procs = []
-    out = {'rates': {}, 'memory': {}}
+    out = {'rates': {}, 'memory': {}, 'per_message': per_message_costs()}
     node = rclpy.create_node('bench_topic_receiver')
     receiver = Receiver(node)
     try:
