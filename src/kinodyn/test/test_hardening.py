@@ -8,6 +8,7 @@ limit missed by rounding, lost joint states), against the nodes in-process.
 """
 import math
 import time
+from unittest import mock
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose2D
@@ -74,6 +75,19 @@ def test_a_huge_command_saturates_and_a_valid_one_moves_the_arm_again(executor, 
     mark = states[-1].velocity[1]
     assert spin_until(executor, lambda: states[-1].velocity[1] < mark - 1.0)   # moves again
     assert sim.counts['commands accepted'] == 2 and sim.counts['saturated'] == 1
+
+
+def test_commands_that_alternate_around_the_limits_are_counted_not_logged_each(ros_context):
+    sim = PPRSimNode(context=ros_context)
+    lines = []
+    logger = mock.Mock(warning=lines.append, info=lines.append)
+    with mock.patch.object(sim, 'get_logger', return_value=logger):
+        for _ in range(200):            # each command starts or ends an episode of saturation
+            sim._command((1e12, 0.0, 0.0))
+            sim._command((0.0, 0.0, 0.0))
+    assert sim.counts['saturated'] == 200
+    assert 1 <= len(lines) <= 2, lines         # 400 episode changes in well under a second
+    sim.destroy_node()
 
 
 def test_a_step_that_would_not_be_finite_is_refused_and_the_state_holds():

@@ -14,8 +14,9 @@ Topics (relative names), n joints in the node's joint order:
 The latest valid command holds until the next (at start, ``initial_effort``). A command of the
 wrong length or with a non-finite value is rejected with a throttled warning; the simulation
 keeps running. A command beyond the effort limits is saturated (counted; said once per
-episode, which ends with the first unsaturated command); velocities stop at the velocity
-limits; a step that would make the state non-finite is refused and the state holds. ``counts``
+episode, which ends with the first unsaturated command, at most once a second); velocities
+stop at the velocity limits; a step that would make the state non-finite is refused and the
+state holds. ``counts``
 holds what was accepted, rejected, saturated and refused; ``/diagnostics`` reports them with the
 real-time factor. The integration (RK4 with a fixed ``time_step``, simulated time advanced by
 whole steps per tick of the publish timer) lives in :mod:`kinodyn.core.simulation`.
@@ -59,6 +60,7 @@ class SimNode(Node):
         self.counts = Counter()
         self._rejection_log = Throttle(1.0)       # [s] between two warnings, per kind
         self._refusal_log = Throttle(1.0)
+        self._saturation_log = Throttle(1.0)      # (commands that alternate: one line a second)
         self._saturating = False              # in an episode of saturated commands
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
@@ -139,14 +141,17 @@ class SimNode(Node):
             self.counts['saturated'] += 1
             if not self._saturating:
                 self._saturating = True
-                self.get_logger().warning(
-                    f'effort command {listed(effort, 10)} saturated to '
-                    f'{listed(self._effort, 10)} (effort limits {listed(limits, 10)}); further '
-                    'saturated commands are counted, not logged, until one is within the limits')
+                if self._saturation_log.due():
+                    self.get_logger().warning(
+                        f'effort command {listed(effort, 10)} saturated to '
+                        f'{listed(self._effort, 10)} (effort limits {listed(limits, 10)}); '
+                        'further saturated commands are counted, not logged, until one is '
+                        'within the limits')
         elif self._saturating:
             self._saturating = False
-            self.get_logger().info(f'effort commands within the effort limits again '
-                                   f'({self.counts["saturated"]} saturated since start)')
+            if self._saturation_log.due():
+                self.get_logger().info(f'effort commands within the effort limits again '
+                                       f'({self.counts["saturated"]} saturated since start)')
 
     def _on_timer(self) -> None:
         config = self._config.model
