@@ -75,6 +75,17 @@ def test_the_stream_case():
         assert list(fields.position) == [0.1 * k, 0.2, 0.3] and fields.effort == ()
 
 
+def test_a_string_ends_at_its_first_nul_as_rclpy_reads_it():
+    msg = JointState_(name=['abcde', 'd2'], position=[1.0, 2.0], velocity=[], effort=[],
+                      header={'stamp': Time(sec=1), 'frame_id': 'xyzw'})
+    data = bytearray(serialize_message(msg))
+    data[data.find(b'abcde') + 2] = 0           # (a C++ publisher can send such bytes)
+    data[data.find(b'xyzw') + 1] = 0
+    fields = JointStateReader().read(bytes(data))
+    assert fields.name == ('ab', 'd2') and fields.frame_id == 'x'
+    assert_reads_as_rclpy(fields, bytes(data))
+
+
 def read_or_refuse(data):
     """Return the fields, or None when refused as MALFORMED (any other error fails)."""
     try:

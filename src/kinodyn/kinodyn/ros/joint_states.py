@@ -127,7 +127,8 @@ class JointStateReader:
         offset = 16 + length
         if length == 0 or offset > size or data[offset - 1] != 0:
             return None
-        frame_id = data[16:offset - 1].decode()
+        # (a string ends at its first NUL, as rclpy reads it)
+        frame_id = data[16:offset - 1].partition(b'\x00')[0].decode()
         offset = (offset + 3) & ~3
         (count,) = _UINT32(data, offset)
         offset += 4
@@ -146,7 +147,7 @@ class JointStateReader:
             for _ in range(count):
                 at = (at + 3) & ~3
                 (length,) = _UINT32(data, at)
-                names.append(data[at + 4:at + 3 + length].decode())
+                names.append(data[at + 4:at + 3 + length].partition(b'\x00')[0].decode())
                 at += 4 + length
             self._names, self._names_bytes = tuple(names), names_bytes
         arrays = []
