@@ -15,6 +15,7 @@ from builtin_interfaces.msg import Time
 from hypothesis import example, given, settings, strategies as st
 from kinodyn.ros import joint_states
 from kinodyn.ros.joint_states import JointStateError, JointStateReader, MALFORMED
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
@@ -87,11 +88,20 @@ def test_a_string_ends_at_its_first_nul_as_rclpy_reads_it():
 
 
 def read_or_refuse(data):
-    """Return the fields, or None when refused as MALFORMED (any other error fails)."""
+    """
+    Return the fields, or None when refused as MALFORMED (any other error fails).
+
+    What the reader refuses by itself (a count past the end), rclpy refuses too.
+    """
     try:
         return JointStateReader().read(data)
     except JointStateError as exc:
-        assert exc.kind == MALFORMED and 'does not deserialize' in str(exc)
+        assert exc.kind == MALFORMED, exc
+        if 'before the values it announces' in str(exc):
+            with pytest.raises(Exception):      # noqa: B017 - rclpy raises several kinds
+                deserialize_message(data, JointState)
+        else:
+            assert 'does not deserialize' in str(exc)
         return None
 
 

@@ -203,6 +203,38 @@ def test_queued_messages_are_taken_in_one_wake_up(executor, ros_context):
     assert [m.header.stamp.nanosec for m in received] == [k * 1_000_000 for k in range(5)]
 
 
+def test_a_wake_up_takes_at_most_its_bounds_whatever_the_callback_takes(executor,
+                                                                        ros_context):
+    """64 messages a wake-up (a QueuedTaker in the callback takes nothing more), or 10 ms."""
+    node = Node('bounded_node', context=ros_context)
+    executor.add_node(node)
+    deep = QoSProfile(depth=300, reliability=ReliabilityPolicy.RELIABLE)
+    received, slow = [], []
+    takers = {}
+
+    def callback(msg):          # as the dynamics nodes take on rclpy's executor
+        received.append(msg)
+        while takers['fast'].take() is not None:
+            received.append(None)
+
+    takers['fast'] = rclpy_compat.QueuedTaker(
+        node.create_subscription(JointState, 'bounded', callback, deep))
+    node.create_subscription(JointState, 'slow', lambda msg: (slow.append(msg),
+                                                              time.sleep(0.004)), deep)
+    publishers = [node.create_publisher(JointState, topic, deep) for topic in ('bounded', 'slow')]
+    assert spin_until(executor, lambda: all(p.get_subscription_count() == 1
+                                            for p in publishers))
+    for k in range(200):
+        publishers[0].publish(state(k))
+    for k in range(10):
+        publishers[1].publish(state(k))
+    time.sleep(0.5)                       # all are queued before the wake-up
+    executor.spin_once(timeout_sec=1.0)
+    assert len(received) == rclpy_compat.MAX_TAKES_PER_WAKE
+    assert 2 <= len(slow) <= 3            # 4 ms each, 10 ms per wake-up (TAKE_BUDGET_NS)
+    assert rclpy_compat.TAKE_BUDGET_NS == 10_000_000
+
+
 def test_a_coroutine_callback_is_refused(executor, ros_context):
     node = Node('coroutine_node', context=ros_context)
     executor.add_node(node)

@@ -26,6 +26,7 @@ from kinodyn.core import ppr
 from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.ros.parameters import InvalidParameters
 from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
+from kinodyn.ros.rclpy_compat import LeanExecutor
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics
 import numpy as np
@@ -207,8 +208,8 @@ def test_a_burst_is_answered_state_by_state_in_order(rig):
     """
     Check states published back to back each get their own outputs, in order.
 
-    States published back to back (9, within the queue depth of 10) reach the callback
-    together: each gets its own outputs, in order, with the stream's estimates.
+    States published back to back (9, within the queue depth) are taken in one wake-up: each
+    gets its own outputs, in order, with the stream's estimates.
     """
     msgs = [joint_state(T0 + k * MS, Sinusoid.at(k * 1e-3), Sinusoid.at(k * 1e-3, 1))
             for k in range(9)]
@@ -219,7 +220,10 @@ def test_a_burst_is_answered_state_by_state_in_order(rig):
         rig.pub.publish(msg)
     assert spin_until(rig.executor, lambda: len(rig.efforts) >= 9 and len(rig.terms) >= 9)
     rig.settle()
-    assert len(callbacks) < 9            # the callback took the queued states itself
+    if isinstance(rig.executor, LeanExecutor):
+        assert len(callbacks) == 9       # the lean loop takes the queued states, a callback each
+    else:
+        assert len(callbacks) < 9        # the callback took the queued states itself
     assert [stamp_ns(m.header.stamp) for m in rig.efforts] == [T0 + k * MS for k in range(9)]
     assert [m.acceleration_estimated for m in rig.terms] == [False] + [True] * 8
     for msg, eff, term in zip(msgs, rig.efforts, rig.terms):

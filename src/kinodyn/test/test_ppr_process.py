@@ -129,6 +129,22 @@ def test_node_process_refuses_bad_parameters(tmp_path, how):
     assert 'Traceback' not in output, output
 
 
+@pytest.mark.parametrize('override', ['depth:=-1', 'depth:=99999999999999', 'depth:=1.5',
+                                      'history:=bogus'])
+def test_node_process_refuses_a_qos_override_rclpy_cannot_apply(tmp_path, override):
+    process = NodeProcess(['ppr_dynamics_node'], log_path=str(tmp_path / 'node.log'),
+                          params_file=str(CONFIG),
+                          ros_args=['-p', f'qos_overrides./joint_states.subscription.{override}'])
+    try:
+        code = process.wait(30.0)
+    finally:
+        process.stop(timeout=5.0)
+    output = process.output()
+    assert code == 2, output
+    assert 'invalid parameters' in output and "'joint_states'" in output, output
+    assert 'qos_overrides' in output and 'Traceback' not in output, output
+
+
 def test_ctrl_c_while_flooded_stops_cleanly(executor, ros_context, tmp_path):
     """
     Check SIGINT while joint states pour in gives exit 0 and no traceback.

@@ -8,11 +8,14 @@ A JointState can carry 10⁵ names; a warning that lists them all is a megabyte 
 from typing import Iterable, Optional, Sequence
 
 MAX_LISTED = 5
+MAX_ITEM_CHARS = 60      # an item longer than this is cut (a name can be megabytes)
 
 
 def listed(items: Iterable, limit: int = MAX_LISTED) -> str:
     """
     Return the first ``limit`` items as ``[a, b, c]``, and how many more there are.
+
+    Each item is shown as its repr, cut to MAX_ITEM_CHARS characters.
 
     Examples
     --------
@@ -20,13 +23,22 @@ def listed(items: Iterable, limit: int = MAX_LISTED) -> str:
     "['a', 'b']"
     >>> listed(range(100), limit=3)
     '[0, 1, 2, ... and 97 more]'
+    >>> listed(['x' * 100])
+    "['xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx... (102 characters)]"
 
     """
     items = list(items)
-    shown = ', '.join(repr(item) for item in items[:limit])
+    shown = ', '.join(_shown(item) for item in items[:limit])
     if len(items) > limit:
         shown += f', ... and {len(items) - limit} more'
     return f'[{shown}]'
+
+
+def _shown(item) -> str:
+    text = repr(item)
+    if len(text) <= MAX_ITEM_CHARS:
+        return text
+    return f'{text[:MAX_ITEM_CHARS - 3]}... ({len(text)} characters)'
 
 
 def not_a_permutation(given: Sequence, names: Sequence, subject: str,

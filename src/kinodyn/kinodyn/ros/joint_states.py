@@ -98,10 +98,11 @@ class JointStateReader:
     message classes' constructors and setters) was 35-40 µs of a dynamics node's ~200 µs per
     state at 5 kHz; this reads the CDR bytes directly in ~7 µs (BENCHMARKS.md, section 4):
     the stamp, the frame_id, the names (decoded again only when their bytes change: a stream
-    names the same joints every time) and float64 views of the three arrays. Anything else —
-    another encapsulation, a big-endian machine, bytes that do not parse — goes through
-    rclpy's own ``deserialize_message``; what that refuses too is a JointStateError
-    (MALFORMED).
+    names the same joints every time) and float64 views of the three arrays. A count or a
+    length that runs past the end is a JointStateError (MALFORMED) at once; anything else it
+    does not read — another encapsulation, a big-endian machine, a string without its NUL —
+    goes through rclpy's own ``deserialize_message``, and what that refuses is a
+    JointStateError (MALFORMED) too.
     """
 
     def __init__(self):
@@ -114,7 +115,12 @@ class JointStateReader:
         if _FAST and data[:2] == _CDR_LE:
             try:
                 fields = self._parse(data)
-            except (struct.error, UnicodeDecodeError, ValueError, TypeError):
+            except struct.error:
+                # a count or a length past the end: rclpy fails as surely, and prints why to
+                # stderr once per message
+                raise JointStateError(f'the message ends ({len(data)} bytes) before the '
+                                      'values it announces', MALFORMED) from None
+            except (UnicodeDecodeError, ValueError, TypeError):
                 fields = None
             if fields is not None:
                 return fields
@@ -125,21 +131,25 @@ class JointStateReader:
         size = len(data)
         sec, nanosec, length = _STAMP_AND_FRAME.unpack_from(data, 4)
         offset = 16 + length
-        if length == 0 or offset > size or data[offset - 1] != 0:
+        if offset > size:
+            raise struct.error('past the end')
+        if length == 0 or data[offset - 1] != 0:
             return None
         # (a string ends at its first NUL, as rclpy reads it)
         frame_id = data[16:offset - 1].partition(b'\x00')[0].decode()
         offset = (offset + 3) & ~3
         (count,) = _UINT32(data, offset)
         offset += 4
-        if count * 5 > size - offset:             # each name takes 5 bytes at least
-            return None
+        if count * 4 > size - offset:             # each name takes 4 bytes at least
+            raise struct.error('past the end')
         start = offset
         for _ in range(count):
             offset = (offset + 3) & ~3
             (length,) = _UINT32(data, offset)
             offset += 4 + length
-            if length == 0 or offset > size or data[offset - 1] != 0:
+            if offset > size:
+                raise struct.error('past the end')
+            if length == 0 or data[offset - 1] != 0:
                 return None
         names_bytes = data[start:offset]
         if names_bytes != self._names_bytes:
@@ -160,7 +170,7 @@ class JointStateReader:
                 offset = ((offset + 3) & ~7) + 4  # 8-aligned counted from byte 4
                 end = offset + 8 * count
                 if end > size:
-                    return None
+                    raise struct.error('past the end')
                 arrays.append(view[offset:end].cast('d'))
                 offset = end
             else:

@@ -2,6 +2,7 @@
 """The QoS profiles of kinodyn's topics, written once for the nodes, the CLI and the tests."""
 import copy
 
+from rclpy.exceptions import ParameterException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -26,14 +27,33 @@ JOINT_STATES_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 OVERRIDES = QoSOverridingOptions.with_default_policies()
 
 
+def _endpoint(create, topic: str):
+    """
+    Return ``create()``; an override rclpy cannot apply is InvalidParameters (exit 2).
+
+    rclpy raises whatever its conversion meets for a bad ``qos_overrides.<topic>...`` value
+    (measured: RCLError for depth -1, TypeError for a depth beyond 2^32, KeyError for an
+    unknown history, InvalidParameterTypeException for a depth of 1.5).
+    """
+    from kinodyn.ros.parameters import InvalidParameters
+
+    try:
+        return create()
+    except (RuntimeError, TypeError, KeyError, ValueError,
+            ParameterException) as exc:         # noqa: B902 - all of rclpy's kinds
+        raise InvalidParameters(f'the endpoint {topic!r} cannot be created with its QoS '
+                                f'(check its qos_overrides parameters): '
+                                f'{type(exc).__name__}: {str(exc)[:300]}') from None
+
+
 # A copy of the profile each time: rclpy 7.1.6 writes the overridden policies into the profile
 # object it is given, so a shared profile would carry one node's override over to every
 # endpoint created after it in the process (measured: a best-effort override leaked into the
 # next node).
 def create_publisher(node, msg_type, topic: str, profile: QoSProfile = TOPIC_QOS):
     """Create a node's publisher with ``profile`` and the QoS overrides (OVERRIDES)."""
-    return node.create_publisher(msg_type, topic, copy.copy(profile),
-                                 qos_overriding_options=OVERRIDES)
+    return _endpoint(lambda: node.create_publisher(msg_type, topic, copy.copy(profile),
+                                                   qos_overriding_options=OVERRIDES), topic)
 
 
 def create_subscription(node, msg_type, topic: str, callback,
@@ -43,8 +63,9 @@ def create_subscription(node, msg_type, topic: str, callback,
 
     ``raw``: the callback receives the serialized message (bytes), as rclpy's ``raw``.
     """
-    return node.create_subscription(msg_type, topic, callback, copy.copy(profile),
-                                    qos_overriding_options=OVERRIDES, raw=raw)
+    return _endpoint(lambda: node.create_subscription(
+        msg_type, topic, callback, copy.copy(profile), qos_overriding_options=OVERRIDES,
+        raw=raw), topic)
 
 
 # /clock of the simulator: the latest time only (rclpy's time source takes it best-effort,

@@ -58,14 +58,15 @@ class QueuedTaker:
         """
         Return the next queued (message, message info), or None when none is queued.
 
-        None also when taking is missing. The info is rclpy's MessageInfo dict, as a callback
-        with two parameters receives it.
+        None also when taking is missing, and inside a callback the lean loop calls (it takes
+        the queued messages itself, MAX_TAKES_PER_WAKE and TAKE_BUDGET_NS at most). The info
+        is rclpy's MessageInfo dict, as a callback with two parameters receives it.
 
         A take that fails with TypeError (another rclpy signature) switches taking off for good.
         """
-        if not self.supported:
-            return None
         subscription = self._subscription
+        if not self.supported or getattr(_dispatching, 'subscription', None) is subscription:
+            return None
         try:
             with subscription.handle:      # as the executor takes: no destruction meanwhile
                 taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
@@ -91,6 +92,12 @@ def is_interrupted_conversion(exc: Exception, context=None) -> bool:
 # Messages (or requests) taken from one subscription (or service) per wake-up at most: what has
 # queued is taken in the same wake-up, and the bound keeps the other entities served under a flood.
 MAX_TAKES_PER_WAKE = 64
+# [ns] ... and for this long at most: messages that each take long to handle (a JointState of
+# 10^5 joints, a trajectory of 10^4 points) keep the other entities served too.
+TAKE_BUDGET_NS = 10_000_000
+# The subscription whose callback the lean loop is calling, per thread: its QueuedTaker then
+# takes nothing (the loop takes the queued messages itself, within its bounds).
+_dispatching = threading.local()
 # [s] The waitables (the QoS event handlers: incompatible QoS, incompatible type; two per
 # publisher and subscription) are waited on at least this often, not at every wake-up: twelve
 # of them cost Fast DDS's wait more than all the other entities of a dynamics node together
@@ -140,8 +147,9 @@ class LeanExecutor(Executor):
     removed: rclpy wakes the executor then). Every wake-up re-adds them to the same wait set
     (rcl_wait clears what was not ready), waits, and calls the ready callbacks directly:
     timers (``call_timer`` first), subscriptions (every queued message, up to
-    MAX_TAKES_PER_WAKE, through ``handle.take_message``), node guard conditions, clients,
-    services (``service_take_request``, the callback, ``send_response``), and the waitables
+    MAX_TAKES_PER_WAKE and for TAKE_BUDGET_NS at most, through ``handle.take_message``), node
+    guard conditions, clients, services (``service_take_request``, the callback,
+    ``send_response``; as many and as long at most), and the waitables
     (their ``execute`` runs as an rclpy task, as do futures' done callbacks; they are waited on
     every WAITABLES_PERIOD, not at every wake-up). The handles stay
     in use (entered) while the wait set holds them, so a destroyed entity goes only after the
@@ -419,28 +427,41 @@ def _fire_timer(timer) -> None:
 
 def _take_messages(subscription) -> None:
     handle, msg_type, raw = subscription.handle, subscription.msg_type, subscription.raw
-    for _ in range(MAX_TAKES_PER_WAKE):
-        taken = handle.take_message(msg_type, raw)
-        if taken is None:
-            return
-        if subscription._callback_type is _MESSAGE_ONLY:
-            subscription.callback(taken[0])
-        else:
-            subscription.callback(*taken)
+    deadline = time.monotonic_ns() + TAKE_BUDGET_NS
+    _dispatching.subscription = subscription
+    try:
+        for _ in range(MAX_TAKES_PER_WAKE):
+            taken = handle.take_message(msg_type, raw)
+            if taken is None:
+                return
+            if subscription._callback_type is _MESSAGE_ONLY:
+                subscription.callback(taken[0])
+            else:
+                subscription.callback(*taken)
+            if time.monotonic_ns() > deadline:
+                return
+    finally:
+        _dispatching.subscription = None
 
 
 def _serve(service) -> None:
     handle, srv_type = service.handle, service.srv_type
+    deadline = time.monotonic_ns() + TAKE_BUDGET_NS
     for _ in range(MAX_TAKES_PER_WAKE):
         request, header = handle.service_take_request(srv_type.Request)
         if header is None:
             return
         service.send_response(service.callback(request, srv_type.Response()), header)
+        if time.monotonic_ns() > deadline:
+            return
 
 
 def _take_responses(executor: Executor, client) -> None:
     handle, response_type = client.handle, client.srv_type.Response
+    deadline = time.monotonic_ns() + TAKE_BUDGET_NS
     for _ in range(MAX_TAKES_PER_WAKE):
+        if time.monotonic_ns() > deadline:
+            return
         header, response = handle.take_response(response_type)
         if header is None:
             return
