@@ -12,7 +12,7 @@ import time
 from geometry_msgs.msg import Pose2D
 from helpers import call, spin_until
 from kinodyn.core import rrp, rrp_batch
-from kinodyn.nodes.rrp_ik_node import make_executor, RRPIKNode
+from kinodyn.nodes.rrp_ik_node import make_executor, RRPIKNode, set_bools
 from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn_interfaces.srv import SolveIK, SolveIKBatch
 import numpy as np
@@ -20,6 +20,7 @@ import pytest
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 PI = math.pi
@@ -327,3 +328,14 @@ def test_a_batch_never_sees_half_of_a_set_parameters_call(on_node_executor):
             batch = batch_client.call_async(batch_request(poses))
     assert len(seen) >= 20 and sets >= 20, (len(seen), sets)
     assert set(seen) <= {'A', 'B'}, seen
+
+
+@pytest.mark.parametrize('check_fields', [False, True])
+def test_set_bools_gives_the_values_rclpy_sends(check_fields):
+    values = [True, False, False, True, True]
+    response = SolveIKBatch.Response(check_fields=check_fields)
+    set_bools(response, 'singular', bytearray(values))
+    # (a message that checks its fields holds the list its check requires)
+    assert isinstance(response.singular, list) == check_fields
+    sent = deserialize_message(serialize_message(response), SolveIKBatch.Response)
+    assert sent.singular == values

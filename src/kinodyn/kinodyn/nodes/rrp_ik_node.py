@@ -152,9 +152,9 @@ class RRPIKNode(Node):
                 return response
         # The float64[] fields are array.array('d'): numpy reads them without a copy, and
         # the answer is built as array.array too, which rclpy converts with one memcpy (a list
-        # would be converted element by element). bool[] is a list in rclpy.
+        # would be converted element by element); bool[] from bytes (set_bools).
         status, count, positions, discriminant = array('B'), array('B'), array('d'), array('d')
-        singular = []
+        singular = bytearray()
         for _, answer in rrp_batch.iter_solve_ik_batch(
                 arm, np.frombuffer(x, float), np.frombuffer(y, float),
                 np.frombuffer(theta, float), seed, request.follow_path, BATCH_CHUNK):
@@ -163,13 +163,13 @@ class RRPIKNode(Node):
             # the valid slots of each pose, poses in order: (M, 3)
             _append(positions, answer.solutions[_SLOTS < answer.count[:, np.newaxis]])
             _append(discriminant, answer.discriminant)
-            singular += answer.singular.tolist()
+            singular += answer.singular.tobytes()
         self.counts['batch poses'] += len(status)
         response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
         response.joint_names = list(arm.joint_names)
         response.status, response.solution_count = status, count
         response.positions, response.discriminant = positions, discriminant
-        response.singular = singular
+        set_bools(response, 'singular', singular)
         return response
 
     def _report(self, period: float):
@@ -227,6 +227,20 @@ def batch_outcome(status: np.ndarray):
     parts = [f'{n} {rrp.IKStatus(k).name}' for k, n in enumerate(counts.tolist()) if n]
     return (bool(counts[SOLVED] == len(status)),
             f'{len(status)} poses' + (': ' + ', '.join(parts) if parts else ''))
+
+
+def set_bools(message, field: str, values: bytearray) -> None:
+    """
+    Set the bool[] ``field`` of ``message`` to ``values``, bytes of 0 and 1.
+
+    rclpy converts a buffer into a bool[] with one memcpy and a list of bools element by
+    element (0.18 ms per 10⁴ values here, BENCHMARKS.md); a message that checks its fields
+    (``ROS_PYTHON_CHECK_FIELDS=1``) takes only the list.
+    """
+    try:
+        setattr(message, field, values)
+    except AssertionError:
+        setattr(message, field, [bool(v) for v in values])
 
 
 def _seed(seed: JointState, arm: rrp.RRPArm):

@@ -17,7 +17,7 @@ import math
 from geometry_msgs.msg import Point, Pose, Quaternion
 from kinodyn.core.chain_ik import ChainIK
 from kinodyn.core.rrp import IKStatus
-from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, STATUS_KEYS
+from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, set_bools, STATUS_KEYS
 from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
 from kinodyn.ros import stop_signals
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
@@ -163,7 +163,7 @@ class URDFIKNode(Node):
             return response
         # array.array: rclpy converts it with one copy (a list element by element)
         status, count, positions = array('B'), array('B'), array('d')
-        position_error, orientation_error, singular = array('d'), array('d'), []
+        position_error, orientation_error, singular = array('d'), array('d'), bytearray()
         try:
             for answer in ik.iter_solve_batch(poses.reshape(-1, POSE_VALUES), seed,
                                               request.follow_path, BATCH_CHUNK):
@@ -175,7 +175,7 @@ class URDFIKNode(Node):
                     return response
                 status.frombytes(answer.status.tobytes())
                 count.frombytes(answer.count.tobytes())
-                singular += answer.singular.tolist()
+                singular += answer.singular.tobytes()
                 positions.frombytes(answer.positions.tobytes())
                 position_error.frombytes(answer.position_error.tobytes())
                 orientation_error.frombytes(answer.orientation_error.tobytes())
@@ -188,7 +188,7 @@ class URDFIKNode(Node):
         response.success, response.message = batch_outcome(np.frombuffer(status, np.uint8))
         response.joint_names = list(ik.joint_names)
         response.status, response.solution_count = status, count
-        response.singular = singular
+        set_bools(response, 'singular', singular)
         response.positions = positions
         response.position_error, response.orientation_error = position_error, orientation_error
         return response
