@@ -41,6 +41,15 @@ def call(executor, client, request, timeout: float = 10.0):
     return future.result()
 
 
+def exit_of(process, timeout: float = 30.0):
+    """Return (exit code or None, output) of a NodeProcess, stopped after ``timeout`` [s]."""
+    try:
+        code = process.wait(timeout)
+    finally:
+        process.stop(timeout=5.0)
+    return code, process.output()
+
+
 def spin_until(executor, predicate, timeout: float = 10.0) -> bool:
     """Spin ``executor`` until ``predicate()`` holds or ``timeout`` s pass; the last value."""
     deadline = time.monotonic() + timeout

@@ -9,7 +9,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from helpers import call, DYNAMICS_CONFIG, spin_until, stamp_ns
+from helpers import call, DYNAMICS_CONFIG, exit_of, spin_until, stamp_ns
 from kinodyn.core import ppr
 from kinodyn.nodes.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
 from kinodyn.nodes.ppr_parameters import SIM_PARAMETERS
@@ -118,11 +118,7 @@ def test_node_process_refuses_bad_parameters(tmp_path, how):
         path.write_text(yaml.safe_dump(bad))
         kwargs = {'params_file': str(path)}
     process = NodeProcess(['ppr_dynamics_node'], log_path=str(tmp_path / 'node.log'), **kwargs)
-    try:
-        code = process.wait(30.0)
-    finally:
-        process.stop(timeout=5.0)
-    output = process.output()
+    code, output = exit_of(process)
     assert code is not None, 'the node kept running with mass_b = 0'
     assert code == 2, output
     assert 'invalid parameters' in output and 'mass_b must be > 0' in output, output
@@ -135,11 +131,7 @@ def test_node_process_refuses_a_qos_override_rclpy_cannot_apply(tmp_path, overri
     process = NodeProcess(['ppr_dynamics_node'], log_path=str(tmp_path / 'node.log'),
                           params_file=str(CONFIG),
                           ros_args=['-p', f'qos_overrides./joint_states.subscription.{override}'])
-    try:
-        code = process.wait(30.0)
-    finally:
-        process.stop(timeout=5.0)
-    output = process.output()
+    code, output = exit_of(process)
     assert code == 2, output
     assert 'invalid parameters' in output and "'joint_states'" in output, output
     assert 'qos_overrides' in output and 'Traceback' not in output, output

@@ -16,7 +16,8 @@ import math
 import random
 
 from builtin_interfaces.msg import Duration, Time
-from helpers import call, configuration, in_order, Sinusoid, spin_until, stamp_ns, tangent
+from helpers import (call, configuration, exit_of, in_order, Sinusoid, spin_until, stamp_ns,
+                     tangent)
 from kinodyn.core import ppr, rigid_body
 from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.nodes.urdf_dynamics_node import URDFDynamicsNode
@@ -606,11 +607,7 @@ def test_node_process_refuses_with_exit_code_2(tmp_path, ros_args, reason):
     from kinodyn.tools.processes import NodeProcess
     process = NodeProcess(['urdf_dynamics_node'], ros_args=ros_args,
                           log_path=str(tmp_path / 'node.log'))
-    try:
-        code = process.wait(30.0)
-    finally:
-        process.stop(timeout=5.0)
-    output = process.output()
+    code, output = exit_of(process)
     assert code == 2, output
     assert 'invalid parameters' in output and reason in output, output
     assert 'Traceback' not in output, output
