@@ -93,7 +93,6 @@ OUTPUT_TOPICS = ('joint_efforts', 'dynamics_terms', 'gravity_efforts')
 PUBLISHED = {topic: f'published: {topic}' for topic in OUTPUT_TOPICS}
 _PUBLISHED_EFFORTS, _PUBLISHED_TERMS, _PUBLISHED_GRAVITY = PUBLISHED.values()
 LOSS_LOG_PERIOD = 5.0                       # [s] between two warnings about lost states
-REJECTION_LOG_PERIOD = 1.0                  # [s] between two warnings about rejected states
 
 
 def doubles(values) -> array.array:
@@ -159,7 +158,7 @@ class DynamicsNode(Node):
         self._loss = LossCounter()
         self._last_rejection = ''
         self._loss_log = Throttle(LOSS_LOG_PERIOD)
-        self._rejection_log = Throttle(REJECTION_LOG_PERIOD)
+        self._rejection_log = Throttle()
         self._period_counts = PeriodCounts()
         self._effort_pub, self._terms_pub, self._gravity_pub = (
             qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(

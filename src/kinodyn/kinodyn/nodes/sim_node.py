@@ -58,9 +58,10 @@ class SimNode(Node):
         self._start, self._ticks = 0.0, 0     # simulated time [s] and timer ticks since
         self._applied = config
         self.counts = Counter()
-        self._rejection_log = Throttle(1.0)       # [s] between two warnings, per kind
-        self._refusal_log = Throttle(1.0)
-        self._saturation_log = Throttle(1.0)      # (commands that alternate: one line a second)
+        # one warning a second at most of each kind (commands that alternate around the limits
+        # would start and end an episode of saturation each time)
+        self._rejection_log, self._refusal_log, self._saturation_log = (
+            Throttle(), Throttle(), Throttle())
         self._saturating = False              # in an episode of saturated commands
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]

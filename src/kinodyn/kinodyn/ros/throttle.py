@@ -11,13 +11,15 @@ lost (BENCHMARKS.md, section 4). A :class:`Throttle` per call site decides first
 import math
 import time
 
+WARNING_PERIOD = 1.0     # [s] between two warnings of one kind, unless a node says otherwise
+
 
 class Throttle:
     """Says whether a message may be logged now: at most once per ``period`` [s]."""
 
     __slots__ = ('period', '_next', 'suppressed')
 
-    def __init__(self, period: float):
+    def __init__(self, period: float = WARNING_PERIOD):
         """Make a throttle that lets the first message through."""
         self.period = period
         self._next = -math.inf          # [s, time.monotonic] when the next may be logged
