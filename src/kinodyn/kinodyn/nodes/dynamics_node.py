@@ -50,9 +50,9 @@ Per message cost is kept low: joint states are taken serialized and read by
 rejected as malformed), the outgoing messages are allocated once and refilled in place
 (publishing serialises them synchronously), an output message without subscribers is not built
 (with volatile durability nobody could receive it), and the joint states that arrive while one
-is handled are taken in the same callback (see MAX_TAKES_PER_CALLBACK and
-:mod:`kinodyn.ros.rclpy_compat`). The nodes spin on kinodyn's lean wait loop
-(:func:`kinodyn.ros.rclpy_compat.lean_executor`).
+is handled are taken in the same wake-up: by the lean wait loop the nodes spin on
+(:func:`kinodyn.ros.rclpy_compat.lean_executor`, 64 or 10 ms at most), or on rclpy's executor
+(the fallback) by the callback itself (MAX_TAKES_PER_CALLBACK).
 
 A node class derives from :class:`DynamicsNode` and says how its configuration (the model its
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
@@ -83,9 +83,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-# Joint states handled per callback at most: the ones that arrived while one was handled are
-# taken in the same callback (BENCHMARKS.md), and the bound keeps the node's other callbacks
-# (parameter changes, the services) served under a flood.
+# Joint states handled per callback at most on rclpy's executor (on the lean loop the loop takes
+# them): the ones that arrived while one was handled are taken in the same callback
+# (BENCHMARKS.md), and the bound keeps the node's other callbacks (parameter changes, the
+# services) served under a flood.
 MAX_TAKES_PER_CALLBACK = 64
 NON_FINITE_OUTPUT = 'non-finite output'     # a rejection reason besides JointStateError's
 OUTPUT_TOPICS = ('joint_efforts', 'dynamics_terms', 'gravity_efforts')
