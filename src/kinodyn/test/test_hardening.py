@@ -26,6 +26,7 @@ from kinodyn_interfaces.srv import ComputeDynamics, ComputeFK, SolveIK
 import numpy as np
 import pytest
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -88,6 +89,43 @@ def test_commands_that_alternate_around_the_limits_are_counted_not_logged_each(r
     assert sim.counts['saturated'] == 200
     assert 1 <= len(lines) <= 2, lines         # 400 episode changes in well under a second
     sim.destroy_node()
+
+
+def test_a_saturation_that_starts_within_a_second_of_the_last_is_said_once_it_lasts(
+        ros_context, monkeypatch):
+    from kinodyn.ros import throttle
+    now = [100.0]
+    monkeypatch.setattr(throttle.time, 'monotonic', lambda: now[0])
+    sim = PPRSimNode(context=ros_context)
+    warnings, infos = [], []
+    logger = mock.Mock(warning=warnings.append, info=infos.append)
+    with mock.patch.object(sim, 'get_logger', return_value=logger):
+        sim._command((1e12, 0.0, 0.0))          # t = 0: said
+        now[0] += 0.5
+        sim._command((0.0, 0.0, 0.0))           # within again: said (its start was)
+        now[0] += 0.2
+        sim._command((1e12, 0.0, 0.0))          # a new episode 0.7 s after: not yet
+        assert len(warnings) == 1 and len(infos) == 1
+        now[0] += 0.4
+        sim._command((1e12, 0.0, 0.0))          # it lasts: said now
+        assert len(warnings) == 2 and 'saturated' in warnings[-1]
+    sim.destroy_node()
+
+
+def test_huge_parameter_values_give_bounded_reasons_and_log_lines(ros_context):
+    node = PPRDynamicsNode(context=ros_context)
+    lines = []
+    logger = mock.Mock(warning=lines.append, info=lines.append)
+    try:
+        with mock.patch.object(node, 'get_logger', return_value=logger):
+            refused = node.set_parameters([Parameter('joint_names', value=['x' * 100_000])])[0]
+            names = [letter * 100_000 for letter in 'abc']
+            accepted = node.set_parameters([Parameter('joint_names', value=names)])[0]
+        assert not refused.successful and len(refused.reason) < 500, len(refused.reason)
+        assert accepted.successful
+        assert lines and max(len(line) for line in lines) < 500, [len(x) for x in lines]
+    finally:
+        node.destroy_node()
 
 
 def test_a_step_that_would_not_be_finite_is_refused_and_the_state_holds():

@@ -24,6 +24,7 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -73,6 +74,26 @@ def test_a_best_effort_driver_needs_the_qos_override(executor, ros_context, over
     if override:
         assert node.get_parameter(
             'qos_overrides./joint_states.subscription.reliability').value == 'best_effort'
+
+
+def test_every_policy_the_docs_name_can_be_overridden(ros_context):
+    """Reliability, history, depth and durability, on a publisher and on the subscription."""
+    overrides = [Parameter('qos_overrides./joint_efforts.publisher.durability',
+                           value='transient_local'),
+                 Parameter('qos_overrides./joint_efforts.publisher.reliability',
+                           value='best_effort'),
+                 Parameter('qos_overrides./joint_states.subscription.history', value='keep_all'),
+                 Parameter('qos_overrides./joint_states.subscription.depth', value=7)]
+    node = PPRDynamicsNode(context=ros_context, parameter_overrides=overrides)
+    try:
+        (efforts,) = [p for p in node.publishers if p.topic_name == '/joint_efforts']
+        (states,) = [s for s in node.subscriptions if s.topic_name == '/joint_states']
+        assert efforts.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        assert efforts.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert states.qos_profile.history == HistoryPolicy.KEEP_ALL
+        assert states.qos_profile.depth == 7
+    finally:
+        node.destroy_node()
 
 
 def node_with_args(context_args, make):

@@ -28,13 +28,14 @@ def listed(items: Iterable, limit: int = MAX_LISTED) -> str:
 
     """
     items = list(items)
-    shown = ', '.join(_shown(item) for item in items[:limit])
+    shown = ', '.join(shown_item(item) for item in items[:limit])
     if len(items) > limit:
         shown += f', ... and {len(items) - limit} more'
     return f'[{shown}]'
 
 
-def _shown(item) -> str:
+def shown_item(item) -> str:
+    """Return ``repr(item)``, cut to MAX_ITEM_CHARS characters with its length said."""
     text = repr(item)
     if len(text) <= MAX_ITEM_CHARS:
         return text

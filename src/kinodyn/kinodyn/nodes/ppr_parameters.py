@@ -11,6 +11,7 @@ from typing import NamedTuple, Tuple
 
 from kinodyn.core import ppr, simulation, urdf
 from kinodyn.core.estimation import check_max_dt
+from kinodyn.core.reasons import listed
 from kinodyn.ros.diagnostics import PERIOD_PARAMETER
 from kinodyn.ros.parameters import Description, ParameterSpec, robot_description_spec
 
@@ -125,7 +126,7 @@ def check_joint_names(names) -> Tuple[str, str, str]:
     names = tuple(names)
     if (len(names) != 3 or len(set(names)) != 3
             or not all(isinstance(n, str) and n.strip() for n in names)):
-        raise ValueError(f'joint_names must be 3 distinct non-empty names, got {list(names)}')
+        raise ValueError(f'joint_names must be 3 distinct non-empty names, got {listed(names)}')
     return names
 
 

@@ -63,6 +63,7 @@ class SimNode(Node):
         self._rejection_log, self._refusal_log, self._saturation_log = (
             Throttle(), Throttle(), Throttle())
         self._saturating = False              # in an episode of saturated commands
+        self._saturation_said = False         # ... and it was logged
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
         self._state = JointState(name=self._state_names(config))
@@ -141,16 +142,18 @@ class SimNode(Node):
         if saturated:
             self.counts['saturated'] += 1
             if not self._saturating:
-                self._saturating = True
-                if self._saturation_log.due():
-                    self.get_logger().warning(
-                        f'effort command {listed(effort, 10)} saturated to '
-                        f'{listed(self._effort, 10)} (effort limits {listed(limits, 10)}); '
-                        'further saturated commands are counted, not logged, until one is '
-                        'within the limits')
+                self._saturating, self._saturation_said = True, False
+            # (said once per episode, at most once a second: an episode that starts within a
+            # second of the last one said is said when it has lasted until then)
+            if not self._saturation_said and self._saturation_log.due():
+                self._saturation_said = True
+                self.get_logger().warning(
+                    f'effort command {listed(effort, 10)} saturated to '
+                    f'{listed(self._effort, 10)} (effort limits {listed(limits, 10)}); further '
+                    'saturated commands are counted, not logged, until one is within the limits')
         elif self._saturating:
             self._saturating = False
-            if self._saturation_log.due():
+            if self._saturation_said:
                 self.get_logger().info(f'effort commands within the effort limits again '
                                        f'({self.counts["saturated"]} saturated since start)')
 

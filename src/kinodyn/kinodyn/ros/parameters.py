@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Generic, NamedTuple, Optional, Sequence, Tuple, TypeVar
 
+from kinodyn.core.reasons import shown_item
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.exceptions import (InvalidParameterValueException, ParameterException,
@@ -222,7 +223,7 @@ class ValidatedParameters(Generic[Model]):
         self.model = self._build(self.values())
         self._node.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}=<{len(p.value)} characters>' if p.name == ROBOT_DESCRIPTION
-            else f'{p.name}={p.value}' for p in parameters))
+            else f'{p.name}={shown_item(p.value)}' for p in parameters))
 
 
 def read_parameter_file(path, node_name: str) -> Dict[str, Any]:

@@ -3,7 +3,8 @@
 import copy
 
 from rclpy.exceptions import ParameterException
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile,
+                       ReliabilityPolicy)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 # Joint states in, efforts, terms and commands out: reliable, keep last 10, volatile (the ROS
@@ -22,9 +23,11 @@ JOINT_STATES_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                               durability=DurabilityPolicy.VOLATILE)
 
 # Every node publisher and subscription takes these: reliability, history, depth and durability
-# can then be overridden from the parameters, as in robot_state_publisher, e.g.
+# can then be overridden from the parameters, as in robot_state_publisher (whose default set,
+# with_default_policies, lacks durability), e.g.
 #   qos_overrides./joint_states.subscription.reliability: best_effort
-OVERRIDES = QoSOverridingOptions.with_default_policies()
+OVERRIDES = QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH,
+                                  QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY])
 
 
 def _endpoint(create, topic: str):
