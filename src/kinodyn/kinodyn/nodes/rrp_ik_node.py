@@ -46,13 +46,9 @@ class RRPIKNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_arm, DESCRIPTION)
         self._solutions, self._solutions_for = [], None
-        # The batch keys exist from the start: the batch group writes them from its own
-        # thread, and /diagnostics iterates the counts (a new key would change its size).
-        self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
-        self._period_counts = PeriodCounts()
-        self._diagnostics = DiagnosticsUpdater(
-            self, 'inverse kinematics', self._report,
-            self.get_parameter('diagnostics_period').value)
+        reporting = IKReporting(self)
+        self.counts, self._report = reporting.counts, reporting.report
+        self._diagnostics = reporting.diagnostics
         self.create_service(SolveIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
         self.create_service(ComputeFK, 'compute_fk', self._compute_fk, qos_profile=SERVICE_QOS)
         # A callback group of its own, which the node's executor runs on a worker thread
@@ -172,10 +168,6 @@ class RRPIKNode(Node):
         set_bools(response, 'singular', singular)
         return response
 
-    def _report(self, period: float):
-        """Return the /diagnostics status: counts since start, the request rate, the level."""
-        return ik_report(self.counts, self._period_counts, period)
-
     def _compute_fk(self, request: ComputeFK.Request, response: ComputeFK.Response):
         arm = self._config.model
         self.counts['fk requests'] += 1
@@ -199,26 +191,39 @@ class RRPIKNode(Node):
         return response
 
 
-def ik_report(counts: Counter, period_counts: PeriodCounts, period: float):
+class IKReporting:
     """
-    Return an IK node's /diagnostics status (rrp_ik, urdf_ik): the counts, the rate, the level.
+    An IK node's counts and its /diagnostics status (rrp_ik, urdf_ik: 'inverse kinematics').
 
-    ``counts``: the node's counts by key (STATUS_KEYS' values, 'requests', 'fk requests',
-    'fk refused', 'batch requests', 'batch refused', 'batch poses').
+    ``counts`` by key: STATUS_KEYS' values, 'requests', 'fk requests', 'fk refused', 'batch
+    requests', 'batch refused', 'batch poses'. The batch keys exist from the start: the batch
+    group writes them from its own thread, and /diagnostics iterates the counts (a new key
+    would change its size).
     """
-    grown = period_counts.since_last(counts)
-    values = {'requests': counts['requests'],
-              **{key: counts[key] for key in STATUS_KEYS.values()},
-              'fk requests': counts['fk requests'],
-              'fk refused': counts['fk refused'],
-              'batch requests': counts['batch requests'],
-              'batch refused': counts['batch refused'],
-              'batch poses': counts['batch poses'],
-              'request rate [Hz]': grown.get('requests', 0) / period}
-    if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
-            'batch refused', 0):
-        return WARN, 'invalid input in the last period', values
-    return OK, 'ok', values
+
+    def __init__(self, node: Node):
+        """Start the counts and the node's /diagnostics (its diagnostics_period)."""
+        self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
+        self._period_counts = PeriodCounts()
+        self.diagnostics = DiagnosticsUpdater(node, 'inverse kinematics', self.report,
+                                              node.get_parameter('diagnostics_period').value)
+
+    def report(self, period: float):
+        """Return the /diagnostics status: counts since start, the request rate, the level."""
+        counts = self.counts
+        grown = self._period_counts.since_last(counts)
+        values = {'requests': counts['requests'],
+                  **{key: counts[key] for key in STATUS_KEYS.values()},
+                  'fk requests': counts['fk requests'],
+                  'fk refused': counts['fk refused'],
+                  'batch requests': counts['batch requests'],
+                  'batch refused': counts['batch refused'],
+                  'batch poses': counts['batch poses'],
+                  'request rate [Hz]': grown.get('requests', 0) / period}
+        if grown.get('invalid input', 0) or grown.get('fk refused', 0) or grown.get(
+                'batch refused', 0):
+            return WARN, 'invalid input in the last period', values
+        return OK, 'ok', values
 
 
 def batch_outcome(status: np.ndarray):

@@ -11,16 +11,14 @@ The chain is the moving joints from ``base_link`` to ``tip_link`` of ``robot_des
 the mathematics lives in :mod:`kinodyn.core.chain_ik`; this node only converts messages.
 """
 from array import array
-from collections import Counter
 import math
 
 from geometry_msgs.msg import Point, Pose, Quaternion
 from kinodyn.core.chain_ik import ChainIK
 from kinodyn.core.rrp import IKStatus
-from kinodyn.nodes.rrp_ik_node import batch_outcome, ik_report, set_bools, STATUS_KEYS
+from kinodyn.nodes.rrp_ik_node import batch_outcome, IKReporting, set_bools, STATUS_KEYS
 from kinodyn.nodes.urdf_ik_parameters import build_config, NODE_NAME, PARAMETERS
 from kinodyn.ros import stop_signals
-from kinodyn.ros.diagnostics import DiagnosticsUpdater, PeriodCounts
 from kinodyn.ros.executors import lock_parameter_services
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.node_main import run_node
@@ -47,13 +45,9 @@ class URDFIKNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._config = ValidatedParameters(self, PARAMETERS, build_config)
         self._solutions, self._solutions_for = [], None
-        # The batch keys exist from the start: the batch group writes them from its own
-        # thread, and /diagnostics iterates the counts (a new key would change its size).
-        self.counts = Counter({'batch requests': 0, 'batch refused': 0, 'batch poses': 0})
-        self._period_counts = PeriodCounts()
-        self._diagnostics = DiagnosticsUpdater(
-            self, 'inverse kinematics', self._report,
-            self.get_parameter('diagnostics_period').value)
+        reporting = IKReporting(self)
+        self.counts, self._report = reporting.counts, reporting.report
+        self._diagnostics = reporting.diagnostics
         self.create_service(SolvePoseIK, 'solve_ik', self._solve_ik, qos_profile=SERVICE_QOS)
         self.create_service(ComputePoseFK, 'compute_fk', self._compute_fk,
                             qos_profile=SERVICE_QOS)
@@ -217,10 +211,6 @@ class URDFIKNode(Node):
         response.success = False
         response.message = message
         return response
-
-    def _report(self, period: float):
-        """Return the /diagnostics status: counts since start, the request rate, the level."""
-        return ik_report(self.counts, self._period_counts, period)
 
 
 def make_executor(node: URDFIKNode) -> Executor:
