@@ -230,9 +230,13 @@ def test_a_wake_up_takes_at_most_its_bounds_whatever_the_callback_takes(executor
         publishers[1].publish(state(k))
     time.sleep(0.5)                       # all are queued before the wake-up
     executor.spin_once(timeout_sec=1.0)
-    assert len(received) == rclpy_compat.MAX_TAKES_PER_WAKE
-    assert 2 <= len(slow) <= 3            # 4 ms each, 10 ms per wake-up (TAKE_BUDGET_NS)
+    # (64 at most, fewer when 10 ms have passed first on a busy machine; none by the taker)
+    assert 1 <= len(received) <= rclpy_compat.MAX_TAKES_PER_WAKE and None not in received
+    assert 1 <= len(slow) <= 3            # 4 ms each, 10 ms per wake-up (TAKE_BUDGET_NS)
     assert rclpy_compat.TAKE_BUDGET_NS == 10_000_000
+    # the next wake-ups take the rest, each within its bounds
+    assert spin_until(executor, lambda: len(received) == 200 and len(slow) == 10)
+    assert None not in received
 
 
 def test_a_coroutine_callback_is_refused(executor, ros_context):
