@@ -2,6 +2,7 @@
 """The QoS profiles of kinodyn's topics, written once for the nodes, the CLI and the tests."""
 import copy
 
+from kinodyn.ros.parameters import InvalidParameters
 from rclpy.exceptions import ParameterException
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile,
                        ReliabilityPolicy)
@@ -38,8 +39,6 @@ def _endpoint(create, topic: str):
     (measured: RCLError for depth -1, TypeError for a depth beyond 2^32, KeyError for an
     unknown history, InvalidParameterTypeException for a depth of 1.5).
     """
-    from kinodyn.ros.parameters import InvalidParameters
-
     try:
         return create()
     except (RuntimeError, TypeError, KeyError, ValueError,
