@@ -70,9 +70,10 @@ def core(rows: np.ndarray, quick: bool) -> dict:
     ik = chain()
     n = len(rows) // (10 if quick else 1)
     pairs = [(row[:3].copy(), row[3:].copy()) for row in rows[:n]]
-    from kinodyn.core.chain_ik import _placement
     robot = ik._robot
-    eaik_poses = [ik._eaik_pose(_placement(p, q)) for p, q in pairs]
+    eaik, goals, valid = np.empty((n, 4, 4)), np.empty((n, 4, 4)), np.empty(n, bool)
+    ik._chain.poses(np.ascontiguousarray(rows[:n]), eaik, goals, valid)   # EAIK's poses
+    eaik_poses = list(eaik)
     solve_us, eaik_us, batch_us = [], [], []
     for _ in range(3):                 # interleaved repeats: the medians
         t = time.perf_counter()

@@ -7,6 +7,9 @@
   <maintainer email="dev@kinodyn.example.com">kinodyn developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- core/_chain.c, urdf_ik's compiled per-pose work: Python's C API -->
+  <build_depend>python3-dev</build_depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

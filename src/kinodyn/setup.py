@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = 'kinodyn'
 
@@ -9,6 +9,9 @@ setup(
     name=package_name,
     version='0.2.0',
     packages=find_packages(exclude=['test']),
+    # urdf_ik's per-pose work (BENCHMARKS.md: why it is compiled); plain C, no dependency
+    ext_modules=[Extension('kinodyn.core._chain', ['kinodyn/core/_chain.c'],
+                           extra_compile_args=['-O2', '-std=c99'])],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -20,7 +23,7 @@ setup(
     install_requires=['setuptools'],
     extras_require={'test': ['pytest']},
     tests_require=['pytest'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='kinodyn developers',
     maintainer_email='dev@kinodyn.example.com',
     description=('Closed-form RRP inverse kinematics, PPR Lagrangian dynamics and URDF inverse '

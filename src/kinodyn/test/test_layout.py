@@ -28,8 +28,11 @@ ROLES = {'core': {'core'}, 'ros': {'core', 'ros'}, 'nodes': {'core', 'ros', 'nod
          'tools': {'core', 'ros', 'nodes', 'tools'}}
 # Tools with no ROS either (plots and tables of numbers, the demo's motions).
 PURE_TOOLS = ('tools/demo_motion', 'tools/formatting', 'tools/plot')
+# The compiled core modules (C over Python's C API alone).
+COMPILED_CORES = tuple(sorted(f'core/{p.stem}' for p in (SOURCE_PACKAGE / 'core').glob('*.c')))
 PURE_MODULES = tuple(sorted(f'core/{p.stem}' for p in (SOURCE_PACKAGE / 'core').glob('*.py')
-                            if p.stem != '__init__')) + PURE_TOOLS
+                            if p.stem != '__init__')) + PURE_TOOLS + COMPILED_CORES
+C_HEADERS = {'Python.h', 'math.h', 'string.h'}
 PACKAGES = {'kinodyn'} | {f'kinodyn.{role}' for role in ROLES}
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator',
@@ -75,6 +78,11 @@ def test_each_role_imports_only_what_it_may(role):
 
 @pytest.mark.parametrize('module', PURE_MODULES)
 def test_cores_import_no_ros(module):
+    if module in COMPILED_CORES:
+        source = (SOURCE_PACKAGE / f'{module}.c').read_text()
+        assert set(re.findall(r'^#include [<"]([^>"]+)[>"]', source, re.M)) <= C_HEADERS
+        importlib.import_module('kinodyn.' + module.replace('/', '.'))      # (it is built)
+        return
     imported = imported_modules(SOURCE_PACKAGE / f'{module}.py')
     assert {name.split('.')[0] for name in imported} <= ALLOWED_IN_CORES, imported
     own = kinodyn_imports(SOURCE_PACKAGE / f'{module}.py')

@@ -20,10 +20,12 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   an earlier parallel one is given to EAIK turned, its angle negated. An idealisation of more
   than SELF_CHECK_IDEALISED is checked at construction (SELF_CHECK_SAMPLES configurations
   solved from their poses, each found again) and refused when refinement does not undo it.
-- The check: every branch EAIK returns is put through Pinocchio's forward kinematics of the
-  real (not idealised) chain (CHECK_COPIES branches per call: a model of that many copies of
-  the chain on a free-flyer joint at the target's inverse, whose tip frames are then the
-  errors; BENCHMARKS.md says why); one that misses the pose by more than POSITION_TOLERANCE
+- The check: every branch EAIK returns is put through the forward kinematics of the real (not
+  idealised) chain: Pinocchio's model of it, its joint placements and axes as Pinocchio reads
+  them, composed as Pinocchio's ``forwardKinematics`` does by the compiled
+  :mod:`kinodyn.core._chain` (with the Jacobian, log6, the refinement and the answer's limits
+  and order; BENCHMARKS.md says why; test_chain_compiled.py holds it to Pinocchio's FK,
+  Jacobian and log6); one that misses the pose by more than POSITION_TOLERANCE
   [m] or ORIENTATION_TOLERANCE [rad] gets up to NEWTON_STEPS Levenberg-Marquardt /
   Gauss-Newton steps on the real chain, and is reported only if it then passes. EAIK's own
   flag of least-squares branches decides nothing (it flags exact solutions at singular
@@ -51,17 +53,18 @@ below base_link, a prismatic or mimic joint in the chain, fewer than one or more
 joints left to solve, an axis that is not a unit vector, a lower limit above its upper, axes
 of no family EAIK knows, even idealised, and an idealisation refinement does not undo.
 
-Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK.
+Units: SI, angles in rad; quaternions (x, y, z, w). No ROS import: numpy, Pinocchio, EAIK and
+the C module ``_chain`` (built with the package).
 """
 import math
-from operator import itemgetter
 from typing import NamedTuple, Optional, Sequence, Tuple
 
 from eaik.IK_HP import HPRobot
-from kinodyn.core.chain_geometry import axis_signs, chain_from_xml, idealise, line_angle
+from kinodyn.core._chain import Chain
+from kinodyn.core.chain_geometry import axis_signs, chain_from_xml, idealise
 from kinodyn.core.reasons import listed
-# rrp's angle_within: the same equivalents and tie rule as rrp_ik's answers
-from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus, TWO_PI
+# rrp's ANGLE_TOLERANCE; the compiled answer follows rrp.angle_within's equivalents and tie rule
+from kinodyn.core.rrp import ANGLE_TOLERANCE, IKStatus, TWO_PI
 from kinodyn.core.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -99,6 +102,9 @@ MAX_DAMPING = 1e6
 UNDAMPED = 1e-3
 MAX_STEP = 0.5
 STALL_STEPS = 20
+# The Gauss-Newton step's least squares: singular values at most this fraction of the largest
+# count as zero (the minimal step, as numpy.linalg.lstsq's rcond).
+LSTSQ_RCOND = 1e-10
 # Chains of fewer than six joints: EAIK's branches solve a part of the pose (they can miss
 # it by centimetres), so the solutions are searched by the same Newton steps from each of
 # them and from every combination of these angles [rad] of the joints (up to
@@ -119,8 +125,6 @@ DEFAULT_GEOMETRY_TOLERANCE = 1e-3
 MAX_JOINTS = 6
 # A URDF axis whose norm is off 1 by more than this is refused (Pinocchio takes it as it is).
 AXIS_TOLERANCE = 1e-6
-# Branches checked by one forward-kinematics call (copies of the chain in the check model).
-CHECK_COPIES = 8
 # An angle within its limits and closer than this [rad] (less than pi) to its target is its
 # own closest equivalent: angle_within would return it unchanged.
 _NEAR = 3.0
@@ -267,9 +271,6 @@ class ChainIK:
         self._tip = model.getFrameId(tip_link)
         self._last_joint = model.njoints - 1
         self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
-        self._check_model, self._check_frames = _check_model(model, self._tip, CHECK_COPIES)
-        self._check_data = self._check_model.createData()
-        self._check_q = pin.neutral(self._check_model)
         data = self._data
         q0 = pin.neutral(model)
         pin.framesForwardKinematics(model, data, q0)
@@ -338,10 +339,6 @@ class ChainIK:
         # EAIK's branches at a singular pose can miss by centimetres: where one it flags misses
         # by at most this [m] and is singular, those of nearby poses are tried (_perturbed).
         self._perturb_radius = PERTURB_RADIUS * reach
-        # Pairs of parallel axes at two unremarkable configurations: the chain's own (a UR's
-        # three, a spherical wrist's none); a branch with more has met a degenerate subproblem.
-        self._parallel_pairs = min(self._parallel_axes(np.full(self.n, angle))
-                                   for angle in _PROBE_ANGLES)
         self._search_starts = None
         self._nudge = np.zeros(self.n)
         self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
@@ -350,6 +347,12 @@ class ChainIK:
             if solved <= SEARCH_JOINTS:
                 grid = np.meshgrid(*[SEARCH_ANGLES] * solved, indexing='ij')
                 self._search_starts = np.stack([axis.ravel() for axis in grid], axis=1)
+        self._chain = self._compiled_chain()
+        self._pose_buffers = (np.empty((4, 4)), np.empty((4, 4)))    # (EAIK's pose, the goal)
+        # Pairs of parallel axes at two unremarkable configurations: the chain's own (a UR's
+        # three, a spherical wrist's none); a branch with more has met a degenerate subproblem.
+        self._parallel_pairs = min(self._chain.parallel_axes(np.full(self.n, angle))
+                                   for angle in _PROBE_ANGLES)
         self._robot = probe if not self.free_joints else None
         if self.idealised > SELF_CHECK_IDEALISED:
             self._self_check()
@@ -381,13 +384,42 @@ class ChainIK:
                 f'{missed} of {SELF_CHECK_SAMPLES} sample configurations are not found from '
                 'their poses; a smaller geometry_tolerance solves the real chain more closely')
 
+    def _compiled_chain(self) -> Chain:
+        """
+        Return the chain's compiled FK check, refinement and answer (:mod:`kinodyn.core._chain`).
+
+        Pinocchio's model of the chain as it is (each joint's parent the one before it): each
+        joint's placement and axis, the tip frame's placement; the limits and constants here.
+        """
+        model = self._model
+        if any(model.parents[i] != i - 1 for i in range(1, model.njoints)) or (
+                model.frames[self._tip].parentJoint != model.njoints - 1):
+            raise InvalidDescription('Pinocchio loads the chain with a branch in it: the joints '
+                                     f'{listed(model.names[1:])} do not follow one another')
+        placements = np.array([model.jointPlacements[i].homogeneous
+                               for i in range(1, model.njoints)])
+        constants = {name: float(globals()[name]) for name in (
+            'QUATERNION_TOLERANCE', 'POSITION_TOLERANCE', 'ORIENTATION_TOLERANCE',
+            'NEWTON_STEPS', 'DAMPING', 'MIN_DAMPING', 'MAX_DAMPING', 'UNDAMPED', 'MAX_STEP',
+            'STALL_STEPS', 'LSTSQ_RCOND', 'SINGULAR_TOLERANCE', 'SEARCH_DUPLICATE_TOLERANCE',
+            'DUPLICATE_TOLERANCE', 'MERGING_TOLERANCE', 'LIMIT_SNAP')}
+        constants.update(refine_radius=self._refine_radius, perturb_radius=self._perturb_radius,
+                         NEAR=_NEAR)
+        return Chain(placements, np.array(self._local_axes, dtype=float),
+                     model.frames[self._tip].placement.homogeneous, self._base.homogeneous,
+                     self._eaik_tool.homogeneous, list(self._solved_index),
+                     self._signs.tolist(), [float(c) for c in self.continuous],
+                     [value for pair in self.limits for value in pair],
+                     [value for pair in zip(self._lower_list, self._upper_list)
+                      for value in pair],
+                     list(self._free_index), constants)
+
     def with_own_data(self) -> 'ChainIK':
         """Return this solver with Pinocchio data of its own (for another thread)."""
         twin = object.__new__(ChainIK)
         twin.__dict__.update(self.__dict__)
         twin._data = self._model.createData()
-        twin._check_data = self._check_model.createData()
-        twin._check_q = self._check_q.copy()
+        twin._pose_buffers = (np.empty((4, 4)), np.empty((4, 4)))
         return twin
 
     def _probe_values(self) -> Sequence[float]:
@@ -448,106 +480,6 @@ class ChainIK:
         quaternion = pin.Quaternion(placement.rotation)
         return placement.translation.copy(), quaternion.coeffs().copy()
 
-    def _check(self, q, target: pin.SE3) -> Tuple[float, float]:
-        """Return (position error [m], orientation error [rad]) of ``q`` against ``target``."""
-        return _errors(target.actInv(self._tip_placement(q)))
-
-    def _check_branches(self, branches: np.ndarray, target: pin.SE3):
-        """
-        Return [(position error [m], orientation error [rad]), ...] of ``branches`` (B, n).
-
-        Pinocchio's forward kinematics of the check model: CHECK_COPIES copies of the chain
-        on a free-flyer joint placed at ``target``'s inverse, so that each copy's tip frame
-        is its branch's error placement (target⁻¹ · tip), all from one call.
-        """
-        model, data, config = self._check_model, self._check_data, self._check_q
-        nq = self._model.nq
-        config[:7] = pin.SE3ToXYZQUAT(target.inverse())
-        out = []
-        for start in range(0, len(branches), CHECK_COPIES):
-            chunk = branches[start:start + CHECK_COPIES]
-            if self._all_revolute:
-                config[7:7 + chunk.size] = chunk.ravel()
-            else:
-                for k, q in enumerate(chunk):
-                    config[7 + k * nq:7 + (k + 1) * nq] = self._configuration(q)
-            pin.forwardKinematics(model, data, config)
-            for frame in self._check_frames[:len(chunk)]:
-                out.append(_errors(pin.updateFramePlacement(model, data, frame)))
-        return out
-
-    def _singular(self, branches: np.ndarray) -> bool:
-        """Whether the Jacobian of the solved joints is rank deficient at one of ``branches``."""
-        jacobians = np.array([self._jacobian(q) for q in branches])
-        if jacobians.shape[2] < 6:
-            return False            # fewer joints than a pose has: no singularity of rank 6
-        doubtful = ~_well_conditioned(jacobians)
-        if not doubtful.any():
-            return False
-        values = np.linalg.svd(jacobians[doubtful], compute_uv=False)
-        return bool((values[:, -1] <= SINGULAR_TOLERANCE * values[:, 0]).any())
-
-    def _parallel_axes(self, q) -> int:
-        """Return how many pairs of the solved joints' axes are parallel at ``q``."""
-        self._tip_placement(q)                  # (the joints' placements in data.oMi)
-        axes = [self._data.oMi[k + 1].rotation @ self._local_axes[k] for k in self._solved_index]
-        return sum(line_angle(axes[a], axes[b]) <= SINGULAR_TOLERANCE
-                   for a in range(len(axes)) for b in range(a))
-
-    def _jacobian(self, q) -> np.ndarray:
-        """Return the (6, solved joints) LOCAL Jacobian of the tip at ``q``."""
-        jacobian = pin.computeFrameJacobian(self._model, self._data, self._configuration(q),
-                                            self._tip, pin.LOCAL)
-        # (eigenpy gives the 6x1 Jacobian of a one-joint chain as a vector)
-        jacobian = np.asarray(jacobian).reshape(6, -1)
-        return jacobian[:, self._solved_index] if self.free_joints else jacobian
-
-    def _refine(self, q: np.ndarray, target: pin.SE3):
-        """Newton on the real chain from ``q``; (q, errors) once it passes, else None."""
-        q = np.array(q, dtype=float)
-        # (the Motion kept in a name: .vector is a view of it, not a copy)
-        motion = pin.log6(self._tip_placement(q).actInv(target))
-        error = motion.vector.copy()
-        size = math.sqrt(float(error @ error))
-        damping, best, stalled = DAMPING, size, 0
-        for _ in range(NEWTON_STEPS):
-            if not math.isfinite(size) or damping > MAX_DAMPING or stalled >= STALL_STEPS:
-                return None                 # not converging: no solution near
-            jacobian = self._jacobian(q)
-            newton = size <= UNDAMPED
-            if newton:
-                # Gauss-Newton by least squares: at a singular branch the Jacobian is rank
-                # deficient (solve would return a step of rounding noise); the minimal step
-                # keeps the branch's neighbours
-                step = np.linalg.lstsq(jacobian, error, rcond=1e-10)[0]
-            else:
-                # Levenberg-Marquardt: the damping keeps a far branch's steps short
-                normal = jacobian.T @ jacobian
-                normal.flat[::len(normal) + 1] += damping      # (the diagonal)
-                step = np.linalg.solve(normal, jacobian.T @ error)
-                length = float(np.linalg.norm(step))
-                if length > MAX_STEP:
-                    step *= MAX_STEP / length
-            trial = q.copy()
-            trial[self._solved_index] += step
-            placement = self._tip_placement(trial)
-            errors = _errors(target.actInv(placement))
-            if errors[0] <= POSITION_TOLERANCE and errors[1] <= ORIENTATION_TOLERANCE:
-                return trial, errors
-            motion = pin.log6(placement.actInv(target))
-            trial_error = motion.vector.copy()
-            trial_size = math.sqrt(float(trial_error @ trial_error))
-            if newton or trial_size < size:     # taken: less damping
-                q, error, size = trial, trial_error, trial_size
-                damping = max(damping * 0.1, MIN_DAMPING)
-            else:                               # refused: more damping
-                damping *= 10.0
-            if size < 0.5 * best:
-                best, stalled = size, 0
-            else:
-                stalled += 1
-        return None
-
     # ----------------------------------------------------------------------------------------
     # Inverse kinematics
     # ----------------------------------------------------------------------------------------
@@ -592,49 +524,37 @@ class ChainIK:
         ``position`` [m], ``quaternion`` (x, y, z, w) of unit norm; ``seed``: None or the
         chain's n joint values [rad] (required with free joints). Never raises for float input.
         """
-        reason = self.invalid_pose(position, quaternion) or self.invalid_seed(seed)
+        eaik, goal = self._pose_buffers
+        reason = ((None if self._chain.pose(position, quaternion, eaik, goal) else
+                   self.invalid_pose(position, quaternion) or 'the pose is refused')
+                  or self.invalid_seed(seed))
         if reason:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
-        target = _placement(position, quaternion)
-        solution = self._robot_for(seed).IK(self._eaik_pose(target))
-        return self._answer(solution.Q * self._signs, solution.is_LS, self._base.act(target),
-                            seed)
+        solution = self._robot_for(seed).IK(eaik)
+        return self._answer(solution.Q, solution.is_LS, goal, seed)
 
-    def _answer(self, branches, flagged, target: pin.SE3, seed) -> PoseIKResult:
-        """Return the checked, limited, ordered answer for EAIK's ``branches`` at ``target``."""
-        exact, errors, closest = [], [], None
-        lost = []           # EAIK's flagged branches near the pose that did not pass
-        rows = branches.tolist()
-        for index, error in enumerate(self._check_branches(branches, target)):
-            if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
-                exact.append(rows[index])
-                errors.append(error)
-                continue
-            # Refined only when the tip is near (at a singular pose EAIK can return
-            # branches with the position exact and the orientation far off, e.g. a UR
-            # wrist's q6 = 0 where only q4 + q6 is fixed).
-            refined = (self._refine(branches[index], target)
-                       if error[0] <= self._refine_radius else None)
-            if refined is None:
-                if math.isfinite(error[0]) and (closest is None or error < closest):
-                    closest = error
-                if flagged[index] and error[0] <= self._perturb_radius:
-                    lost.append(branches[index])
-                continue
-            # (two branches refined onto one solution agree to about the check)
-            self._add_found(exact, errors, refined)
-        # (every pose: EAIK does not flag every branch near a singularity, |q5| = 1e-6)
-        singular = bool(exact) and self._singular(np.array(exact))
+    def _answer(self, branches, flagged, goal: np.ndarray, seed) -> PoseIKResult:
+        """
+        Return the checked, limited, ordered answer for EAIK's ``branches`` at ``goal``.
+
+        ``branches``: EAIK's (B, n) angles (before the axis signs), ``flagged`` its B
+        least-squares flags; ``goal``: the pose in the root link's frame (4x4 homogeneous).
+        """
+        # Each branch checked; one that misses refined only when its tip is near (at a singular
+        # pose EAIK can return branches with the position exact and the orientation far off,
+        # e.g. a UR wrist's q6 = 0 where only q4 + q6 is fixed); the singularity test on every
+        # pose (EAIK does not flag every branch near a singularity, |q5| = 1e-6).
+        exact, errors, closest, lost, singular = self._chain.first(branches, flagged, goal)
         if self._search_starts is not None:
-            self._search(exact, errors, target, seed)
-        elif lost and (singular or any(self._parallel_axes(q) > self._parallel_pairs
-                                       for q in lost)):
+            self._search(exact, errors, goal, seed)
+        elif lost and (singular or any(self._chain.parallel_axes(np.array(q))
+                                       > self._parallel_pairs for q in lost)):
             # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
             # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
             # branches there can miss by centimetres): the branches of nearby poses, refined
             # here. (An elbow out of reach is singular too, but makes no axes parallel.)
-            self._perturbed(exact, errors, target, seed)
-            singular = singular or (bool(exact) and self._singular(np.array(exact)))
+            self._perturbed(exact, errors, goal, seed)
+            singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
         if not exact:
             if closest is None:
                 message = 'unreachable: EAIK finds no branch for the pose'
@@ -642,62 +562,40 @@ class ChainIK:
                 message = (f"unreachable: no exact solution (the closest of EAIK's "
                            f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
             return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
-        self._onto_limits(exact, errors, target)
-        for k in self._free_index:       # exactly the seed's values (EAIK's are copies)
-            for row in exact:
-                row[k] = float(seed[k])
-        if len(exact) > 1 and not _distinct(exact):     # two within DUPLICATE_TOLERANCE: one
-            unique = [i for i, row in enumerate(exact)
-                      if not any(_same(row, other) for other in exact[:i])]
-            if len(unique) < len(exact):
-                exact = [exact[i] for i in unique]
-                errors = [errors[i] for i in unique]
-        # two branches merging (the arm stretched out: the elbow's two branches a few 1e-5 rad
-        # apart, the FK check passing on both) make the pose singular too
-        if not singular and len(exact) > 1 and not _distinct(exact, MERGING_TOLERANCE):
-            singular = any(_same(row, other, MERGING_TOLERANCE)
-                           for i, row in enumerate(exact) for other in exact[:i])
-        targets = [0.0] * self.n if seed is None else [float(v) for v in seed]
-        placed, broken = [], []
-        for index, row in enumerate(exact):
-            values = self._within(row, targets)
-            if isinstance(values, int):
-                broken.append((index, values, row[values]))
-            else:
-                placed.append((values[-1], index, values))
-        # (values[-1] holds Σ|qᵢ − seedᵢ|; a stable sort on it keeps EAIK's order in ties)
-        placed.sort(key=itemgetter(0))
-        order = [index for _, index, _ in placed]
-        solutions = tuple(tuple(values[:-1]) for _, _, values in placed)
+        # limits (a value beyond one by LIMIT_SNAP put on it), free joints, duplicates, merging
+        # branches (the arm stretched out: the elbow's two a few 1e-5 rad apart) singular too,
+        # 2π-equivalents, order
+        solutions, position_error, orientation_error, singular, broken, count = (
+            self._chain.finish(exact, errors, goal, seed, singular))
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
         if broken:
-            message += (f'; {len(broken)} of {len(exact)} branch(es) break a joint limit: '
+            message += (f'; {len(broken)} of {count} branch(es) break a joint limit: '
                         + self._broken(broken))
         if singular:
             message += ('; the pose is singular: there may be a continuum of solutions, of '
                         'which these are some')
-        return PoseIKResult(status, solutions, tuple(errors[i][0] for i in order),
-                            tuple(errors[i][1] for i in order), singular, message)
+        return PoseIKResult(status, solutions, position_error, orientation_error, singular,
+                            message)
 
-    def _perturbed(self, exact, errors, target: pin.SE3, seed) -> None:
+    def _perturbed(self, exact, errors, goal: np.ndarray, seed) -> None:
         """Add to ``exact`` the solutions Newton finds from EAIK's branches of nearby poses."""
         robot = self._robot_for(seed)
-        target_base = self._base.actInv(target)
+        target_base = self._base.actInv(pin.SE3(goal))
         for turn in _PERTURBATIONS:
             nearby = robot.IK(self._eaik_pose(target_base * turn))
-            for q in nearby.Q * self._signs:
+            for q in np.ascontiguousarray(nearby.Q * self._signs):
                 if self.free_joints:
                     q[list(self._free_index)] = [seed[k] for k in self._free_index]
                 # (one near a solution found would be refined onto it)
-                if not self._check(q, target)[0] <= self._refine_radius or any(
+                if not self._chain.check(q, goal)[0][0] <= self._refine_radius or any(
                         _same(q, other, NEAR_FOUND) for other in exact):
                     continue
                 # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
                 # by Newton steps: then from a point PERTURBATION away in every joint)
-                found = self._refine(q, target)
+                found = self._chain.refine(q, goal)
                 if found is None:
-                    found = self._refine(q + self._nudge, target)
+                    found = self._chain.refine(q + self._nudge, goal)
                 self._add_found(exact, errors, found)
 
     def _add_found(self, exact, errors, found) -> None:
@@ -705,65 +603,17 @@ class ChainIK:
         # (Newton's solutions from two starts agree to about the check, not to the bit)
         if found is not None and not any(
                 _same(found[0], other, SEARCH_DUPLICATE_TOLERANCE) for other in exact):
-            exact.append(found[0].tolist())
+            exact.append(found[0])
             errors.append(found[1])
 
-    def _search(self, exact, errors, target: pin.SE3, seed) -> None:
+    def _search(self, exact, errors, goal: np.ndarray, seed) -> None:
         """Add to ``exact`` the solutions Newton finds from the search starts (a short chain)."""
         start = np.zeros(self.n)
         if self.free_joints:
             start[list(self._free_index)] = [seed[k] for k in self._free_index]
         for values in self._search_starts:
             start[self._solved_index] = values
-            self._add_found(exact, errors, self._refine(start, target))
-
-    def _onto_limits(self, exact, errors, target: pin.SE3) -> None:
-        """
-        Put each value of ``exact`` beyond its limit by at most LIMIT_SNAP [rad] on the limit.
-
-        The branch so moved replaces the one of ``exact`` if it passes the FK check.
-        """
-        for index, row in enumerate(exact):
-            moved = None
-            for j in self._snapped_joints:
-                value = float(row[j])
-                lower, upper = self.limits[j]
-                # (plain Python: most values lie within their limits as they are)
-                if lower <= value <= upper or angle_within(
-                        value, self._lower_list[j], self._upper_list[j]) is not None:
-                    continue
-                for limit in (lower, upper):
-                    equivalent = value + TWO_PI * round((limit - value) / TWO_PI)
-                    if abs(equivalent - limit) <= LIMIT_SNAP:
-                        moved = np.array(row, dtype=float) if moved is None else moved
-                        moved[j] = limit
-                        break
-            if moved is not None:
-                error = self._check(moved, target)
-                if error[0] <= POSITION_TOLERANCE and error[1] <= ORIENTATION_TOLERANCE:
-                    exact[index], errors[index] = moved.tolist(), error
-
-    def _within(self, row, targets):
-        """
-        Return ``row`` moved into the limits as angle_within does, or the first joint it breaks.
-
-        The returned list has one more item: Σ|qᵢ − targetᵢ| of the moved values. (Plain
-        Python: numpy's per-call cost dominates on one branch of six joints.)
-        """
-        out, distance = [], 0.0
-        for j, (angle, target, lower, upper) in enumerate(
-                zip(row, targets, self._lower_list, self._upper_list)):
-            if not (lower <= angle <= upper and -_NEAR < angle - target < _NEAR):
-                if self.continuous[j]:
-                    angle = _closest_equivalent(angle, target)
-                else:
-                    angle = angle_within(angle, lower, upper, target)
-                    if angle is None:
-                        return j
-            out.append(angle)
-            distance += abs(angle - target)
-        out.append(distance)
-        return out
+            self._add_found(exact, errors, self._chain.refine(start, goal))
 
     def _broken(self, broken) -> str:
         # (digits enough to show how far beyond a limit a value is)
@@ -791,19 +641,17 @@ class ChainIK:
         status = np.zeros(count, np.uint8)
         counts = np.zeros(count, np.uint8)
         singular = np.zeros(count, bool)
-        valid = np.isfinite(poses).all(axis=1)
-        with np.errstate(over='ignore', invalid='ignore'):     # huge values: refused below
-            valid &= np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0) <= QUATERNION_TOLERANCE
+        valid = np.empty(count, bool)
+        eaik, goals = np.empty((count, 4, 4)), np.empty((count, 4, 4))
+        self._chain.poses(np.ascontiguousarray(poses), eaik, goals, valid)
         status[~valid] = IKStatus.INVALID_INPUT
-        targets = [_placement(row[:3], row[3:]) for row in poses[valid]]
-        eaik_poses = [self._eaik_pose(target) for target in targets]
+        eaik_poses = list(eaik[valid])
         answers = (self._robot_for(seed).IK_batched(eaik_poses, threads)
                    if eaik_poses else [])
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
-        for index, target, answer in zip(np.flatnonzero(valid), targets, answers):
-            result = self._answer(answer.Q * self._signs, answer.is_LS,
-                                  self._base.act(target), current)
+        for index, goal, answer in zip(np.flatnonzero(valid), goals[valid], answers):
+            result = self._answer(answer.Q, answer.is_LS, goal, current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
@@ -844,78 +692,9 @@ def _single_free_joints(names, H, P) -> Tuple[str, ...]:
                         for angle in _PROBE_ANGLES))
 
 
-def _placement(position, quaternion) -> pin.SE3:
-    """Return the SE3 of a position and a (x, y, z, w) quaternion (normalised)."""
-    x, y, z, w = (float(v) for v in quaternion)
-    rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-    return pin.SE3(rotation, np.array([float(v) for v in position]))
-
-
-def _errors(error: pin.SE3) -> Tuple[float, float]:
-    """Return (|translation| [m], rotation angle [rad]) of an error placement."""
-    x, y, z, qx, qy, qz, qw = pin.SE3ToXYZQUAT(error).tolist()
-    return (math.sqrt(x * x + y * y + z * z),
-            2.0 * math.atan2(math.sqrt(qx * qx + qy * qy + qz * qz), abs(qw)))
-
-
-def _well_conditioned(jacobians: np.ndarray) -> np.ndarray:
-    """
-    Return per (6, 6) matrix of ``jacobians`` (K, 6, 6) whether σ_min > SINGULAR_TOLERANCE · σ_max.
-
-    Proven without an SVD (False: not proven): σ_min ≥ |det| / σ_max⁵ and σ_max ≤ the
-    Frobenius norm, so |det| > SINGULAR_TOLERANCE · norm⁶ suffices.
-    """
-    square = np.einsum('kij,kij->k', jacobians, jacobians)
-    return np.abs(np.linalg.det(jacobians)) > SINGULAR_TOLERANCE * square ** 3
-
-
-def _distinct(rows, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
-    """
-    Whether one joint proves that no two of ``rows`` are within ``tolerance`` [rad].
-
-    Per joint in turn: the values wrapped into [0, 2π) and sorted are all further apart than
-    twice the tolerance, also across the wrap (the wrapping rounds by far less than that).
-    """
-    gap = 2.0 * tolerance
-    for values in zip(*rows):
-        wrapped = sorted([v % TWO_PI for v in values])
-        if wrapped[0] + TWO_PI - wrapped[-1] > gap and all(
-                high - low > gap for low, high in zip(wrapped, wrapped[1:])):
-            return True
-    return False
-
-
 def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
     """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
     for u, v in zip(a, b):
         if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
             return False
     return True
-
-
-def _closest_equivalent(angle: float, target: float) -> float:
-    """Return the 2π-equivalent of ``angle`` closest to ``target`` (of two, the larger)."""
-    k = math.floor((target - angle) / TWO_PI)
-    below, above = angle + k * TWO_PI, angle + (k + 1) * TWO_PI
-    return above if abs(above - target) <= abs(below - target) else below
-
-
-def _check_model(model: pin.Model, tip: int, copies: int):
-    """
-    Return (model, tip frame ids) of ``copies`` copies of the chain ``model`` on a free flyer.
-
-    Each copy has the chain's joints and placements and its tip frame (``tip``'s placement
-    on its parent joint); the free flyer is the universe of every copy.
-    """
-    out = pin.Model()
-    flyer = out.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), 'target')
-    frame = model.frames[tip]
-    frames = []
-    for copy in range(copies):
-        ids = {0: flyer}
-        for i in range(1, model.njoints):
-            ids[i] = out.addJoint(ids[model.parents[i]], model.joints[i],
-                                  model.jointPlacements[i], f'{copy}_{model.names[i]}')
-        frames.append(out.addFrame(pin.Frame(f'{copy}_tip', ids[frame.parentJoint],
-                                             frame.placement, pin.FrameType.OP_FRAME)))
-    return out, frames

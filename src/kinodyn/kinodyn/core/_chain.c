@@ -1,0 +1,1298 @@
+/* SPDX-License-Identifier: Apache-2.0
+ *
+ * kinodyn.core._chain: the FK check, Jacobian and Newton refinement of chain_ik, compiled.
+ *
+ * A Chain holds a serial chain of revolute joints as Pinocchio's model has it (ChainIK reads it
+ * from pin.Model): per joint its placement in the parent joint's frame at q = 0 and its axis in
+ * its own frame, and the tip frame's placement in the last joint's frame. Forward kinematics is
+ * Pinocchio's: oMi = oMparent * jointPlacement * exp(q a), oMtip = oMn * tipPlacement. The
+ * functions mirror chain_ik's Python ones (docs there); the tests hold them to Pinocchio's
+ * forwardKinematics, computeFrameJacobian (LOCAL) and log6. Units: m, rad. BENCHMARKS.md says
+ * why this is compiled.
+ *
+ * Rotations are 3x3 row-major; a placement is (R, p) with x_parent = R x_child + p.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define MAX_JOINTS 32
+#define MAX_SOLVED 6
+
+typedef struct {
+    double R[9];
+    double p[3];
+} Placement;
+
+typedef struct {
+    PyObject_HEAD
+    int n;                          /* joints of the chain */
+    int k;                          /* solved joints (the Jacobian's columns) */
+    int solved[MAX_SOLVED];
+    Placement joint[MAX_JOINTS];    /* each joint's placement in its parent's frame */
+    double axis[MAX_JOINTS][3];     /* each joint's axis, in its own frame (unit) */
+    Placement tip;                  /* the tip frame in the last joint's frame */
+    Placement base;                 /* base_link in the root frame */
+    Placement tool;                 /* EAIK's tool frame in the tip's */
+    double sign[MAX_JOINTS];        /* EAIK's angle of each joint times this is the joint's */
+    int continuous[MAX_JOINTS];     /* no position limits */
+    double lower[MAX_JOINTS], upper[MAX_JOINTS];            /* the limits [rad] */
+    double lower_check[MAX_JOINTS], upper_check[MAX_JOINTS]; /* widened by ANGLE_TOLERANCE */
+    int nfree;
+    int free_index[MAX_JOINTS];     /* joints whose value the seed gives */
+    /* chain_ik's constants (given by ChainIK, written there) */
+    double position_tolerance, orientation_tolerance;
+    int newton_steps, stall_steps;
+    double damping, min_damping, max_damping, undamped, max_step, rcond, singular_tolerance;
+    double refine_radius, perturb_radius, search_duplicate_tolerance, duplicate_tolerance;
+    double merging_tolerance, limit_snap, near, quaternion_tolerance;
+} Chain;
+
+/* ------------------------------------------------------------------------------------------
+ * Placements
+ * ------------------------------------------------------------------------------------------ */
+
+static void compose(const Placement *a, const Placement *b, Placement *out)
+{
+    /* out = a * b (out may not alias a or b) */
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++)
+            out->R[3 * i + j] = a->R[3 * i] * b->R[j] + a->R[3 * i + 1] * b->R[3 + j]
+                                + a->R[3 * i + 2] * b->R[6 + j];
+        out->p[i] = a->R[3 * i] * b->p[0] + a->R[3 * i + 1] * b->p[1] + a->R[3 * i + 2] * b->p[2]
+                    + a->p[i];
+    }
+}
+
+static void inverse_times(const Placement *a, const Placement *b, Placement *out)
+{
+    /* out = a^-1 * b */
+    double d[3] = {b->p[0] - a->p[0], b->p[1] - a->p[1], b->p[2] - a->p[2]};
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++)
+            out->R[3 * i + j] = a->R[i] * b->R[j] + a->R[3 + i] * b->R[3 + j]
+                                + a->R[6 + i] * b->R[6 + j];
+        out->p[i] = a->R[i] * d[0] + a->R[3 + i] * d[1] + a->R[6 + i] * d[2];
+    }
+}
+
+static void axis_rotation(const double a[3], double angle, Placement *out)
+{
+    /* exp(angle [a]x), Rodrigues; no translation */
+    double s = sin(angle), c = cos(angle), v = 1.0 - c;
+    double x = a[0], y = a[1], z = a[2];
+    double *R = out->R;
+    R[0] = c + v * x * x;     R[1] = v * x * y - s * z; R[2] = v * x * z + s * y;
+    R[3] = v * x * y + s * z; R[4] = c + v * y * y;     R[5] = v * y * z - s * x;
+    R[6] = v * x * z - s * y; R[7] = v * y * z + s * x; R[8] = c + v * z * z;
+    out->p[0] = out->p[1] = out->p[2] = 0.0;
+}
+
+/* The joints' placements in the root frame (oMi) and the tip's, at q. */
+static void forward(const Chain *chain, const double *q, Placement *joints, Placement *tip)
+{
+    Placement before, motion;
+    for (int i = 0; i < chain->n; i++) {
+        if (i == 0)
+            before = chain->joint[0];
+        else
+            compose(&joints[i - 1], &chain->joint[i], &before);
+        axis_rotation(chain->axis[i], q[i], &motion);
+        compose(&before, &motion, &joints[i]);
+    }
+    compose(&joints[chain->n - 1], &chain->tip, tip);
+}
+
+/* Position error [m] and rotation angle [rad] of the tip against the target (target^-1 tip). */
+static void errors(const Placement *tip, const Placement *target, double out[2])
+{
+    Placement e;
+    inverse_times(target, tip, &e);
+    out[0] = sqrt(e.p[0] * e.p[0] + e.p[1] * e.p[1] + e.p[2] * e.p[2]);
+    double x = e.R[7] - e.R[5], y = e.R[2] - e.R[6], z = e.R[3] - e.R[1];
+    /* (atan2 of sine and cosine: accurate at every angle) */
+    out[1] = atan2(0.5 * sqrt(x * x + y * y + z * z), 0.5 * (e.R[0] + e.R[4] + e.R[8] - 1.0));
+}
+
+/* Pinocchio's log6 of m: (v, w), the twist that moves the identity onto m in one unit time. */
+static void log6(const Placement *m, double out[6])
+{
+    const double *R = m->R;
+    double x = R[7] - R[5], y = R[2] - R[6], z = R[3] - R[1];
+    double s = 0.5 * sqrt(x * x + y * y + z * z), c = 0.5 * (R[0] + R[4] + R[8] - 1.0);
+    double t = atan2(s, c);
+    double w[3];
+    if (t < 3.0) {
+        /* w = t / (2 sin t) vee(R - R^T); t / sin t -> 1 + t^2 / 6 */
+        double f = (s > 1e-8) ? 0.5 * t / s : 0.5 * (1.0 + t * t / 6.0);
+        w[0] = f * x; w[1] = f * y; w[2] = f * z;
+    } else {
+        /* near pi: the axis from the symmetric part, R + R^T = 2 c I + 2 (1 - c) a a^T: its
+         * largest component from the diagonal, the others from that one's row (no square
+         * root of a difference of nearly equal numbers) */
+        double d = 1.0 - c, a[3];
+        int big = (R[0] >= R[4] && R[0] >= R[8]) ? 0 : (R[4] >= R[8] ? 1 : 2);
+        double v = (R[4 * big] - c) / d;
+        a[big] = sqrt(v > 0.0 ? v : 0.0);
+        for (int i = 0; i < 3; i++)
+            if (i != big)
+                a[i] = (R[3 * big + i] + R[3 * i + big]) / (2.0 * d * a[big]);
+        /* and the whole axis by the antisymmetric part, where it says anything */
+        double vee[3] = {x, y, z};
+        if (a[0] * vee[0] + a[1] * vee[1] + a[2] * vee[2] < 0.0)
+            for (int i = 0; i < 3; i++) a[i] = -a[i];
+        double norm = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+        for (int i = 0; i < 3; i++) w[i] = t * a[i] / norm;
+    }
+    double alpha, beta, tt = t * t;
+    if (t > 1e-4) {
+        alpha = t * sin(t) / (2.0 * (1.0 - cos(t)));
+        beta = 1.0 / tt - sin(t) / (2.0 * t * (1.0 - cos(t)));
+    } else {
+        alpha = 1.0 - tt / 12.0 - tt * tt / 720.0;
+        beta = 1.0 / 12.0 + tt / 720.0;
+    }
+    const double *p = m->p;
+    double wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2];
+    double cross[3] = {w[1] * p[2] - w[2] * p[1], w[2] * p[0] - w[0] * p[2],
+                       w[0] * p[1] - w[1] * p[0]};
+    for (int i = 0; i < 3; i++) {
+        out[i] = alpha * p[i] - 0.5 * cross[i] + beta * wp * w[i];
+        out[3 + i] = w[i];
+    }
+}
+
+/* The tip's LOCAL Jacobian (6 x k, row-major) of the solved joints, from the placements. */
+static void jacobian(const Chain *chain, const Placement *joints, const Placement *tip,
+                     double *J)
+{
+    const double *Rt = tip->R;
+    for (int c = 0; c < chain->k; c++) {
+        int i = chain->solved[c];
+        const double *R = joints[i].R, *a = chain->axis[i];
+        double w[3], d[3], v[3];
+        for (int r = 0; r < 3; r++) {
+            w[r] = R[3 * r] * a[0] + R[3 * r + 1] * a[1] + R[3 * r + 2] * a[2];
+            d[r] = tip->p[r] - joints[i].p[r];
+        }
+        v[0] = w[1] * d[2] - w[2] * d[1];
+        v[1] = w[2] * d[0] - w[0] * d[2];
+        v[2] = w[0] * d[1] - w[1] * d[0];
+        for (int r = 0; r < 3; r++) {
+            J[r * chain->k + c] = Rt[r] * v[0] + Rt[3 + r] * v[1] + Rt[6 + r] * v[2];
+            J[(3 + r) * chain->k + c] = Rt[r] * w[0] + Rt[3 + r] * w[1] + Rt[6 + r] * w[2];
+        }
+    }
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Small dense linear algebra (6 x k, k <= 6)
+ * ------------------------------------------------------------------------------------------ */
+
+/* One-sided Jacobi SVD of A (6 x k, row-major): A = U diag(s) V^T. U overwrites a copy. */
+static void svd(const double *A, int k, double *U, double *s, double *V)
+{
+    memcpy(U, A, sizeof(double) * 6 * k);
+    for (int i = 0; i < k; i++)
+        for (int j = 0; j < k; j++) V[i * k + j] = (i == j) ? 1.0 : 0.0;
+    for (int sweep = 0; sweep < 60; sweep++) {
+        int rotated = 0;
+        for (int p = 0; p < k - 1; p++) {
+            for (int q = p + 1; q < k; q++) {
+                double alpha = 0.0, beta = 0.0, gamma = 0.0;
+                for (int r = 0; r < 6; r++) {
+                    double up = U[r * k + p], uq = U[r * k + q];
+                    alpha += up * up; beta += uq * uq; gamma += up * uq;
+                }
+                if (gamma == 0.0 || fabs(gamma) <= 1e-15 * sqrt(alpha * beta))
+                    continue;
+                rotated = 1;
+                double zeta = (beta - alpha) / (2.0 * gamma);
+                double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+                double c = 1.0 / sqrt(1.0 + t * t), sn = c * t;
+                for (int r = 0; r < 6; r++) {
+                    double up = U[r * k + p], uq = U[r * k + q];
+                    U[r * k + p] = c * up - sn * uq;
+                    U[r * k + q] = sn * up + c * uq;
+                }
+                for (int r = 0; r < k; r++) {
+                    double vp = V[r * k + p], vq = V[r * k + q];
+                    V[r * k + p] = c * vp - sn * vq;
+                    V[r * k + q] = sn * vp + c * vq;
+                }
+            }
+        }
+        if (!rotated)
+            break;
+    }
+    for (int j = 0; j < k; j++) {
+        double norm = 0.0;
+        for (int r = 0; r < 6; r++) norm += U[r * k + j] * U[r * k + j];
+        s[j] = sqrt(norm);
+    }
+}
+
+/* The determinant of a 6 x 6 matrix (row-major), by Gaussian elimination with partial pivoting. */
+static double determinant6(const double *A)
+{
+    double M[36], det = 1.0;
+    memcpy(M, A, sizeof(M));
+    for (int c = 0; c < 6; c++) {
+        int pivot = c;
+        for (int r = c + 1; r < 6; r++)
+            if (fabs(M[6 * r + c]) > fabs(M[6 * pivot + c])) pivot = r;
+        if (M[6 * pivot + c] == 0.0)
+            return 0.0;
+        if (pivot != c) {
+            for (int j = 0; j < 6; j++) {
+                double t = M[6 * c + j];
+                M[6 * c + j] = M[6 * pivot + j];
+                M[6 * pivot + j] = t;
+            }
+            det = -det;
+        }
+        det *= M[6 * c + c];
+        for (int r = c + 1; r < 6; r++) {
+            double f = M[6 * r + c] / M[6 * c + c];
+            for (int j = c + 1; j < 6; j++) M[6 * r + j] -= f * M[6 * c + j];
+        }
+    }
+    return det;
+}
+
+/* Least squares x = A^+ b (minimal norm), singular values <= rcond * largest set to zero. */
+static void lstsq(const double *A, int k, const double *b, double rcond, double *x)
+{
+    double U[36], s[MAX_SOLVED], V[36];
+    svd(A, k, U, s, V);
+    double largest = 0.0;
+    for (int j = 0; j < k; j++) largest = s[j] > largest ? s[j] : largest;
+    for (int i = 0; i < k; i++) x[i] = 0.0;
+    for (int j = 0; j < k; j++) {
+        if (!(s[j] > rcond * largest))
+            continue;
+        double dot = 0.0;                   /* u_j . b / s_j, u_j = U_j / s_j */
+        for (int r = 0; r < 6; r++) dot += U[r * k + j] * b[r];
+        double f = dot / (s[j] * s[j]);
+        for (int i = 0; i < k; i++) x[i] += f * V[i * k + j];
+    }
+}
+
+/* Solve (J^T J + damping I) x = J^T e by Cholesky; 0 when the matrix is not positive. */
+static int damped_step(const double *J, int k, const double *e, double damping, double *x)
+{
+    double N[36], L[36], y[MAX_SOLVED], g[MAX_SOLVED];
+    for (int i = 0; i < k; i++) {
+        g[i] = 0.0;
+        for (int r = 0; r < 6; r++) g[i] += J[r * k + i] * e[r];
+        for (int j = 0; j < k; j++) {
+            double sum = 0.0;
+            for (int r = 0; r < 6; r++) sum += J[r * k + i] * J[r * k + j];
+            N[i * k + j] = sum + (i == j ? damping : 0.0);
+        }
+    }
+    for (int i = 0; i < k; i++) {
+        for (int j = 0; j <= i; j++) {
+            double sum = N[i * k + j];
+            for (int m = 0; m < j; m++) sum -= L[i * k + m] * L[j * k + m];
+            if (i == j) {
+                if (!(sum > 0.0))
+                    return 0;
+                L[i * k + i] = sqrt(sum);
+            } else {
+                L[i * k + j] = sum / L[j * k + j];
+            }
+        }
+    }
+    for (int i = 0; i < k; i++) {
+        double sum = g[i];
+        for (int m = 0; m < i; m++) sum -= L[i * k + m] * y[m];
+        y[i] = sum / L[i * k + i];
+    }
+    for (int i = k - 1; i >= 0; i--) {
+        double sum = y[i];
+        for (int m = i + 1; m < k; m++) sum -= L[m * k + i] * x[m];
+        x[i] = sum / L[i * k + i];
+    }
+    return 1;
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Arguments
+ * ------------------------------------------------------------------------------------------ */
+
+/* A C-contiguous float64 buffer of `count` doubles (count < 0: any multiple of -count). */
+static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *what)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+        return 0;
+    Py_ssize_t size = view->len / (Py_ssize_t)sizeof(double);
+    if (view->format == NULL || strcmp(view->format, "d") != 0
+        || (count >= 0 && size != count) || (count < 0 && size % (-count) != 0)) {
+        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous float64 array of %zd values%s",
+                     what, count >= 0 ? count : -count, count >= 0 ? "" : " per row");
+        PyBuffer_Release(view);
+        return 0;
+    }
+    return 1;
+}
+
+/* A target placement from a 4x4 homogeneous matrix (row-major float64). */
+static int get_target(PyObject *obj, Placement *target)
+{
+    Py_buffer view;
+    if (!get_doubles(obj, &view, 16, "target (4x4 homogeneous)"))
+        return 0;
+    const double *h = view.buf;
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) target->R[3 * i + j] = h[4 * i + j];
+        target->p[i] = h[4 * i + 3];
+    }
+    PyBuffer_Release(&view);
+    return 1;
+}
+
+static PyObject *errors_tuple(const double e[2])
+{
+    return Py_BuildValue("(dd)", e[0], e[1]);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Chain
+ * ------------------------------------------------------------------------------------------ */
+
+/* Read n doubles from a sequence (any floats) into out. */
+static int get_sequence(PyObject *obj, int n, double *out, const char *what)
+{
+    PyObject *seq = PySequence_Fast(obj, what);
+    if (seq == NULL)
+        return 0;
+    if (PySequence_Fast_GET_SIZE(seq) != n) {
+        Py_DECREF(seq);
+        PyErr_Format(PyExc_ValueError, "%s: %d values", what, n);
+        return 0;
+    }
+    for (int i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return 0;
+        }
+    }
+    Py_DECREF(seq);
+    return 1;
+}
+
+/* Read a sequence of joint indices (each in [0, n)) into out; their count, or -1. */
+static int get_indices(PyObject *obj, int n, int most, int *out, const char *what)
+{
+    PyObject *seq = PySequence_Fast(obj, what);
+    if (seq == NULL)
+        return -1;
+    Py_ssize_t count = PySequence_Fast_GET_SIZE(seq);
+    if (count > most) {
+        Py_DECREF(seq);
+        PyErr_Format(PyExc_ValueError, "%s: at most %d", what, most);
+        return -1;
+    }
+    for (Py_ssize_t c = 0; c < count; c++) {
+        long index = PyLong_AsLong(PySequence_Fast_GET_ITEM(seq, c));
+        if (index < 0 || index >= n) {
+            Py_DECREF(seq);
+            if (!PyErr_Occurred())
+                PyErr_Format(PyExc_ValueError, "%s: index %ld outside the chain", what, index);
+            return -1;
+        }
+        out[c] = (int)index;
+    }
+    Py_DECREF(seq);
+    return (int)count;
+}
+
+static int get_constant(PyObject *constants, const char *name, double *out)
+{
+    PyObject *value = PyDict_GetItemString(constants, name);      /* borrowed */
+    if (value == NULL) {
+        PyErr_Format(PyExc_KeyError, "constants: %s missing", name);
+        return 0;
+    }
+    *out = PyFloat_AsDouble(value);
+    return !(*out == -1.0 && PyErr_Occurred());
+}
+
+static int Chain_init(Chain *self, PyObject *args, PyObject *kwargs)
+{
+    static char *names[] = {"placements", "axes", "tip", "base", "tool", "solved", "signs",
+                            "continuous", "limits", "check_limits", "free", "constants", NULL};
+    PyObject *placements, *axes, *tip, *base, *tool, *solved, *signs, *continuous, *limits;
+    PyObject *check_limits, *free, *constants;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOOOOOOOOOOO!", names, &placements, &axes,
+                                     &tip, &base, &tool, &solved, &signs, &continuous, &limits,
+                                     &check_limits, &free, &PyDict_Type, &constants))
+        return -1;
+    Py_buffer pv, av;
+    if (!get_doubles(placements, &pv, -16, "placements (n 4x4 homogeneous)"))
+        return -1;
+    int n = (int)(pv.len / (Py_ssize_t)sizeof(double) / 16);
+    if (n < 1 || n > MAX_JOINTS) {
+        PyBuffer_Release(&pv);
+        PyErr_Format(PyExc_ValueError, "a chain of 1 to %d joints, got %d", MAX_JOINTS, n);
+        return -1;
+    }
+    if (!get_doubles(axes, &av, 3 * n, "axes (n x 3)")) {
+        PyBuffer_Release(&pv);
+        return -1;
+    }
+    self->n = n;
+    const double *h = pv.buf, *a = av.buf;
+    for (int i = 0; i < n; i++) {
+        for (int r = 0; r < 3; r++) {
+            for (int c = 0; c < 3; c++) self->joint[i].R[3 * r + c] = h[16 * i + 4 * r + c];
+            self->joint[i].p[r] = h[16 * i + 4 * r + 3];
+            self->axis[i][r] = a[3 * i + r];
+        }
+    }
+    PyBuffer_Release(&pv);
+    PyBuffer_Release(&av);
+    if (!get_target(tip, &self->tip) || !get_target(base, &self->base)
+        || !get_target(tool, &self->tool))
+        return -1;
+    self->k = get_indices(solved, n, MAX_SOLVED, self->solved, "solved");
+    if (self->k < 0)
+        return -1;
+    if (self->k < 1) {
+        PyErr_SetString(PyExc_ValueError, "solved: at least one joint");
+        return -1;
+    }
+    self->nfree = get_indices(free, n, MAX_JOINTS, self->free_index, "free");
+    if (self->nfree < 0)
+        return -1;
+    double flags[MAX_JOINTS], bounds[2 * MAX_JOINTS], check_bounds[2 * MAX_JOINTS];
+    if (!get_sequence(signs, n, self->sign, "signs")
+        || !get_sequence(continuous, n, flags, "continuous")
+        || !get_sequence(limits, 2 * n, bounds, "limits (lower, upper per joint, flat)")
+        || !get_sequence(check_limits, 2 * n, check_bounds, "check_limits"))
+        return -1;
+    for (int i = 0; i < n; i++) {
+        self->continuous[i] = flags[i] != 0.0;
+        self->lower[i] = bounds[2 * i];
+        self->upper[i] = bounds[2 * i + 1];
+        self->lower_check[i] = check_bounds[2 * i];
+        self->upper_check[i] = check_bounds[2 * i + 1];
+    }
+    double steps, stall;
+    if (!get_constant(constants, "POSITION_TOLERANCE", &self->position_tolerance)
+        || !get_constant(constants, "ORIENTATION_TOLERANCE", &self->orientation_tolerance)
+        || !get_constant(constants, "NEWTON_STEPS", &steps)
+        || !get_constant(constants, "DAMPING", &self->damping)
+        || !get_constant(constants, "MIN_DAMPING", &self->min_damping)
+        || !get_constant(constants, "MAX_DAMPING", &self->max_damping)
+        || !get_constant(constants, "UNDAMPED", &self->undamped)
+        || !get_constant(constants, "MAX_STEP", &self->max_step)
+        || !get_constant(constants, "STALL_STEPS", &stall)
+        || !get_constant(constants, "LSTSQ_RCOND", &self->rcond)
+        || !get_constant(constants, "SINGULAR_TOLERANCE", &self->singular_tolerance)
+        || !get_constant(constants, "refine_radius", &self->refine_radius)
+        || !get_constant(constants, "perturb_radius", &self->perturb_radius)
+        || !get_constant(constants, "SEARCH_DUPLICATE_TOLERANCE",
+                         &self->search_duplicate_tolerance)
+        || !get_constant(constants, "DUPLICATE_TOLERANCE", &self->duplicate_tolerance)
+        || !get_constant(constants, "MERGING_TOLERANCE", &self->merging_tolerance)
+        || !get_constant(constants, "LIMIT_SNAP", &self->limit_snap)
+        || !get_constant(constants, "NEAR", &self->near)
+        || !get_constant(constants, "QUATERNION_TOLERANCE", &self->quaternion_tolerance))
+        return -1;
+    self->newton_steps = (int)steps;
+    self->stall_steps = (int)stall;
+    return 0;
+}
+
+static int get_q(const Chain *self, PyObject *obj, double *q, Py_buffer *view)
+{
+    if (!get_doubles(obj, view, self->n, "q (n joint angles)"))
+        return 0;
+    memcpy(q, view->buf, sizeof(double) * self->n);
+    PyBuffer_Release(view);
+    return 1;
+}
+
+static PyObject *Chain_check(Chain *self, PyObject *args)
+{
+    PyObject *branches, *target_obj;
+    Placement target, joints[MAX_JOINTS], tip;
+    Py_buffer view;
+    if (!PyArg_ParseTuple(args, "OO", &branches, &target_obj) || !get_target(target_obj, &target))
+        return NULL;
+    if (!get_doubles(branches, &view, -self->n, "branches (B x n)"))
+        return NULL;
+    Py_ssize_t count = view.len / (Py_ssize_t)sizeof(double) / self->n;
+    PyObject *out = PyList_New(count);
+    for (Py_ssize_t b = 0; out != NULL && b < count; b++) {
+        double e[2];
+        forward(self, (const double *)view.buf + b * self->n, joints, &tip);
+        errors(&tip, &target, e);
+        PyObject *item = errors_tuple(e);
+        if (item == NULL) {
+            Py_CLEAR(out);
+            break;
+        }
+        PyList_SET_ITEM(out, b, item);
+    }
+    PyBuffer_Release(&view);
+    return out;
+}
+
+/* Newton on the chain from q0 (chain_ik._refine's documentation); 1 and (q, e) once it passes. */
+static int refine(const Chain *self, const double *q0, const Placement *target, double *q_out,
+                  double e_out[2])
+{
+    Placement joints[MAX_JOINTS], tip, rest, trial_joints[MAX_JOINTS], trial_tip;
+    double q[MAX_JOINTS], trial[MAX_JOINTS], error[6], trial_error[6], J[36], step[MAX_SOLVED];
+    int n = self->n, k = self->k;
+    memcpy(q, q0, sizeof(double) * n);
+    forward(self, q, joints, &tip);
+    inverse_times(&tip, target, &rest);
+    log6(&rest, error);
+    double size = 0.0;
+    for (int r = 0; r < 6; r++) size += error[r] * error[r];
+    size = sqrt(size);
+    double damping = self->damping, best = size;
+    int stalled = 0;
+    for (int iteration = 0; iteration < self->newton_steps; iteration++) {
+        if (!isfinite(size) || damping > self->max_damping || stalled >= self->stall_steps)
+            return 0;                           /* not converging: no solution near */
+        jacobian(self, joints, &tip, J);
+        int newton = size <= self->undamped;
+        if (newton) {
+            /* Gauss-Newton, the minimal step (a singular branch keeps its neighbours) */
+            lstsq(J, k, error, self->rcond, step);
+        } else {
+            /* Levenberg-Marquardt: the damping keeps a far branch's steps short */
+            if (!damped_step(J, k, error, damping, step))
+                return 0;
+            double length = 0.0;
+            for (int i = 0; i < k; i++) length += step[i] * step[i];
+            length = sqrt(length);
+            if (length > self->max_step)
+                for (int i = 0; i < k; i++) step[i] *= self->max_step / length;
+        }
+        memcpy(trial, q, sizeof(double) * n);
+        for (int i = 0; i < k; i++) trial[self->solved[i]] += step[i];
+        forward(self, trial, trial_joints, &trial_tip);
+        errors(&trial_tip, target, e_out);
+        if (e_out[0] <= self->position_tolerance && e_out[1] <= self->orientation_tolerance) {
+            memcpy(q_out, trial, sizeof(double) * n);
+            return 1;
+        }
+        inverse_times(&trial_tip, target, &rest);
+        log6(&rest, trial_error);
+        double trial_size = 0.0;
+        for (int r = 0; r < 6; r++) trial_size += trial_error[r] * trial_error[r];
+        trial_size = sqrt(trial_size);
+        if (newton || trial_size < size) {      /* taken: less damping */
+            memcpy(q, trial, sizeof(double) * n);
+            memcpy(joints, trial_joints, sizeof(Placement) * n);
+            tip = trial_tip;
+            memcpy(error, trial_error, sizeof(error));
+            size = trial_size;
+            damping = fmax(damping * 0.1, self->min_damping);
+        } else {                                /* refused: more damping */
+            damping *= 10.0;
+        }
+        if (size < 0.5 * best) {
+            best = size;
+            stalled = 0;
+        } else {
+            stalled++;
+        }
+    }
+    return 0;
+}
+
+static PyObject *float_list(const double *values, int n)
+{
+    PyObject *out = PyList_New(n);
+    for (int i = 0; out != NULL && i < n; i++) {
+        PyObject *value = PyFloat_FromDouble(values[i]);
+        if (value == NULL) {
+            Py_CLEAR(out);
+            break;
+        }
+        PyList_SET_ITEM(out, i, value);
+    }
+    return out;
+}
+
+static PyObject *Chain_refine(Chain *self, PyObject *args)
+{
+    PyObject *q_obj, *target_obj;
+    Placement target;
+    Py_buffer view;
+    double q[MAX_JOINTS], found[MAX_JOINTS], e[2];
+    if (!PyArg_ParseTuple(args, "OO", &q_obj, &target_obj) || !get_target(target_obj, &target)
+        || !get_q(self, q_obj, q, &view))
+        return NULL;
+    if (!refine(self, q, &target, found, e))
+        Py_RETURN_NONE;
+    return Py_BuildValue("(N(dd))", float_list(found, self->n), e[0], e[1]);
+}
+
+/* ------------------------------------------------------------------------------------------
+ * Angles: as kinodyn.core.rrp.angle_within and chain_ik's helpers, operation for operation
+ * ------------------------------------------------------------------------------------------ */
+
+#define PI 3.141592653589793
+#define TWO_PI (2.0 * PI)
+
+/* Python's float %: the result has the sign of b. */
+static double py_mod(double a, double b)
+{
+    double mod = fmod(a, b);
+    if (mod != 0.0) {
+        if ((b < 0.0) != (mod < 0.0))
+            mod += b;
+    } else {
+        mod = copysign(0.0, b);
+    }
+    return mod;
+}
+
+/* chain_ik._same: within tolerance in every joint, modulo 2 pi. */
+static int same(const double *a, const double *b, int n, double tolerance)
+{
+    for (int i = 0; i < n; i++)
+        if (fabs(py_mod(a[i] - b[i] + PI, TWO_PI) - PI) > tolerance)
+            return 0;
+    return 1;
+}
+
+/* rrp.angle_within: 1 and *out, the equivalent in [lower, upper] closest to target; else 0. */
+static int angle_within(double angle, double lower, double upper, double target, double *out)
+{
+    if (!isfinite(angle))
+        return 0;
+    double k_lower = ceil((lower - angle) / TWO_PI), k_upper = floor((upper - angle) / TWO_PI);
+    if (k_lower > k_upper)
+        return 0;
+    double k_near = floor((target - angle) / TWO_PI);
+    double below = angle + fmin(fmax(k_near, k_lower), k_upper) * TWO_PI;
+    double above = angle + fmin(fmax(k_near + 1.0, k_lower), k_upper) * TWO_PI;
+    double best = fabs(above - target) <= fabs(below - target) ? above : below;
+    *out = fmin(fmax(best, lower), upper);
+    return 1;
+}
+
+/* chain_ik._closest_equivalent: of two equally close, the larger. */
+static double closest_equivalent(double angle, double target)
+{
+    double k = floor((target - angle) / TWO_PI);
+    double below = angle + k * TWO_PI, above = angle + (k + 1.0) * TWO_PI;
+    return fabs(above - target) <= fabs(below - target) ? above : below;
+}
+
+static int passes(const Chain *self, const double e[2])
+{
+    return e[0] <= self->position_tolerance && e[1] <= self->orientation_tolerance;
+}
+
+/* Whether the Jacobian of the solved joints is rank deficient at one of the rows. */
+static int singular_rows(const Chain *self, const double *rows, Py_ssize_t count)
+{
+    Placement joints[MAX_JOINTS], tip;
+    if (self->k < 6)                    /* fewer joints than a pose has: no rank-6 question */
+        return 0;
+    for (Py_ssize_t b = 0; b < count; b++) {
+        double J[36], U[36], s[6], V[36], low = INFINITY, high = 0.0;
+        forward(self, rows + b * self->n, joints, &tip);
+        jacobian(self, joints, &tip, J);
+        /* proven well conditioned without the SVD: sigma_min >= |det| / sigma_max^5 and
+         * sigma_max <= the Frobenius norm, so |det| > tolerance * norm^6 suffices */
+        double square = 0.0;
+        for (int i = 0; i < 36; i++) square += J[i] * J[i];
+        if (fabs(determinant6(J)) > self->singular_tolerance * square * square * square)
+            continue;
+        svd(J, 6, U, s, V);
+        for (int j = 0; j < 6; j++) {
+            low = fmin(low, s[j]);
+            high = fmax(high, s[j]);
+        }
+        if (low <= self->singular_tolerance * high)
+            return 1;
+    }
+    return 0;
+}
+
+/* Rows of n doubles from a sequence of sequences (Python lists); NULL with an error set. */
+static double *get_rows(const Chain *self, PyObject *obj, Py_ssize_t *count)
+{
+    PyObject *seq = PySequence_Fast(obj, "rows: a sequence of joint value rows");
+    if (seq == NULL)
+        return NULL;
+    *count = PySequence_Fast_GET_SIZE(seq);
+    double *rows = PyMem_Malloc(sizeof(double) * self->n * (*count > 0 ? *count : 1));
+    if (rows == NULL) {
+        Py_DECREF(seq);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    for (Py_ssize_t b = 0; b < *count; b++) {
+        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, b), self->n, rows + b * self->n,
+                          "a row of joint values")) {
+            PyMem_Free(rows);
+            Py_DECREF(seq);
+            return NULL;
+        }
+    }
+    Py_DECREF(seq);
+    return rows;
+}
+
+static void put_homogeneous(const Placement *m, double *h)
+{
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) h[4 * i + j] = m->R[3 * i + j];
+        h[4 * i + 3] = m->p[i];
+    }
+    h[12] = h[13] = h[14] = 0.0;
+    h[15] = 1.0;
+}
+
+/*
+ * A pose (x y z, qx qy qz qw) checked as ChainIK.invalid_pose does (finite; the quaternion's
+ * norm within quaternion_tolerance of 1) and, when valid, written as EAIK's pose (the tip's
+ * pose in base_link times the tool frame) and the goal (the tip's pose in the root frame),
+ * each 4x4 at eaik and goal. Returns whether it is valid.
+ */
+static int pose_of(const Chain *self, const double *v, double *eaik, double *goal)
+{
+    double sum = 0.0;
+    for (int i = 0; i < 7; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    for (int i = 3; i < 7; i++) sum += v[i] * v[i];
+    double norm = sqrt(sum);
+    if (fabs(norm - 1.0) > self->quaternion_tolerance)
+        return 0;
+    /* Eigen's Quaternion::normalized().toRotationMatrix() */
+    double x = v[3] / norm, y = v[4] / norm, z = v[5] / norm, w = v[6] / norm;
+    double tx = 2 * x, ty = 2 * y, tz = 2 * z;
+    double twx = tx * w, twy = ty * w, twz = tz * w, txx = tx * x, txy = ty * x, txz = tz * x;
+    double tyy = ty * y, tyz = tz * y, tzz = tz * z;
+    Placement in_base = {{1 - (tyy + tzz), txy - twz, txz + twy,
+                          txy + twz, 1 - (txx + tzz), tyz - twx,
+                          txz - twy, tyz + twx, 1 - (txx + tyy)},
+                         {v[0], v[1], v[2]}};
+    Placement out;
+    compose(&in_base, &self->tool, &out);
+    put_homogeneous(&out, eaik);
+    compose(&self->base, &in_base, &out);
+    put_homogeneous(&out, goal);
+    return 1;
+}
+
+static int get_writable(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *what)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0)
+        return 0;
+    if (view->format == NULL || strcmp(view->format, "d") != 0
+        || view->len != count * (Py_ssize_t)sizeof(double)) {
+        PyErr_Format(PyExc_ValueError, "%s: a writable C-contiguous float64 array of %zd values",
+                     what, count);
+        PyBuffer_Release(view);
+        return 0;
+    }
+    return 1;
+}
+
+/* pose(position, quaternion, eaik (4x4 out), goal (4x4 out)) -> valid (see pose_of). */
+static PyObject *Chain_pose(Chain *self, PyObject *args)
+{
+    PyObject *position, *quaternion, *eaik_obj, *goal_obj;
+    double v[7];
+    Py_buffer eaik, goal;
+    if (!PyArg_ParseTuple(args, "OOOO", &position, &quaternion, &eaik_obj, &goal_obj)
+        || !get_sequence(position, 3, v, "position (x, y, z)")
+        || !get_sequence(quaternion, 4, v + 3, "quaternion (x, y, z, w)"))
+        return NULL;
+    if (!get_writable(eaik_obj, &eaik, 16, "eaik"))
+        return NULL;
+    if (!get_writable(goal_obj, &goal, 16, "goal")) {
+        PyBuffer_Release(&eaik);
+        return NULL;
+    }
+    int valid = pose_of(self, v, eaik.buf, goal.buf);
+    PyBuffer_Release(&eaik);
+    PyBuffer_Release(&goal);
+    return PyBool_FromLong(valid);
+}
+
+/* poses(rows (N, 7), eaik (N, 4, 4) out, goal (N, 4, 4) out, valid (N,) bool out). */
+static PyObject *Chain_poses(Chain *self, PyObject *args)
+{
+    PyObject *rows_obj, *eaik_obj, *goal_obj, *valid_obj;
+    Py_buffer rows, eaik, goal, valid;
+    if (!PyArg_ParseTuple(args, "OOOO", &rows_obj, &eaik_obj, &goal_obj, &valid_obj)
+        || !get_doubles(rows_obj, &rows, -7, "poses (N x 7)"))
+        return NULL;
+    Py_ssize_t count = rows.len / (Py_ssize_t)sizeof(double) / 7;
+    if (!get_writable(eaik_obj, &eaik, 16 * count, "eaik")) {
+        PyBuffer_Release(&rows);
+        return NULL;
+    }
+    if (!get_writable(goal_obj, &goal, 16 * count, "goal")) {
+        PyBuffer_Release(&rows);
+        PyBuffer_Release(&eaik);
+        return NULL;
+    }
+    if (PyObject_GetBuffer(valid_obj, &valid, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0
+        || valid.format == NULL || strcmp(valid.format, "?") != 0 || valid.len != count) {
+        if (!PyErr_Occurred())
+            PyErr_Format(PyExc_ValueError, "valid: a writable bool array of %zd", count);
+        else
+            valid.buf = NULL;
+        if (valid.buf != NULL)
+            PyBuffer_Release(&valid);
+        PyBuffer_Release(&rows);
+        PyBuffer_Release(&eaik);
+        PyBuffer_Release(&goal);
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < count; i++)
+        ((char *)valid.buf)[i] = (char)pose_of(self, (const double *)rows.buf + 7 * i,
+                                               (double *)eaik.buf + 16 * i,
+                                               (double *)goal.buf + 16 * i);
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&eaik);
+    PyBuffer_Release(&goal);
+    PyBuffer_Release(&valid);
+    Py_RETURN_NONE;
+}
+
+/*
+ * first(Q, flagged, goal): chain_ik._answer's first stage for EAIK's branches Q (B x n, any
+ * strides; EAIK's angles, turned by the signs here) and its least-squares flags (B bools) at
+ * the goal (4x4, root frame): each branch checked; one that misses refined when its tip is
+ * within refine_radius. Returns (exact rows, their errors, the closest miss (errors) or None,
+ * the flagged rows within perturb_radius that did not pass, singular).
+ */
+static PyObject *Chain_first(Chain *self, PyObject *args)
+{
+    PyObject *q_obj, *flag_obj, *goal_obj;
+    Placement goal, joints[MAX_JOINTS], tip;
+    if (!PyArg_ParseTuple(args, "OOO", &q_obj, &flag_obj, &goal_obj) || !get_target(goal_obj, &goal))
+        return NULL;
+    Py_buffer qv, fv;
+    if (PyObject_GetBuffer(q_obj, &qv, PyBUF_RECORDS_RO) < 0)
+        return NULL;
+    if (qv.ndim != 2 || strcmp(qv.format, "d") != 0 || qv.shape[1] != self->n) {
+        PyBuffer_Release(&qv);
+        PyErr_Format(PyExc_ValueError, "Q: a float64 array of B x %d", self->n);
+        return NULL;
+    }
+    Py_ssize_t count = qv.shape[0];
+    if (PyObject_GetBuffer(flag_obj, &fv, PyBUF_RECORDS_RO) < 0) {
+        PyBuffer_Release(&qv);
+        return NULL;
+    }
+    if (fv.ndim != 1 || strcmp(fv.format, "?") != 0 || fv.shape[0] != count) {
+        PyBuffer_Release(&qv);
+        PyBuffer_Release(&fv);
+        PyErr_Format(PyExc_ValueError, "flagged: %zd bools", count);
+        return NULL;
+    }
+    int n = self->n;
+    double *rows = PyMem_Malloc(sizeof(double) * n * (2 * count + 1));
+    if (rows == NULL) {
+        PyBuffer_Release(&qv);
+        PyBuffer_Release(&fv);
+        return PyErr_NoMemory();
+    }
+    double *exact = rows + n * count;           /* at most count rows pass or are refined */
+    Py_ssize_t found = 0;
+    PyObject *exact_list = PyList_New(0), *errors_list = PyList_New(0), *lost = PyList_New(0);
+    PyObject *closest = NULL;
+    double closest_e[2] = {0.0, 0.0};
+    int ok = exact_list != NULL && errors_list != NULL && lost != NULL;
+    for (Py_ssize_t b = 0; ok && b < count; b++) {
+        double *row = rows + b * n, e[2], refined[MAX_JOINTS];
+        for (int j = 0; j < n; j++)
+            row[j] = *(const double *)((const char *)qv.buf + b * qv.strides[0]
+                                       + j * qv.strides[1]) * self->sign[j];
+        forward(self, row, joints, &tip);
+        errors(&tip, &goal, e);
+        const double *add = NULL;
+        double add_e[2];
+        if (passes(self, e)) {
+            add = row;
+            add_e[0] = e[0];
+            add_e[1] = e[1];
+        } else if (e[0] <= self->refine_radius && refine(self, row, &goal, refined, add_e)) {
+            /* (two branches refined onto one solution agree to about the check) */
+            int known = 0;
+            for (Py_ssize_t i = 0; i < found && !known; i++)
+                known = same(refined, exact + i * n, n, self->search_duplicate_tolerance);
+            if (!known)
+                add = refined;
+        } else {
+            if (isfinite(e[0]) && (closest == NULL || e[0] < closest_e[0]
+                                   || (e[0] == closest_e[0] && e[1] < closest_e[1]))) {
+                closest_e[0] = e[0];
+                closest_e[1] = e[1];
+                closest = Py_None;          /* (a marker: made below) */
+            }
+            int flagged = *(const char *)((const char *)fv.buf + b * fv.strides[0]) != 0;
+            if (flagged && e[0] <= self->perturb_radius) {
+                PyObject *item = float_list(row, n);
+                ok = item != NULL && PyList_Append(lost, item) == 0;
+                Py_XDECREF(item);
+            }
+        }
+        if (ok && add != NULL) {
+            memcpy(exact + found * n, add, sizeof(double) * n);
+            found++;
+            PyObject *item = float_list(add, n), *pair = errors_tuple(add_e);
+            ok = item != NULL && pair != NULL && PyList_Append(exact_list, item) == 0
+                 && PyList_Append(errors_list, pair) == 0;
+            Py_XDECREF(item);
+            Py_XDECREF(pair);
+        }
+    }
+    int singular = ok && found > 0 && singular_rows(self, exact, found);
+    PyMem_Free(rows);
+    PyBuffer_Release(&qv);
+    PyBuffer_Release(&fv);
+    if (!ok) {
+        Py_XDECREF(exact_list);
+        Py_XDECREF(errors_list);
+        Py_XDECREF(lost);
+        return NULL;
+    }
+    PyObject *closest_obj = closest == NULL ? (Py_INCREF(Py_None), Py_None)
+                                            : errors_tuple(closest_e);
+    return Py_BuildValue("(NNNNO)", exact_list, errors_list, closest_obj, lost,
+                         singular ? Py_True : Py_False);
+}
+
+/*
+ * finish(exact, errors, goal, seed or None, singular): chain_ik._answer's last stage. Values
+ * beyond a limit by at most limit_snap put on it (kept if they pass), the free joints given
+ * the seed's values, duplicates dropped, merging branches making the pose singular, each
+ * value the equivalent within its limits closest to the seed's (else to 0), ordered by
+ * distance (stable). Returns (solutions, position errors, orientation errors, singular,
+ * [(index, joint, value) of each branch breaking a limit], branches after duplicates).
+ */
+static PyObject *Chain_finish(Chain *self, PyObject *args)
+{
+    PyObject *exact_obj, *errors_obj, *goal_obj, *seed_obj;
+    int singular;
+    Placement goal, joints[MAX_JOINTS], tip;
+    if (!PyArg_ParseTuple(args, "OOOOp", &exact_obj, &errors_obj, &goal_obj, &seed_obj,
+                          &singular) || !get_target(goal_obj, &goal))
+        return NULL;
+    int n = self->n;
+    double seed[MAX_JOINTS] = {0.0};
+    int seeded = seed_obj != Py_None;
+    if (seeded && !get_sequence(seed_obj, n, seed, "seed"))
+        return NULL;
+    Py_ssize_t m, m_errors;
+    double *rows = get_rows(self, exact_obj, &m);
+    if (rows == NULL)
+        return NULL;
+    double *errs = PyMem_Malloc(sizeof(double) * 2 * (m > 0 ? m : 1));
+    double *placed = PyMem_Malloc(sizeof(double) * (n + 1) * (m > 0 ? m : 1));
+    Py_ssize_t *order = PyMem_Malloc(sizeof(Py_ssize_t) * (m > 0 ? m : 1));
+    int *keep = PyMem_Malloc(sizeof(int) * (m > 0 ? m : 1));
+    PyObject *seq = PySequence_Fast(errors_obj, "errors: (position, orientation) per row");
+    PyObject *out = NULL;
+    if (errs == NULL || placed == NULL || order == NULL || keep == NULL || seq == NULL)
+        goto done;
+    m_errors = PySequence_Fast_GET_SIZE(seq);
+    if (m_errors != m) {
+        PyErr_SetString(PyExc_ValueError, "errors: one pair per row");
+        goto done;
+    }
+    for (Py_ssize_t i = 0; i < m; i++)
+        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, i), 2, errs + 2 * i, "errors"))
+            goto done;
+    /* values beyond a limit by at most limit_snap (EAIK's rounding): onto the limit */
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double *row = rows + i * n, moved[MAX_JOINTS];
+        int any = 0;
+        memcpy(moved, row, sizeof(double) * n);
+        for (int c = 0; c < self->k; c++) {
+            int j = self->solved[c];
+            double value = row[j], lower = self->lower[j], upper = self->upper[j], unused;
+            if (self->continuous[j] || (lower <= value && value <= upper)
+                || angle_within(value, self->lower_check[j], self->upper_check[j], 0.0, &unused))
+                continue;
+            double limits[2] = {lower, upper};
+            for (int l = 0; l < 2; l++) {
+                double equivalent = value + TWO_PI * rint((limits[l] - value) / TWO_PI);
+                if (fabs(equivalent - limits[l]) <= self->limit_snap) {
+                    moved[j] = limits[l];
+                    any = 1;
+                    break;
+                }
+            }
+        }
+        if (any) {
+            double e[2];
+            forward(self, moved, joints, &tip);
+            errors(&tip, &goal, e);
+            if (passes(self, e)) {
+                memcpy(row, moved, sizeof(double) * n);
+                errs[2 * i] = e[0];
+                errs[2 * i + 1] = e[1];
+            }
+        }
+    }
+    for (int f = 0; f < self->nfree; f++)      /* exactly the seed's values */
+        for (Py_ssize_t i = 0; i < m; i++) rows[i * n + self->free_index[f]] = seed[self->free_index[f]];
+    /* two within duplicate_tolerance are one (the first kept) */
+    Py_ssize_t unique = 0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        keep[i] = 1;
+        for (Py_ssize_t j = 0; j < i && keep[i]; j++)
+            keep[i] = !same(rows + i * n, rows + j * n, n, self->duplicate_tolerance);
+        if (keep[i]) {
+            if (unique != i) {
+                memmove(rows + unique * n, rows + i * n, sizeof(double) * n);
+                errs[2 * unique] = errs[2 * i];
+                errs[2 * unique + 1] = errs[2 * i + 1];
+            }
+            unique++;
+        }
+    }
+    m = unique;
+    /* two branches merging (the arm stretched out) make the pose singular too */
+    for (Py_ssize_t i = 0; i < m && !singular; i++)
+        for (Py_ssize_t j = 0; j < i && !singular; j++)
+            singular = same(rows + i * n, rows + j * n, n, self->merging_tolerance);
+    PyObject *broken = PyList_New(0);
+    if (broken == NULL)
+        goto done;
+    Py_ssize_t count = 0;
+    for (Py_ssize_t i = 0; i < m; i++) {
+        double *values = placed + count * (n + 1), distance = 0.0;
+        int bad = -1;
+        for (int j = 0; j < n && bad < 0; j++) {
+            double angle = rows[i * n + j], target = seed[j];
+            double lower = self->lower_check[j], upper = self->upper_check[j];
+            if (!(lower <= angle && angle <= upper && -self->near < angle - target
+                  && angle - target < self->near)) {
+                if (self->continuous[j])
+                    angle = closest_equivalent(angle, target);
+                else if (!angle_within(angle, lower, upper, target, &angle))
+                    bad = j;
+            }
+            values[j] = angle;
+            distance += fabs(angle - target);
+        }
+        if (bad >= 0) {
+            PyObject *item = Py_BuildValue("(nid)", i, bad, rows[i * n + bad]);
+            if (item == NULL || PyList_Append(broken, item) < 0) {
+                Py_XDECREF(item);
+                Py_DECREF(broken);
+                goto done;
+            }
+            Py_DECREF(item);
+            continue;
+        }
+        values[n] = distance;
+        /* a stable insertion by distance: ties keep EAIK's order */
+        Py_ssize_t at = count;
+        while (at > 0 && placed[order[at - 1] * (n + 1) + n] > distance) {
+            order[at] = order[at - 1];
+            at--;
+        }
+        order[at] = count;
+        keep[count] = (int)i;           /* (keep now maps a placed row to its branch) */
+        count++;
+    }
+    PyObject *solutions = PyTuple_New(count), *position = PyTuple_New(count);
+    PyObject *orientation = PyTuple_New(count);
+    int ok = solutions != NULL && position != NULL && orientation != NULL;
+    for (Py_ssize_t r = 0; ok && r < count; r++) {
+        const double *values = placed + order[r] * (n + 1);
+        Py_ssize_t branch = keep[order[r]];
+        PyObject *solution = PyTuple_New(n);
+        ok = solution != NULL;
+        for (int j = 0; ok && j < n; j++) {
+            PyObject *value = PyFloat_FromDouble(values[j]);
+            ok = value != NULL;
+            if (ok)
+                PyTuple_SET_ITEM(solution, j, value);
+        }
+        if (solution != NULL)
+            PyTuple_SET_ITEM(solutions, r, solution);
+        PyObject *p = PyFloat_FromDouble(errs[2 * branch]), *o = PyFloat_FromDouble(errs[2 * branch + 1]);
+        ok = ok && p != NULL && o != NULL;
+        if (p != NULL) PyTuple_SET_ITEM(position, r, p);
+        if (o != NULL) PyTuple_SET_ITEM(orientation, r, o);
+    }
+    if (ok)
+        out = Py_BuildValue("(NNNONn)", solutions, position, orientation,
+                            singular ? Py_True : Py_False, broken, m);
+    else {
+        Py_XDECREF(solutions);
+        Py_XDECREF(position);
+        Py_XDECREF(orientation);
+        Py_DECREF(broken);
+    }
+done:
+    Py_XDECREF(seq);
+    PyMem_Free(rows);
+    PyMem_Free(errs);
+    PyMem_Free(placed);
+    PyMem_Free(order);
+    PyMem_Free(keep);
+    return out;
+}
+
+static PyObject *Chain_singular(Chain *self, PyObject *args)
+{
+    PyObject *branches;
+    Py_buffer view;
+    if (!PyArg_ParseTuple(args, "O", &branches)
+        || !get_doubles(branches, &view, -self->n, "branches (B x n)"))
+        return NULL;
+    int singular = singular_rows(self, view.buf, view.len / (Py_ssize_t)sizeof(double) / self->n);
+    PyBuffer_Release(&view);
+    return PyBool_FromLong(singular);
+}
+
+static PyObject *Chain_parallel_axes(Chain *self, PyObject *args)
+{
+    PyObject *q_obj;
+    Py_buffer view;
+    double q[MAX_JOINTS], w[MAX_SOLVED][3];
+    Placement joints[MAX_JOINTS], tip;
+    if (!PyArg_ParseTuple(args, "O", &q_obj) || !get_q(self, q_obj, q, &view))
+        return NULL;
+    forward(self, q, joints, &tip);
+    for (int c = 0; c < self->k; c++) {
+        const double *R = joints[self->solved[c]].R, *a = self->axis[self->solved[c]];
+        for (int r = 0; r < 3; r++) w[c][r] = R[3 * r] * a[0] + R[3 * r + 1] * a[1] + R[3 * r + 2] * a[2];
+    }
+    long pairs = 0;
+    for (int a = 0; a < self->k; a++) {
+        for (int b = 0; b < a; b++) {
+            double x = w[a][1] * w[b][2] - w[a][2] * w[b][1];
+            double y = w[a][2] * w[b][0] - w[a][0] * w[b][2];
+            double z = w[a][0] * w[b][1] - w[a][1] * w[b][0];
+            double dot = w[a][0] * w[b][0] + w[a][1] * w[b][1] + w[a][2] * w[b][2];
+            pairs += atan2(sqrt(x * x + y * y + z * z), fabs(dot)) <= self->singular_tolerance;
+        }
+    }
+    return PyLong_FromLong(pairs);
+}
+
+static PyObject *Chain_tip(Chain *self, PyObject *args)
+{
+    /* (the tests' handle on the FK: the tip's 4x4 homogeneous placement, nested lists) */
+    PyObject *q_obj;
+    Py_buffer view;
+    double q[MAX_JOINTS];
+    Placement joints[MAX_JOINTS], tip;
+    if (!PyArg_ParseTuple(args, "O", &q_obj) || !get_q(self, q_obj, q, &view))
+        return NULL;
+    forward(self, q, joints, &tip);
+    const double *R = tip.R, *p = tip.p;
+    return Py_BuildValue("((dddd)(dddd)(dddd)(dddd))", R[0], R[1], R[2], p[0], R[3], R[4], R[5],
+                         p[1], R[6], R[7], R[8], p[2], 0.0, 0.0, 0.0, 1.0);
+}
+
+static PyObject *Chain_jacobian(Chain *self, PyObject *args)
+{
+    /* (the tests' handle: the LOCAL Jacobian of the solved joints, 6 rows of k) */
+    PyObject *q_obj;
+    Py_buffer view;
+    double q[MAX_JOINTS], J[36];
+    Placement joints[MAX_JOINTS], tip;
+    if (!PyArg_ParseTuple(args, "O", &q_obj) || !get_q(self, q_obj, q, &view))
+        return NULL;
+    forward(self, q, joints, &tip);
+    jacobian(self, joints, &tip, J);
+    PyObject *rows = PyList_New(6);
+    for (int r = 0; rows != NULL && r < 6; r++) {
+        PyObject *row = PyList_New(self->k);
+        if (row == NULL) {
+            Py_CLEAR(rows);
+            break;
+        }
+        for (int c = 0; c < self->k; c++) PyList_SET_ITEM(row, c, PyFloat_FromDouble(J[r * self->k + c]));
+        PyList_SET_ITEM(rows, r, row);
+    }
+    return rows;
+}
+
+static PyObject *module_log6(PyObject *module, PyObject *arg)
+{
+    /* (the tests' handle: Pinocchio's log6 of a 4x4 homogeneous placement, (v, w)) */
+    Placement m;
+    double out[6];
+    if (!get_target(arg, &m))
+        return NULL;
+    log6(&m, out);
+    return Py_BuildValue("(dddddd)", out[0], out[1], out[2], out[3], out[4], out[5]);
+}
+
+static PyMethodDef Chain_methods[] = {
+    {"check", (PyCFunction)Chain_check, METH_VARARGS,
+     "check(branches (B, n), target 4x4) -> [(position error [m], orientation error [rad])]"},
+    {"refine", (PyCFunction)Chain_refine, METH_VARARGS,
+     "refine(q (n,), target 4x4) -> (q list, (errors)) once it passes the check, else None"},
+    {"pose", (PyCFunction)Chain_pose, METH_VARARGS,
+     "pose(position, quaternion, eaik 4x4 out, goal 4x4 out) -> whether the pose is valid"},
+    {"poses", (PyCFunction)Chain_poses, METH_VARARGS,
+     "poses(rows (N, 7), eaik (N, 4, 4) out, goal (N, 4, 4) out, valid (N,) out)"},
+    {"first", (PyCFunction)Chain_first, METH_VARARGS,
+     "first(Q (B, n), flagged (B,), goal 4x4) -> (exact, errors, closest, lost, singular)"},
+    {"finish", (PyCFunction)Chain_finish, METH_VARARGS,
+     "finish(exact, errors, goal, seed, singular) -> (solutions, position errors, "
+     "orientation errors, singular, broken, branches)"},
+    {"singular", (PyCFunction)Chain_singular, METH_VARARGS,
+     "singular(branches (B, n)) -> whether the solved joints' Jacobian is rank deficient at one"},
+    {"parallel_axes", (PyCFunction)Chain_parallel_axes, METH_VARARGS,
+     "parallel_axes(q (n,)) -> pairs of solved joints' axes parallel at q"},
+    {"tip", (PyCFunction)Chain_tip, METH_VARARGS,
+     "tip(q (n,)) -> the tip's placement in the root frame, 4x4 nested tuples"},
+    {"jacobian", (PyCFunction)Chain_jacobian, METH_VARARGS,
+     "jacobian(q (n,)) -> the tip's LOCAL Jacobian of the solved joints, 6 lists of k"},
+    {NULL, NULL, 0, NULL}};
+
+static PyTypeObject ChainType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "kinodyn.core._chain.Chain",
+    .tp_basicsize = sizeof(Chain),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "A serial revolute chain as Pinocchio's model has it (see the module).",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Chain_init,
+    .tp_methods = Chain_methods,
+};
+
+static PyMethodDef module_methods[] = {
+    {"log6", (PyCFunction)module_log6, METH_O, "log6(placement 4x4) -> (vx, vy, vz, wx, wy, wz)"},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_chain",
+                                    "chain_ik's FK check, Jacobian and refinement, compiled.",
+                                    -1, module_methods};
+
+PyMODINIT_FUNC PyInit__chain(void)
+{
+    if (PyType_Ready(&ChainType) < 0)
+        return NULL;
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL)
+        return NULL;
+    Py_INCREF(&ChainType);
+    if (PyModule_AddObject(m, "Chain", (PyObject *)&ChainType) < 0) {
+        Py_DECREF(&ChainType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

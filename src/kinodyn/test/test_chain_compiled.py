@@ -1,0 +1,216 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+kinodyn.core._chain (urdf_ik's compiled FK check, Jacobian, log6 and refinement) against Pinocchio.
+
+The chains are ChainIK's of the test arms (test_chain_ik's fixtures: a UR5, a KUKA KR 6, a Panda
+with joint 7 free, and the UR5 with a continuous wrist); the oracle is Pinocchio's model of the
+whole URDF (test_chain_ik.Oracle) and pin.log6. The answer's 2π rule is held to
+kinodyn.core.rrp.angle_within; any value given to the module is answered, never a crash.
+"""
+import math
+import re
+
+from hypothesis import example, given, HealthCheck, settings, strategies as st
+from kinodyn.core.chain_ik import ChainIK
+from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus
+import numpy as np
+import pinocchio as pin
+import pytest
+from test_chain_ik import ARMS, Oracle, TWO_PI, UR5
+
+CONTINUOUS_UR5 = UR5.replace('<joint name="wrist_3_joint" type="revolute">',
+                             '<joint name="wrist_3_joint" type="continuous">')
+CHAINS = dict(ARMS, ur5_continuous=(CONTINUOUS_UR5, 'tool0', (), 'base_link'))
+SETTINGS = settings(max_examples=150, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+ANGLES = st.floats(-2.0 * TWO_PI, 2.0 * TWO_PI, allow_nan=False)
+
+
+@pytest.fixture(scope='module', params=sorted(CHAINS))
+def chain(request):
+    text, tip, free, base = CHAINS[request.param]
+    ik = ChainIK(text, tip, base or '', free)
+    return ik, Oracle(text, ik.joint_names, tip, base)
+
+
+def configurations(n):
+    return st.lists(ANGLES, min_size=n, max_size=n).map(np.array)
+
+
+def homogeneous(placement: pin.SE3) -> np.ndarray:
+    return np.ascontiguousarray(placement.homogeneous)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_the_tip_is_pinocchios_forward_kinematics(chain, data):
+    ik, oracle = chain
+    q = data.draw(configurations(ik.n))
+    tip = np.array(ik._chain.tip(q))
+    # the root frame's tip, and through base_link the full model's
+    assert tip == pytest.approx(ik._tip_placement(q).homogeneous, abs=1e-12)
+    in_base = ik._base.inverse().homogeneous @ tip
+    assert in_base == pytest.approx(oracle.fk(q).homogeneous, abs=1e-12)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_the_jacobian_is_pinocchios_local_one(chain, data):
+    ik, oracle = chain
+    q = data.draw(configurations(ik.n))
+    solved = [oracle.joints[k] for k in range(ik.n) if ik.joint_names[k] not in ik.free_joints]
+    assert np.array(ik._chain.jacobian(q)) == pytest.approx(oracle.jacobian(q, solved),
+                                                            abs=1e-12)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_the_check_is_pinocchios_error(chain, data):
+    ik, oracle = chain
+    q = data.draw(configurations(ik.n))
+    # a target near the configuration's tip (from 1e-12 to 1 m and rad off) or anywhere
+    scale = data.draw(st.sampled_from([0.0, 1e-12, 1e-9, 1e-6, 1e-3, 1.0]))
+    offset = pin.exp6(pin.Motion(np.array(data.draw(st.lists(
+        st.floats(-1.0, 1.0), min_size=6, max_size=6))) * scale))
+    target_base = oracle.fk(q) * offset
+    position, orientation = ik._chain.check(q[np.newaxis], homogeneous(ik._base * target_base))[0]
+    expected = oracle.errors(q, target_base)
+    assert position == pytest.approx(expected[0], abs=1e-12)
+    assert orientation == pytest.approx(expected[1], abs=1e-12)
+
+
+def rotations():
+    """Rotations of any angle, 0, tiny ones and ones at and near π among them."""
+    axis = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).filter(
+        lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: np.array(v) / np.linalg.norm(v))
+    angle = st.one_of(st.floats(0.0, math.pi), st.sampled_from(
+        [0.0, 1e-15, 1e-9, 1e-5, math.pi - 1e-3, math.pi - 1e-7, math.pi - 1e-12]))
+    return st.tuples(axis, angle).map(lambda pair: pin.exp3(pair[0] * pair[1]))
+
+
+@settings(max_examples=400, deadline=None)
+@given(rotation=rotations(), translation=st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3))
+@example(rotation=np.diag([1.0, -1.0, -1.0]), translation=[0.3, -0.2, 0.5])   # exactly π
+def test_log6_is_pinocchios(rotation, translation):
+    from kinodyn.core._chain import log6
+    placement = pin.SE3(rotation, np.array(translation))
+    ours = np.array(log6(homogeneous(placement)))
+    assert np.isfinite(ours).all()
+    # exp6 of it is the placement again (at π both signs of the axis are a logarithm)
+    assert pin.exp6(pin.Motion(ours)).homogeneous == pytest.approx(placement.homogeneous,
+                                                                   abs=1e-9)
+    angle = float(np.linalg.norm(pin.log3(rotation)))
+    if angle < math.pi - 1e-6:
+        assert ours == pytest.approx(pin.log6(placement).vector, abs=1e-9)
+
+
+@SETTINGS
+@given(data=st.data())
+def test_refinement_lands_on_an_exact_solution_or_gives_up(chain, data):
+    ik, oracle = chain
+    q = data.draw(configurations(ik.n))
+    target_base = oracle.fk(q)
+    goal = homogeneous(ik._base * target_base)
+    nudge = np.array(data.draw(st.lists(st.floats(-1e-3, 1e-3), min_size=ik.n, max_size=ik.n)))
+    for k, name in enumerate(ik.joint_names):
+        if name in ik.free_joints:
+            nudge[k] = 0.0
+    found = ik._chain.refine(q + nudge, goal)
+    if found is not None:
+        values, errors = found
+        assert max(oracle.errors(values, target_base)) <= 1e-9
+        assert max(errors) <= 1e-9
+    # a pose 10 m away has no solution: given up
+    far = homogeneous(ik._base * pin.SE3(np.eye(3), np.array([10.0, 0.0, 0.0])))
+    assert ik._chain.refine(q, far) is None
+
+
+@pytest.mark.parametrize('name', ['ur5', 'kr6'])
+def test_a_nearby_start_converges(name):
+    text, tip, free, base = CHAINS[name]
+    ik = ChainIK(text, tip, base or '', free)
+    oracle = Oracle(text, ik.joint_names, tip, base)
+    rng = np.random.default_rng(7)
+    converged = 0
+    for _ in range(200):
+        q = rng.uniform(-math.pi, math.pi, ik.n)
+        values = np.linalg.svd(oracle.jacobian(q, oracle.joints), compute_uv=False)
+        if values[-1] < 1e-2 * values[0]:
+            continue                                    # (near a singularity: may not)
+        found = ik._chain.refine(q + rng.uniform(-1e-3, 1e-3, ik.n),
+                                 homogeneous(ik._base * oracle.fk(q)))
+        assert found is not None
+        assert max(oracle.errors(found[0], oracle.fk(q))) <= 1e-9
+        assert np.allclose(found[0], q, atol=1e-6)
+        converged += 1
+    assert converged > 100
+
+
+@SETTINGS
+@given(data=st.data())
+def test_each_value_is_the_equivalent_closest_to_the_seed_within_its_limits(chain, data):
+    ik, oracle = chain
+    lower = np.array([max(lo, -math.pi) for lo, _ in ik.limits])
+    upper = np.array([min(hi, math.pi) for _, hi in ik.limits])
+    q = lower + (upper - lower) * np.array(data.draw(st.lists(
+        st.floats(0.0, 1.0), min_size=ik.n, max_size=ik.n)))
+    turns = np.array(data.draw(st.lists(st.integers(-2, 2), min_size=ik.n, max_size=ik.n)))
+    seed = q + TWO_PI * turns + np.array(data.draw(st.lists(
+        st.floats(-3.5, 3.5), min_size=ik.n, max_size=ik.n)))
+    for k, name in enumerate(ik.joint_names):
+        if name in ik.free_joints:
+            seed[k] = q[k]
+    result = ik.solve(*oracle.pose(q), seed=seed.tolist())
+    assert result.status in (IKStatus.SOLVED, IKStatus.OUT_OF_LIMITS)
+    distances = []
+    for solution in result.solutions:
+        for value, target, (lo, hi), turning in zip(solution, seed, ik.limits, ik.continuous):
+            if turning:
+                assert abs(value - target) <= math.pi
+            else:
+                assert angle_within(value, lo - ANGLE_TOLERANCE, hi + ANGLE_TOLERANCE,
+                                    target) == value
+        distances.append(sum(abs(v - s) for v, s in zip(solution, seed)))
+    assert distances == sorted(distances)
+
+
+VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                   st.sampled_from([0.0, 1e300, -1e300, math.nan, math.inf]))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_any_value_is_answered_never_a_crash(chain, data):
+    ik, _ = chain
+    q = np.array(data.draw(st.lists(VALUES, min_size=ik.n, max_size=ik.n)))
+    goal = np.array(data.draw(st.lists(VALUES, min_size=16, max_size=16))).reshape(4, 4)
+    errors = ik._chain.check(q[np.newaxis], goal)
+    assert len(errors) == 1
+    found = ik._chain.refine(q, goal)
+    assert found is None or (np.isfinite(found[0]).all() and max(found[1]) <= 1e-9)
+    assert ik._chain.singular(q[np.newaxis]) in (True, False)
+    assert ik._chain.parallel_axes(q) >= 0
+    position = data.draw(st.lists(VALUES, min_size=3, max_size=3))
+    quaternion = data.draw(st.lists(VALUES, min_size=4, max_size=4))
+    result = ik.solve(position, quaternion, seed=q.tolist() if ik.free_joints else None)
+    for solution in result.solutions:
+        assert all(math.isfinite(v) for v in solution)
+    finite = all(math.isfinite(v) for v in position + quaternion)
+    if not finite or abs(math.sqrt(sum(v * v for v in quaternion)) - 1.0) > 1e-6:
+        assert result.status == IKStatus.INVALID_INPUT
+
+
+def test_wrong_shapes_are_refused_with_a_value_error():
+    ik = ChainIK(UR5, 'tool0')
+    goal = np.eye(4)
+    for call in (lambda: ik._chain.check(np.zeros((2, 5)), goal),
+                 lambda: ik._chain.check(np.zeros((2, 6)), np.eye(3)),
+                 lambda: ik._chain.check(np.zeros((2, 6), np.float32), goal),
+                 lambda: ik._chain.refine(np.zeros(7), goal),
+                 lambda: ik._chain.first(np.zeros((2, 6)), np.zeros(3, bool), goal),
+                 lambda: ik._chain.finish([[0.0] * 5], [(0.0, 0.0)], goal, None, False),
+                 lambda: ik._chain.pose([0.0] * 3, [0.0] * 3, np.empty((4, 4)), np.empty((4, 4))),
+                 lambda: ik._chain.poses(np.zeros((2, 7)), np.empty((1, 4, 4)),
+                                         np.empty((2, 4, 4)), np.empty(2, bool))):
+        with pytest.raises(ValueError, match=re.compile('.')):
+            call()
