@@ -32,6 +32,7 @@ typedef struct {
     int solved[MAX_SOLVED];
     Placement joint[MAX_JOINTS];    /* each joint's placement in its parent's frame */
     double axis[MAX_JOINTS][3];     /* each joint's axis, in its own frame (unit) */
+    int kind[MAX_JOINTS];           /* 0, 1, 2: the axis is +-x, +-y, +-z exactly; else -1 */
     Placement tip;                  /* the tip frame in the last joint's frame */
     Placement base;                 /* base_link in the root frame */
     Placement tool;                 /* EAIK's tool frame in the tip's */
@@ -77,29 +78,42 @@ static void inverse_times(const Placement *a, const Placement *b, Placement *out
     }
 }
 
-static void axis_rotation(const double a[3], double angle, Placement *out)
+/* R = A exp(angle [a]x) for a unit axis a (Rodrigues); about x, y or z only two columns mix. */
+static void turned(const double *A, const double a[3], int kind, double angle, double *R)
 {
-    /* exp(angle [a]x), Rodrigues; no translation */
-    double s = sin(angle), c = cos(angle), v = 1.0 - c;
-    double x = a[0], y = a[1], z = a[2];
-    double *R = out->R;
-    R[0] = c + v * x * x;     R[1] = v * x * y - s * z; R[2] = v * x * z + s * y;
-    R[3] = v * x * y + s * z; R[4] = c + v * y * y;     R[5] = v * y * z - s * x;
-    R[6] = v * x * z - s * y; R[7] = v * y * z + s * x; R[8] = c + v * z * z;
-    out->p[0] = out->p[1] = out->p[2] = 0.0;
+    double s = sin(angle), c = cos(angle);
+    if (kind >= 0) {
+        int u = (kind + 1) % 3, v = (kind + 2) % 3;     /* the two columns that turn */
+        double sign = a[kind];                          /* +1 or -1 */
+        for (int r = 0; r < 3; r++) {
+            double au = A[3 * r + u], av = A[3 * r + v];
+            R[3 * r + kind] = A[3 * r + kind];
+            R[3 * r + u] = c * au + sign * s * av;
+            R[3 * r + v] = c * av - sign * s * au;
+        }
+        return;
+    }
+    double w = 1.0 - c, x = a[0], y = a[1], z = a[2];
+    double E[9] = {c + w * x * x, w * x * y - s * z, w * x * z + s * y,
+                   w * x * y + s * z, c + w * y * y, w * y * z - s * x,
+                   w * x * z - s * y, w * y * z + s * x, c + w * z * z};
+    for (int r = 0; r < 3; r++)
+        for (int j = 0; j < 3; j++)
+            R[3 * r + j] = A[3 * r] * E[j] + A[3 * r + 1] * E[3 + j] + A[3 * r + 2] * E[6 + j];
 }
 
 /* The joints' placements in the root frame (oMi) and the tip's, at q. */
 static void forward(const Chain *chain, const double *q, Placement *joints, Placement *tip)
 {
-    Placement before, motion;
+    Placement before;
     for (int i = 0; i < chain->n; i++) {
         if (i == 0)
             before = chain->joint[0];
         else
             compose(&joints[i - 1], &chain->joint[i], &before);
-        axis_rotation(chain->axis[i], q[i], &motion);
-        compose(&before, &motion, &joints[i]);
+        /* (a rotation about the joint's own origin: the translation stays) */
+        turned(before.R, chain->axis[i], chain->kind[i], q[i], joints[i].R);
+        memcpy(joints[i].p, before.p, sizeof(before.p));
     }
     compose(&joints[chain->n - 1], &chain->tip, tip);
 }
@@ -233,32 +247,33 @@ static void svd(const double *A, int k, double *U, double *s, double *V)
     }
 }
 
-/* The determinant of a 6 x 6 matrix (row-major), by Gaussian elimination with partial pivoting. */
-static double determinant6(const double *A)
+/* Whether J^T J - 2 tolerance^2 trace(J^T J) I (J 6 x 6, row-major) has a Cholesky factor. */
+static int well_conditioned(const double *J, double tolerance)
 {
-    double M[36], det = 1.0;
-    memcpy(M, A, sizeof(M));
-    for (int c = 0; c < 6; c++) {
-        int pivot = c;
-        for (int r = c + 1; r < 6; r++)
-            if (fabs(M[6 * r + c]) > fabs(M[6 * pivot + c])) pivot = r;
-        if (M[6 * pivot + c] == 0.0)
-            return 0.0;
-        if (pivot != c) {
-            for (int j = 0; j < 6; j++) {
-                double t = M[6 * c + j];
-                M[6 * c + j] = M[6 * pivot + j];
-                M[6 * pivot + j] = t;
-            }
-            det = -det;
+    double N[36], trace = 0.0;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j <= i; j++) {
+            double sum = 0.0;
+            for (int r = 0; r < 6; r++) sum += J[6 * r + i] * J[6 * r + j];
+            N[6 * i + j] = sum;
         }
-        det *= M[6 * c + c];
-        for (int r = c + 1; r < 6; r++) {
-            double f = M[6 * r + c] / M[6 * c + c];
-            for (int j = c + 1; j < 6; j++) M[6 * r + j] -= f * M[6 * c + j];
+        trace += N[7 * i];
+    }
+    double shift = 2.0 * tolerance * tolerance * trace;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j <= i; j++) {
+            double sum = N[6 * i + j] - (i == j ? shift : 0.0);
+            for (int m = 0; m < j; m++) sum -= N[6 * i + m] * N[6 * j + m];
+            if (i == j) {
+                if (!(sum > 0.0))
+                    return 0;
+                N[7 * i] = sqrt(sum);
+            } else {
+                N[6 * i + j] = sum / N[7 * j];
+            }
         }
     }
-    return det;
+    return 1;
 }
 
 /* Least squares x = A^+ b (minimal norm), singular values <= rcond * largest set to zero. */
@@ -365,6 +380,20 @@ static PyObject *errors_tuple(const double e[2])
 /* Read n doubles from a sequence (any floats) into out. */
 static int get_sequence(PyObject *obj, int n, double *out, const char *what)
 {
+    if (PyObject_CheckBuffer(obj)) {            /* (a float64 array: one copy) */
+        Py_buffer view;
+        if (PyObject_GetBuffer(obj, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) == 0) {
+            int doubles = view.format != NULL && strcmp(view.format, "d") == 0
+                          && view.len == n * (Py_ssize_t)sizeof(double);
+            if (doubles)
+                memcpy(out, view.buf, sizeof(double) * n);
+            PyBuffer_Release(&view);
+            if (doubles)
+                return 1;
+        } else {
+            PyErr_Clear();                      /* (read it as a sequence) */
+        }
+    }
     PyObject *seq = PySequence_Fast(obj, what);
     if (seq == NULL)
         return 0;
@@ -452,6 +481,11 @@ static int Chain_init(Chain *self, PyObject *args, PyObject *kwargs)
             self->joint[i].p[r] = h[16 * i + 4 * r + 3];
             self->axis[i][r] = a[3 * i + r];
         }
+        self->kind[i] = -1;
+        for (int r = 0; r < 3; r++)
+            if (fabs(a[3 * i + r]) == 1.0 && a[3 * i + (r + 1) % 3] == 0.0
+                && a[3 * i + (r + 2) % 3] == 0.0)
+                self->kind[i] = r;
     }
     PyBuffer_Release(&pv);
     PyBuffer_Release(&av);
@@ -696,28 +730,33 @@ static int passes(const Chain *self, const double e[2])
     return e[0] <= self->position_tolerance && e[1] <= self->orientation_tolerance;
 }
 
+/* Whether the Jacobian of the solved joints is rank deficient at the placements. */
+static int singular_at(const Chain *self, const Placement *joints, const Placement *tip)
+{
+    double J[36], U[36], s[6], V[36], low = INFINITY, high = 0.0;
+    if (self->k < 6)                    /* fewer joints than a pose has: no rank-6 question */
+        return 0;
+    jacobian(self, joints, tip, J);
+    /* proven well conditioned without the SVD: sigma_max^2 <= trace(J^T J), so when
+     * J^T J - 2 tolerance^2 trace I is positive definite (its Cholesky factor exists; the 2
+     * covers the rounding of J^T J, ~1e-15 trace) sigma_min > tolerance sigma_max */
+    if (well_conditioned(J, self->singular_tolerance))
+        return 0;
+    svd(J, 6, U, s, V);
+    for (int j = 0; j < 6; j++) {
+        low = fmin(low, s[j]);
+        high = fmax(high, s[j]);
+    }
+    return low <= self->singular_tolerance * high;
+}
+
 /* Whether the Jacobian of the solved joints is rank deficient at one of the rows. */
 static int singular_rows(const Chain *self, const double *rows, Py_ssize_t count)
 {
     Placement joints[MAX_JOINTS], tip;
-    if (self->k < 6)                    /* fewer joints than a pose has: no rank-6 question */
-        return 0;
-    for (Py_ssize_t b = 0; b < count; b++) {
-        double J[36], U[36], s[6], V[36], low = INFINITY, high = 0.0;
+    for (Py_ssize_t b = 0; b < count && self->k == 6; b++) {
         forward(self, rows + b * self->n, joints, &tip);
-        jacobian(self, joints, &tip, J);
-        /* proven well conditioned without the SVD: sigma_min >= |det| / sigma_max^5 and
-         * sigma_max <= the Frobenius norm, so |det| > tolerance * norm^6 suffices */
-        double square = 0.0;
-        for (int i = 0; i < 36; i++) square += J[i] * J[i];
-        if (fabs(determinant6(J)) > self->singular_tolerance * square * square * square)
-            continue;
-        svd(J, 6, U, s, V);
-        for (int j = 0; j < 6; j++) {
-            low = fmin(low, s[j]);
-            high = fmax(high, s[j]);
-        }
-        if (low <= self->singular_tolerance * high)
+        if (singular_at(self, joints, &tip))
             return 1;
     }
     return 0;
@@ -869,6 +908,115 @@ static PyObject *Chain_poses(Chain *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* chain_ik._answer's first stage, on C arrays (see Chain_first). */
+typedef struct {
+    Py_ssize_t count;           /* exact rows (passed, or refined onto a solution) */
+    double *rows, *errs;        /* count x n, count x 2 */
+    Py_ssize_t lost;            /* flagged rows within perturb_radius that did not pass */
+    double *lost_rows;          /* lost x n */
+    int has_closest;
+    double closest[2];          /* the closest miss (position, orientation) */
+    int singular;
+} Stage;
+
+/* EAIK's Q (B x n, any strides) and flags (B bools) into a Stage of capacity B; 0: error set. */
+static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
+                       const Placement *goal, Stage *out, double **memory)
+{
+    Py_buffer qv, fv;
+    Placement joints[MAX_JOINTS], tip;
+    int n = self->n;
+    if (PyObject_GetBuffer(q_obj, &qv, PyBUF_RECORDS_RO) < 0)
+        return 0;
+    if (qv.ndim != 2 || strcmp(qv.format, "d") != 0 || qv.shape[1] != n) {
+        PyBuffer_Release(&qv);
+        PyErr_Format(PyExc_ValueError, "Q: a float64 array of B x %d", n);
+        return 0;
+    }
+    Py_ssize_t count = qv.shape[0];
+    if (PyObject_GetBuffer(flag_obj, &fv, PyBUF_RECORDS_RO) < 0) {
+        PyBuffer_Release(&qv);
+        return 0;
+    }
+    if (fv.ndim != 1 || strcmp(fv.format, "?") != 0 || fv.shape[0] != count) {
+        PyBuffer_Release(&qv);
+        PyBuffer_Release(&fv);
+        PyErr_Format(PyExc_ValueError, "flagged: %zd bools", count);
+        return 0;
+    }
+    double *all = PyMem_Malloc(sizeof(double) * ((3 * n + 2) * count + 1));
+    if (all == NULL) {
+        PyBuffer_Release(&qv);
+        PyBuffer_Release(&fv);
+        PyErr_NoMemory();
+        return 0;
+    }
+    *memory = all;
+    out->rows = all;
+    out->lost_rows = all + n * count;
+    out->errs = all + 2 * n * count;
+    double *row = all + (2 * n + 2) * count;        /* the branch at hand */
+    out->count = out->lost = 0;
+    out->has_closest = out->singular = 0;
+    for (Py_ssize_t b = 0; b < count; b++) {
+        double e[2], refined[MAX_JOINTS];
+        for (int j = 0; j < n; j++)
+            row[j] = *(const double *)((const char *)qv.buf + b * qv.strides[0]
+                                       + j * qv.strides[1]) * self->sign[j];
+        forward(self, row, joints, &tip);
+        errors(&tip, goal, e);
+        const double *add = NULL;
+        double add_e[2];
+        if (passes(self, e)) {
+            add = row;
+            add_e[0] = e[0];
+            add_e[1] = e[1];
+            out->singular = out->singular || singular_at(self, joints, &tip);  /* (its FK) */
+        } else if (e[0] <= self->refine_radius && refine(self, row, goal, refined, add_e)) {
+            /* (two branches refined onto one solution agree to about the check) */
+            int known = 0;
+            for (Py_ssize_t i = 0; i < out->count && !known; i++)
+                known = same(refined, out->rows + i * n, n, self->search_duplicate_tolerance);
+            if (!known) {
+                add = refined;
+                out->singular = out->singular || singular_rows(self, refined, 1);
+            }
+        } else {
+            if (isfinite(e[0]) && (!out->has_closest || e[0] < out->closest[0]
+                                   || (e[0] == out->closest[0] && e[1] < out->closest[1]))) {
+                out->closest[0] = e[0];
+                out->closest[1] = e[1];
+                out->has_closest = 1;
+            }
+            int flagged = *(const char *)((const char *)fv.buf + b * fv.strides[0]) != 0;
+            if (flagged && e[0] <= self->perturb_radius)
+                memcpy(out->lost_rows + n * out->lost++, row, sizeof(double) * n);
+        }
+        if (add != NULL) {
+            memcpy(out->rows + out->count * n, add, sizeof(double) * n);
+            out->errs[2 * out->count] = add_e[0];
+            out->errs[2 * out->count + 1] = add_e[1];
+            out->count++;
+        }
+    }
+    PyBuffer_Release(&qv);
+    PyBuffer_Release(&fv);
+    return 1;
+}
+
+static PyObject *rows_list(const double *rows, Py_ssize_t count, int n)
+{
+    PyObject *out = PyList_New(count);
+    for (Py_ssize_t b = 0; out != NULL && b < count; b++) {
+        PyObject *row = float_list(rows + b * n, n);
+        if (row == NULL)
+            Py_CLEAR(out);
+        else
+            PyList_SET_ITEM(out, b, row);
+    }
+    return out;
+}
+
 /*
  * first(Q, flagged, goal): chain_ik._answer's first stage for EAIK's branches Q (B x n, any
  * strides; EAIK's angles, turned by the signs here) and its least-squares flags (B bools) at
@@ -879,142 +1027,49 @@ static PyObject *Chain_poses(Chain *self, PyObject *args)
 static PyObject *Chain_first(Chain *self, PyObject *args)
 {
     PyObject *q_obj, *flag_obj, *goal_obj;
-    Placement goal, joints[MAX_JOINTS], tip;
-    if (!PyArg_ParseTuple(args, "OOO", &q_obj, &flag_obj, &goal_obj) || !get_target(goal_obj, &goal))
+    Placement goal;
+    Stage stage;
+    double *memory = NULL;
+    if (!PyArg_ParseTuple(args, "OOO", &q_obj, &flag_obj, &goal_obj) || !get_target(goal_obj, &goal)
+        || !first_stage(self, q_obj, flag_obj, &goal, &stage, &memory))
         return NULL;
-    Py_buffer qv, fv;
-    if (PyObject_GetBuffer(q_obj, &qv, PyBUF_RECORDS_RO) < 0)
-        return NULL;
-    if (qv.ndim != 2 || strcmp(qv.format, "d") != 0 || qv.shape[1] != self->n) {
-        PyBuffer_Release(&qv);
-        PyErr_Format(PyExc_ValueError, "Q: a float64 array of B x %d", self->n);
-        return NULL;
+    PyObject *exact = rows_list(stage.rows, stage.count, self->n);
+    PyObject *errors_out = PyList_New(stage.count);
+    for (Py_ssize_t i = 0; errors_out != NULL && i < stage.count; i++) {
+        PyObject *pair = errors_tuple(stage.errs + 2 * i);
+        if (pair == NULL)
+            Py_CLEAR(errors_out);
+        else
+            PyList_SET_ITEM(errors_out, i, pair);
     }
-    Py_ssize_t count = qv.shape[0];
-    if (PyObject_GetBuffer(flag_obj, &fv, PyBUF_RECORDS_RO) < 0) {
-        PyBuffer_Release(&qv);
-        return NULL;
-    }
-    if (fv.ndim != 1 || strcmp(fv.format, "?") != 0 || fv.shape[0] != count) {
-        PyBuffer_Release(&qv);
-        PyBuffer_Release(&fv);
-        PyErr_Format(PyExc_ValueError, "flagged: %zd bools", count);
-        return NULL;
-    }
-    int n = self->n;
-    double *rows = PyMem_Malloc(sizeof(double) * n * (2 * count + 1));
-    if (rows == NULL) {
-        PyBuffer_Release(&qv);
-        PyBuffer_Release(&fv);
-        return PyErr_NoMemory();
-    }
-    double *exact = rows + n * count;           /* at most count rows pass or are refined */
-    Py_ssize_t found = 0;
-    PyObject *exact_list = PyList_New(0), *errors_list = PyList_New(0), *lost = PyList_New(0);
-    PyObject *closest = NULL;
-    double closest_e[2] = {0.0, 0.0};
-    int ok = exact_list != NULL && errors_list != NULL && lost != NULL;
-    for (Py_ssize_t b = 0; ok && b < count; b++) {
-        double *row = rows + b * n, e[2], refined[MAX_JOINTS];
-        for (int j = 0; j < n; j++)
-            row[j] = *(const double *)((const char *)qv.buf + b * qv.strides[0]
-                                       + j * qv.strides[1]) * self->sign[j];
-        forward(self, row, joints, &tip);
-        errors(&tip, &goal, e);
-        const double *add = NULL;
-        double add_e[2];
-        if (passes(self, e)) {
-            add = row;
-            add_e[0] = e[0];
-            add_e[1] = e[1];
-        } else if (e[0] <= self->refine_radius && refine(self, row, &goal, refined, add_e)) {
-            /* (two branches refined onto one solution agree to about the check) */
-            int known = 0;
-            for (Py_ssize_t i = 0; i < found && !known; i++)
-                known = same(refined, exact + i * n, n, self->search_duplicate_tolerance);
-            if (!known)
-                add = refined;
-        } else {
-            if (isfinite(e[0]) && (closest == NULL || e[0] < closest_e[0]
-                                   || (e[0] == closest_e[0] && e[1] < closest_e[1]))) {
-                closest_e[0] = e[0];
-                closest_e[1] = e[1];
-                closest = Py_None;          /* (a marker: made below) */
-            }
-            int flagged = *(const char *)((const char *)fv.buf + b * fv.strides[0]) != 0;
-            if (flagged && e[0] <= self->perturb_radius) {
-                PyObject *item = float_list(row, n);
-                ok = item != NULL && PyList_Append(lost, item) == 0;
-                Py_XDECREF(item);
-            }
-        }
-        if (ok && add != NULL) {
-            memcpy(exact + found * n, add, sizeof(double) * n);
-            found++;
-            PyObject *item = float_list(add, n), *pair = errors_tuple(add_e);
-            ok = item != NULL && pair != NULL && PyList_Append(exact_list, item) == 0
-                 && PyList_Append(errors_list, pair) == 0;
-            Py_XDECREF(item);
-            Py_XDECREF(pair);
-        }
-    }
-    int singular = ok && found > 0 && singular_rows(self, exact, found);
-    PyMem_Free(rows);
-    PyBuffer_Release(&qv);
-    PyBuffer_Release(&fv);
-    if (!ok) {
-        Py_XDECREF(exact_list);
-        Py_XDECREF(errors_list);
+    PyObject *lost = rows_list(stage.lost_rows, stage.lost, self->n);
+    PyObject *closest = stage.has_closest ? errors_tuple(stage.closest) : (Py_INCREF(Py_None), Py_None);
+    PyMem_Free(memory);
+    if (exact == NULL || errors_out == NULL || lost == NULL || closest == NULL) {
+        Py_XDECREF(exact);
+        Py_XDECREF(errors_out);
         Py_XDECREF(lost);
+        Py_XDECREF(closest);
         return NULL;
     }
-    PyObject *closest_obj = closest == NULL ? (Py_INCREF(Py_None), Py_None)
-                                            : errors_tuple(closest_e);
-    return Py_BuildValue("(NNNNO)", exact_list, errors_list, closest_obj, lost,
-                         singular ? Py_True : Py_False);
+    return Py_BuildValue("(NNNNO)", exact, errors_out, closest, lost,
+                         stage.singular ? Py_True : Py_False);
 }
 
-/*
- * finish(exact, errors, goal, seed or None, singular): chain_ik._answer's last stage. Values
- * beyond a limit by at most limit_snap put on it (kept if they pass), the free joints given
- * the seed's values, duplicates dropped, merging branches making the pose singular, each
- * value the equivalent within its limits closest to the seed's (else to 0), ordered by
- * distance (stable). Returns (solutions, position errors, orientation errors, singular,
- * [(index, joint, value) of each branch breaking a limit], branches after duplicates).
- */
-static PyObject *Chain_finish(Chain *self, PyObject *args)
+/* chain_ik._answer's last stage on m rows and their errors (both changed in place). */
+static PyObject *finish_stage(const Chain *self, double *rows, double *errs, Py_ssize_t m,
+                              const Placement *goal, const double *seed, int singular)
 {
-    PyObject *exact_obj, *errors_obj, *goal_obj, *seed_obj;
-    int singular;
-    Placement goal, joints[MAX_JOINTS], tip;
-    if (!PyArg_ParseTuple(args, "OOOOp", &exact_obj, &errors_obj, &goal_obj, &seed_obj,
-                          &singular) || !get_target(goal_obj, &goal))
-        return NULL;
+    Placement joints[MAX_JOINTS], tip;
     int n = self->n;
-    double seed[MAX_JOINTS] = {0.0};
-    int seeded = seed_obj != Py_None;
-    if (seeded && !get_sequence(seed_obj, n, seed, "seed"))
-        return NULL;
-    Py_ssize_t m, m_errors;
-    double *rows = get_rows(self, exact_obj, &m);
-    if (rows == NULL)
-        return NULL;
-    double *errs = PyMem_Malloc(sizeof(double) * 2 * (m > 0 ? m : 1));
+    PyObject *out = NULL, *broken = NULL;
     double *placed = PyMem_Malloc(sizeof(double) * (n + 1) * (m > 0 ? m : 1));
     Py_ssize_t *order = PyMem_Malloc(sizeof(Py_ssize_t) * (m > 0 ? m : 1));
-    int *keep = PyMem_Malloc(sizeof(int) * (m > 0 ? m : 1));
-    PyObject *seq = PySequence_Fast(errors_obj, "errors: (position, orientation) per row");
-    PyObject *out = NULL;
-    if (errs == NULL || placed == NULL || order == NULL || keep == NULL || seq == NULL)
-        goto done;
-    m_errors = PySequence_Fast_GET_SIZE(seq);
-    if (m_errors != m) {
-        PyErr_SetString(PyExc_ValueError, "errors: one pair per row");
+    Py_ssize_t *branch_of = PyMem_Malloc(sizeof(Py_ssize_t) * (m > 0 ? m : 1));
+    if (placed == NULL || order == NULL || branch_of == NULL) {
+        PyErr_NoMemory();
         goto done;
     }
-    for (Py_ssize_t i = 0; i < m; i++)
-        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, i), 2, errs + 2 * i, "errors"))
-            goto done;
     /* values beyond a limit by at most limit_snap (EAIK's rounding): onto the limit */
     for (Py_ssize_t i = 0; i < m; i++) {
         double *row = rows + i * n, moved[MAX_JOINTS];
@@ -1039,7 +1094,7 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
         if (any) {
             double e[2];
             forward(self, moved, joints, &tip);
-            errors(&tip, &goal, e);
+            errors(&tip, goal, e);
             if (passes(self, e)) {
                 memcpy(row, moved, sizeof(double) * n);
                 errs[2 * i] = e[0];
@@ -1048,28 +1103,32 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
         }
     }
     for (int f = 0; f < self->nfree; f++)      /* exactly the seed's values */
-        for (Py_ssize_t i = 0; i < m; i++) rows[i * n + self->free_index[f]] = seed[self->free_index[f]];
-    /* two within duplicate_tolerance are one (the first kept) */
+        for (Py_ssize_t i = 0; i < m; i++)
+            rows[i * n + self->free_index[f]] = seed[self->free_index[f]];
+    /* two within duplicate_tolerance are one (the first kept; each compared with all before) */
     Py_ssize_t unique = 0;
     for (Py_ssize_t i = 0; i < m; i++) {
-        keep[i] = 1;
-        for (Py_ssize_t j = 0; j < i && keep[i]; j++)
-            keep[i] = !same(rows + i * n, rows + j * n, n, self->duplicate_tolerance);
-        if (keep[i]) {
-            if (unique != i) {
-                memmove(rows + unique * n, rows + i * n, sizeof(double) * n);
-                errs[2 * unique] = errs[2 * i];
-                errs[2 * unique + 1] = errs[2 * i + 1];
-            }
-            unique++;
+        int keep = 1;
+        for (Py_ssize_t j = 0; j < i && keep; j++)
+            keep = !same(rows + i * n, rows + j * n, n, self->duplicate_tolerance);
+        branch_of[i] = keep;
+    }
+    for (Py_ssize_t i = 0; i < m; i++) {
+        if (!branch_of[i])
+            continue;
+        if (unique != i) {
+            memcpy(rows + unique * n, rows + i * n, sizeof(double) * n);
+            errs[2 * unique] = errs[2 * i];
+            errs[2 * unique + 1] = errs[2 * i + 1];
         }
+        unique++;
     }
     m = unique;
     /* two branches merging (the arm stretched out) make the pose singular too */
     for (Py_ssize_t i = 0; i < m && !singular; i++)
         for (Py_ssize_t j = 0; j < i && !singular; j++)
             singular = same(rows + i * n, rows + j * n, n, self->merging_tolerance);
-    PyObject *broken = PyList_New(0);
+    broken = PyList_New(0);
     if (broken == NULL)
         goto done;
     Py_ssize_t count = 0;
@@ -1093,7 +1152,6 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
             PyObject *item = Py_BuildValue("(nid)", i, bad, rows[i * n + bad]);
             if (item == NULL || PyList_Append(broken, item) < 0) {
                 Py_XDECREF(item);
-                Py_DECREF(broken);
                 goto done;
             }
             Py_DECREF(item);
@@ -1107,7 +1165,7 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
             at--;
         }
         order[at] = count;
-        keep[count] = (int)i;           /* (keep now maps a placed row to its branch) */
+        branch_of[count] = i;
         count++;
     }
     PyObject *solutions = PyTuple_New(count), *position = PyTuple_New(count);
@@ -1115,7 +1173,7 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
     int ok = solutions != NULL && position != NULL && orientation != NULL;
     for (Py_ssize_t r = 0; ok && r < count; r++) {
         const double *values = placed + order[r] * (n + 1);
-        Py_ssize_t branch = keep[order[r]];
+        const double *e = errs + 2 * branch_of[order[r]];
         PyObject *solution = PyTuple_New(n);
         ok = solution != NULL;
         for (int j = 0; ok && j < n; j++) {
@@ -1126,27 +1184,133 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
         }
         if (solution != NULL)
             PyTuple_SET_ITEM(solutions, r, solution);
-        PyObject *p = PyFloat_FromDouble(errs[2 * branch]), *o = PyFloat_FromDouble(errs[2 * branch + 1]);
+        PyObject *p = PyFloat_FromDouble(e[0]), *o = PyFloat_FromDouble(e[1]);
         ok = ok && p != NULL && o != NULL;
-        if (p != NULL) PyTuple_SET_ITEM(position, r, p);
-        if (o != NULL) PyTuple_SET_ITEM(orientation, r, o);
+        if (p != NULL)
+            PyTuple_SET_ITEM(position, r, p);
+        if (o != NULL)
+            PyTuple_SET_ITEM(orientation, r, o);
     }
-    if (ok)
+    if (ok) {
         out = Py_BuildValue("(NNNONn)", solutions, position, orientation,
                             singular ? Py_True : Py_False, broken, m);
-    else {
+        broken = NULL;          /* (given to out) */
+    } else {
         Py_XDECREF(solutions);
         Py_XDECREF(position);
         Py_XDECREF(orientation);
-        Py_DECREF(broken);
     }
+done:
+    Py_XDECREF(broken);
+    PyMem_Free(placed);
+    PyMem_Free(order);
+    PyMem_Free(branch_of);
+    return out;
+}
+
+static int get_seed(const Chain *self, PyObject *seed_obj, double *seed)
+{
+    for (int j = 0; j < self->n; j++) seed[j] = 0.0;
+    return seed_obj == Py_None || get_sequence(seed_obj, self->n, seed, "seed");
+}
+
+/*
+ * finish(exact, errors, goal, seed or None, singular): chain_ik._answer's last stage. Values
+ * beyond a limit by at most limit_snap put on it (kept if they pass), the free joints given
+ * the seed's values, duplicates dropped, merging branches making the pose singular, each
+ * value the equivalent within its limits closest to the seed's (else to 0), ordered by
+ * distance (stable). Returns (solutions, position errors, orientation errors, singular,
+ * [(index, joint, value) of each branch breaking a limit], branches after duplicates).
+ */
+static PyObject *Chain_finish(Chain *self, PyObject *args)
+{
+    PyObject *exact_obj, *errors_obj, *goal_obj, *seed_obj;
+    int singular;
+    Placement goal;
+    double seed[MAX_JOINTS];
+    if (!PyArg_ParseTuple(args, "OOOOp", &exact_obj, &errors_obj, &goal_obj, &seed_obj,
+                          &singular) || !get_target(goal_obj, &goal)
+        || !get_seed(self, seed_obj, seed))
+        return NULL;
+    Py_ssize_t m;
+    double *rows = get_rows(self, exact_obj, &m);
+    if (rows == NULL)
+        return NULL;
+    double *errs = PyMem_Malloc(sizeof(double) * 2 * (m > 0 ? m : 1));
+    PyObject *seq = PySequence_Fast(errors_obj, "errors: (position, orientation) per row");
+    PyObject *out = NULL;
+    if (errs == NULL || seq == NULL)
+        goto done;
+    if (PySequence_Fast_GET_SIZE(seq) != m) {
+        PyErr_SetString(PyExc_ValueError, "errors: one pair per row");
+        goto done;
+    }
+    for (Py_ssize_t i = 0; i < m; i++)
+        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, i), 2, errs + 2 * i, "errors"))
+            goto done;
+    out = finish_stage(self, rows, errs, m, &goal, seed, singular);
 done:
     Py_XDECREF(seq);
     PyMem_Free(rows);
     PyMem_Free(errs);
-    PyMem_Free(placed);
-    PyMem_Free(order);
-    PyMem_Free(keep);
+    return out;
+}
+
+/* Pairs of the solved joints' axes parallel (within singular_tolerance) at q. */
+static long parallel_pairs(const Chain *self, const double *q)
+{
+    Placement joints[MAX_JOINTS], tip;
+    double w[MAX_SOLVED][3];
+    forward(self, q, joints, &tip);
+    for (int c = 0; c < self->k; c++) {
+        const double *R = joints[self->solved[c]].R, *a = self->axis[self->solved[c]];
+        for (int r = 0; r < 3; r++)
+            w[c][r] = R[3 * r] * a[0] + R[3 * r + 1] * a[1] + R[3 * r + 2] * a[2];
+    }
+    long pairs = 0;
+    for (int a = 0; a < self->k; a++) {
+        for (int b = 0; b < a; b++) {
+            double x = w[a][1] * w[b][2] - w[a][2] * w[b][1];
+            double y = w[a][2] * w[b][0] - w[a][0] * w[b][2];
+            double z = w[a][0] * w[b][1] - w[a][1] * w[b][0];
+            double dot = w[a][0] * w[b][0] + w[a][1] * w[b][1] + w[a][2] * w[b][2];
+            pairs += atan2(sqrt(x * x + y * y + z * z), fabs(dot)) <= self->singular_tolerance;
+        }
+    }
+    return pairs;
+}
+
+/*
+ * answer(Q, flagged, goal, seed or None, parallel_pairs): first and finish in one call, for
+ * a chain of six solved joints. Returns finish's tuple; (closest or None,) when no branch is
+ * exact; None when ChainIK must look at nearby poses (a flagged branch lost where the pose
+ * is singular, or where it has more than parallel_pairs parallel axes).
+ */
+static PyObject *Chain_answer(Chain *self, PyObject *args)
+{
+    PyObject *q_obj, *flag_obj, *goal_obj, *seed_obj, *out = NULL;
+    long pairs;
+    Placement goal;
+    Stage stage;
+    double seed[MAX_JOINTS], *memory = NULL;
+    if (!PyArg_ParseTuple(args, "OOOOl", &q_obj, &flag_obj, &goal_obj, &seed_obj, &pairs)
+        || !get_target(goal_obj, &goal) || !get_seed(self, seed_obj, seed)
+        || !first_stage(self, q_obj, flag_obj, &goal, &stage, &memory))
+        return NULL;
+    int nearby = 0;
+    for (Py_ssize_t i = 0; i < stage.lost && !nearby; i++)
+        nearby = stage.singular || parallel_pairs(self, stage.lost_rows + i * self->n) > pairs;
+    if (nearby) {
+        Py_INCREF(Py_None);
+        out = Py_None;
+    } else if (stage.count == 0) {
+        out = stage.has_closest ? Py_BuildValue("((dd))", stage.closest[0], stage.closest[1])
+                                : Py_BuildValue("(O)", Py_None);
+    } else {
+        out = finish_stage(self, stage.rows, stage.errs, stage.count, &goal, seed,
+                           stage.singular);
+    }
+    PyMem_Free(memory);
     return out;
 }
 
@@ -1166,26 +1330,10 @@ static PyObject *Chain_parallel_axes(Chain *self, PyObject *args)
 {
     PyObject *q_obj;
     Py_buffer view;
-    double q[MAX_JOINTS], w[MAX_SOLVED][3];
-    Placement joints[MAX_JOINTS], tip;
+    double q[MAX_JOINTS];
     if (!PyArg_ParseTuple(args, "O", &q_obj) || !get_q(self, q_obj, q, &view))
         return NULL;
-    forward(self, q, joints, &tip);
-    for (int c = 0; c < self->k; c++) {
-        const double *R = joints[self->solved[c]].R, *a = self->axis[self->solved[c]];
-        for (int r = 0; r < 3; r++) w[c][r] = R[3 * r] * a[0] + R[3 * r + 1] * a[1] + R[3 * r + 2] * a[2];
-    }
-    long pairs = 0;
-    for (int a = 0; a < self->k; a++) {
-        for (int b = 0; b < a; b++) {
-            double x = w[a][1] * w[b][2] - w[a][2] * w[b][1];
-            double y = w[a][2] * w[b][0] - w[a][0] * w[b][2];
-            double z = w[a][0] * w[b][1] - w[a][1] * w[b][0];
-            double dot = w[a][0] * w[b][0] + w[a][1] * w[b][1] + w[a][2] * w[b][2];
-            pairs += atan2(sqrt(x * x + y * y + z * z), fabs(dot)) <= self->singular_tolerance;
-        }
-    }
-    return PyLong_FromLong(pairs);
+    return PyLong_FromLong(parallel_pairs(self, q));
 }
 
 static PyObject *Chain_tip(Chain *self, PyObject *args)
@@ -1247,6 +1395,8 @@ static PyMethodDef Chain_methods[] = {
      "pose(position, quaternion, eaik 4x4 out, goal 4x4 out) -> whether the pose is valid"},
     {"poses", (PyCFunction)Chain_poses, METH_VARARGS,
      "poses(rows (N, 7), eaik (N, 4, 4) out, goal (N, 4, 4) out, valid (N,) out)"},
+    {"answer", (PyCFunction)Chain_answer, METH_VARARGS,
+     "answer(Q, flagged, goal, seed, parallel_pairs) -> finish's tuple, (closest,) or None"},
     {"first", (PyCFunction)Chain_first, METH_VARARGS,
      "first(Q (B, n), flagged (B,), goal 4x4) -> (exact, errors, closest, lost, singular)"},
     {"finish", (PyCFunction)Chain_finish, METH_VARARGS,

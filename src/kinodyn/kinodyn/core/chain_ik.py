@@ -539,11 +539,17 @@ class ChainIK:
 
         ``branches``: EAIK's (B, n) angles (before the axis signs), ``flagged`` its B
         least-squares flags; ``goal``: the pose in the root link's frame (4x4 homogeneous).
+        Each branch is checked; one that misses is refined only when its tip is near (at a
+        singular pose EAIK can return branches with the position exact and the orientation far
+        off, e.g. a UR wrist's q6 = 0 where only q4 + q6 is fixed); the singularity test runs
+        on every pose (EAIK does not flag every branch near a singularity, |q5| = 1e-6).
         """
-        # Each branch checked; one that misses refined only when its tip is near (at a singular
-        # pose EAIK can return branches with the position exact and the orientation far off,
-        # e.g. a UR wrist's q6 = 0 where only q4 + q6 is fixed); the singularity test on every
-        # pose (EAIK does not flag every branch near a singularity, |q5| = 1e-6).
+        if self._search_starts is None:
+            # the whole answer in one compiled call, unless nearby poses are needed (below)
+            answer = self._chain.answer(branches, flagged, goal, seed, self._parallel_pairs)
+            if answer is not None:
+                return self._unreachable(answer[0]) if len(answer) == 1 else self._result(
+                    *answer)
         exact, errors, closest, lost, singular = self._chain.first(branches, flagged, goal)
         if self._search_starts is not None:
             self._search(exact, errors, goal, seed)
@@ -556,17 +562,24 @@ class ChainIK:
             self._perturbed(exact, errors, goal, seed)
             singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
         if not exact:
-            if closest is None:
-                message = 'unreachable: EAIK finds no branch for the pose'
-            else:
-                message = (f"unreachable: no exact solution (the closest of EAIK's "
-                           f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
-            return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
+            return self._unreachable(closest)
         # limits (a value beyond one by LIMIT_SNAP put on it), free joints, duplicates, merging
         # branches (the arm stretched out: the elbow's two a few 1e-5 rad apart) singular too,
         # 2π-equivalents, order
-        solutions, position_error, orientation_error, singular, broken, count = (
-            self._chain.finish(exact, errors, goal, seed, singular))
+        return self._result(*self._chain.finish(exact, errors, goal, seed, singular))
+
+    @staticmethod
+    def _unreachable(closest) -> PoseIKResult:
+        if closest is None:
+            message = 'unreachable: EAIK finds no branch for the pose'
+        else:
+            message = (f"unreachable: no exact solution (the closest of EAIK's "
+                       f'approximations misses by {closest[0]:.3g} m, {closest[1]:.3g} rad)')
+        return PoseIKResult(IKStatus.UNREACHABLE, (), (), (), False, message)
+
+    def _result(self, solutions, position_error, orientation_error, singular, broken,
+                count) -> PoseIKResult:
+        """The answer of the compiled last stage (``count``: the branches after duplicates)."""
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
         if broken:
