@@ -27,8 +27,8 @@ UR5 = (FIXTURES / 'ur5.urdf').read_text()
 KR6 = (FIXTURES / 'kr6r900.urdf').read_text()
 PANDA = (FIXTURES / 'panda.urdf').read_text()
 TWO_PI = 2.0 * math.pi
-# Random configurations per arm (2·10³: 10⁴ would take some 40 s here).
-ROUND_TRIPS = 2000
+# Random configurations per arm, as the issue asks.
+ROUND_TRIPS = 10**4
 
 
 class Oracle:
