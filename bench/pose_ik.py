@@ -2,8 +2,8 @@
 """Section 7: urdf_ik, every IK branch of a URDF chain (the UR5 test fixture, tip tool0).
 
 A. The core in this process (kinodyn.core.chain_ik.ChainIK): 10^4 poses of random configurations
-   within the limits, one ``solve`` call each (EAIK, the Pinocchio FK check of every branch,
-   limits, order), µs per pose; the bar is <= 30 µs. Beside it EAIK's own call alone for the
+   within the limits, one ``solve`` call each (EAIK, the FK check of every branch on
+   Pinocchio's model, limits, order), µs per pose; the bar is <= 30 µs. Beside it EAIK's own call alone for the
    same poses, and ``solve_batch`` of all of them (EAIK's batched call on two threads).
 B. The service, from a client in this process (bench/services.py's Client): the installed
    ``urdf_ik_node`` (/pik) and the baseline ``serve.py replay_pose_ik node`` (/pik_replay): the
