@@ -11,7 +11,7 @@ setup(
     packages=find_packages(exclude=['test']),
     # urdf_ik's per-pose work (BENCHMARKS.md: why it is compiled); plain C, no dependency
     ext_modules=[Extension('kinodyn.core._chain', ['kinodyn/core/_chain.c'],
-                           extra_compile_args=['-O2', '-std=c99', '-fno-math-errno'])],
+                           extra_compile_args=['-O3', '-std=c99', '-fno-math-errno'])],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

@@ -695,9 +695,13 @@ static double py_mod(double a, double b)
 /* chain_ik._same: within tolerance in every joint, modulo 2 pi. */
 static int same(const double *a, const double *b, int n, double tolerance)
 {
-    for (int i = 0; i < n; i++)
-        if (fabs(py_mod(a[i] - b[i] + PI, TWO_PI) - PI) > tolerance)
+    for (int i = 0; i < n; i++) {
+        double d = fabs(a[i] - b[i]);
+        if (d > tolerance && d < TWO_PI - tolerance)
+            return 0;                   /* (no multiple of 2 pi within tolerance of d) */
+        if (d > tolerance && fabs(py_mod(a[i] - b[i] + PI, TWO_PI) - PI) > tolerance)
             return 0;
+    }
     return 1;
 }
 
