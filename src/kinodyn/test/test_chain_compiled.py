@@ -84,7 +84,8 @@ def rotations():
     axis = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).filter(
         lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: np.array(v) / np.linalg.norm(v))
     angle = st.one_of(st.floats(0.0, math.pi), st.sampled_from(
-        [0.0, 1e-15, 1e-9, 1e-5, math.pi - 1e-3, math.pi - 1e-7, math.pi - 1e-12]))
+        [0.0, 1e-15, 1e-9, 1e-5, 1.0001e-4, 2e-4, 1e-3, 2e-2, math.pi - 1e-3, math.pi - 1e-7,
+         math.pi - 1e-12]))
     return st.tuples(axis, angle).map(lambda pair: pin.exp3(pair[0] * pair[1]))
 
 
@@ -101,7 +102,7 @@ def test_log6_is_pinocchios(rotation, translation):
                                                                    abs=1e-9)
     angle = float(np.linalg.norm(pin.log3(rotation)))
     if angle < math.pi - 1e-6:
-        assert ours == pytest.approx(pin.log6(placement).vector, abs=1e-9)
+        assert ours == pytest.approx(pin.log6(placement).vector, abs=1e-12)
 
 
 @SETTINGS
@@ -166,10 +167,15 @@ def test_each_value_is_the_equivalent_closest_to_the_seed_within_its_limits(chai
     for solution in result.solutions:
         for value, target, (lo, hi), turning in zip(solution, seed, ik.limits, ik.continuous):
             if turning:
-                assert abs(value - target) <= math.pi
-            else:
-                assert angle_within(value, lo - ANGLE_TOLERANCE, hi + ANGLE_TOLERANCE,
-                                    target) == value
+                assert abs(value - target) <= math.pi + 1e-12
+                continue
+            lo, hi = lo - ANGLE_TOLERANCE, hi + ANGLE_TOLERANCE
+            assert lo <= value <= hi
+            # no 2π-equivalent within the limits is closer to the seed (rrp.angle_within's
+            # choice, to the rounding of a tie: a value a rounding off an equivalent at π)
+            best = angle_within(value, lo, hi, target)
+            assert abs(value - target) <= abs(best - target) + 1e-12
+            assert abs(math.remainder(value - best, TWO_PI)) <= 1e-12
         distances.append(sum(abs(v - s) for v, s in zip(solution, seed)))
     assert distances == sorted(distances)
 
@@ -200,6 +206,72 @@ def test_any_value_is_answered_never_a_crash(chain, data):
         assert result.status == IKStatus.INVALID_INPUT
 
 
+def test_a_chain_is_made_once_and_used_only_when_made():
+    ik = ChainIK(UR5, 'tool0')
+    made = ik._chain
+    unmade = type(made).__new__(type(made))
+    with pytest.raises(ValueError, match='not made'):
+        unmade.check(np.zeros((1, 6)), np.eye(4))
+    with pytest.raises(TypeError, match='made once'):
+        made.__init__(*[None] * 12)
+    assert made.check(np.zeros((1, 6)), np.eye(4))[0][0] > 0.0       # (unchanged)
+
+
+class ShrinkingFloat:
+    """A number whose conversion empties the list it is in (the list may not be read after)."""
+
+    def __init__(self, value, victim):
+        self.value, self.victim = value, victim
+
+    def __float__(self):
+        self.victim.clear()
+        return float(self.value)
+
+
+def test_a_sequence_changed_while_it_is_read_is_read_as_it_was():
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0', 'base_link')
+    q = np.array([0.3, -1.2, 1.1, -0.4, 0.8, 2.5])
+    position, quaternion = (list(v) for v in oracle.pose(q))
+    position[0] = ShrinkingFloat(position[0], position)
+    assert ik.solve(position, quaternion).status == IKStatus.SOLVED
+    seed = [0.0] * 6
+    seed[0] = ShrinkingFloat(0.0, seed)
+    assert ik._chain.finish([], [], np.eye(4), seed, False)[5] == 0
+
+
+def test_a_broadcast_branch_array_of_any_length_is_refused():
+    ik = ChainIK(UR5, 'tool0')
+    count = -(-2**64 // (8 * 20))               # (sizes that would wrap a size_t)
+    branches = np.broadcast_to(np.zeros(6), (count, 6))
+    flags = np.broadcast_to(np.zeros(1, bool), (count,))
+    with pytest.raises(ValueError, match='at most'):
+        ik._chain.first(branches, flags, np.eye(4))
+
+
+def test_a_seed_beyond_a_million_radians_is_refused():
+    text = CONTINUOUS_UR5
+    ik = ChainIK(text, 'tool0', 'base_link')
+    oracle = Oracle(text, ik.joint_names, 'tool0', 'base_link')
+    position, quaternion = oracle.pose(np.array([0.3, -1.2, 1.1, -0.4, 0.8, 2.5]))
+    inside = ik.solve(position, quaternion, seed=[0.0] * 5 + [1e6])
+    assert inside.status == IKStatus.SOLVED
+    for solution in inside.solutions:        # moved by turns, still on the pose
+        assert abs(solution[5] - 1e6) <= math.pi
+        assert max(oracle.errors(solution, pin.XYZQUATToSE3(np.concatenate(
+            [position, quaternion])))) <= 1e-9
+    for big in (1e6 * 1.01, 1e12, 1.7e308):
+        result = ik.solve(position, quaternion, seed=[0.0] * 5 + [big])
+        assert result.status == IKStatus.INVALID_INPUT and '1e+06' in result.message
+
+
+def test_a_nan_row_is_no_duplicate_of_another():
+    ik = ChainIK(UR5, 'tool0')
+    q = [0.1, -1.0, 1.2, 0.3, 0.5, 0.2]
+    answer = ik._chain.finish([[math.nan] * 6, q], [(0.0, 0.0)] * 2, np.eye(4), None, False)
+    assert answer[0] == (tuple(q),)
+
+
 def test_wrong_shapes_are_refused_with_a_value_error():
     ik = ChainIK(UR5, 'tool0')
     goal = np.eye(4)
@@ -211,6 +283,10 @@ def test_wrong_shapes_are_refused_with_a_value_error():
                  lambda: ik._chain.finish([[0.0] * 5], [(0.0, 0.0)], goal, None, False),
                  lambda: ik._chain.pose([0.0] * 3, [0.0] * 3, np.empty((4, 4)), np.empty((4, 4))),
                  lambda: ik._chain.poses(np.zeros((2, 7)), np.empty((1, 4, 4)),
-                                         np.empty((2, 4, 4)), np.empty(2, bool))):
+                                         np.empty((2, 4, 4)), np.empty(2, bool)),
+                 lambda: ik._chain.check(np.zeros((3, 4)), goal),
+                 lambda: ik._chain.check(np.zeros((1, 6)), np.zeros((2, 8))),
+                 lambda: ik._chain.tip(np.zeros((2, 3))),
+                 lambda: ik._chain.singular(np.zeros((1, 2, 3)))):
         with pytest.raises(ValueError, match=re.compile('.')):
             call()

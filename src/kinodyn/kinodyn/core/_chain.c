@@ -15,10 +15,13 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #define MAX_JOINTS 32
 #define MAX_SOLVED 6
+/* EAIK's branches of one pose: 16 at most for six joints; far more is no answer of EAIK's */
+#define MAX_BRANCHES 4096
 
 typedef struct {
     double R[9];
@@ -27,6 +30,7 @@ typedef struct {
 
 typedef struct {
     PyObject_HEAD
+    int ready;                      /* set once, by a successful __init__: then immutable */
     int n;                          /* joints of the chain */
     int k;                          /* solved joints (the Jacobian's columns) */
     int solved[MAX_SOLVED];
@@ -161,8 +165,9 @@ static void log6(const Placement *m, double out[6])
     }
     double alpha, beta, tt = t * t;
     if (t > 1e-4) {
-        alpha = t * sin(t) / (2.0 * (1.0 - cos(t)));
-        beta = 1.0 / tt - sin(t) / (2.0 * t * (1.0 - cos(t)));
+        /* t sin t / (2 (1 - cos t)), without 1 - cos t's cancellation at small t */
+        alpha = 0.5 * t / tan(0.5 * t);
+        beta = (1.0 - alpha) / tt;
     } else {
         alpha = 1.0 - tt / 12.0 - tt * tt / 720.0;
         beta = 1.0 / 12.0 + tt / 720.0;
@@ -337,27 +342,50 @@ static int damped_step(const double *J, int k, const double *e, double damping, 
  * Arguments
  * ------------------------------------------------------------------------------------------ */
 
-/* A C-contiguous float64 buffer of `count` doubles (count < 0: any multiple of -count). */
-static int get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *what)
+/*
+ * A C-contiguous float64 buffer of the given shape: ndim dimensions, each of shape[i] (-1: any).
+ * On failure an exception is set and nothing is held.
+ */
+static int get_shaped(PyObject *obj, Py_buffer *view, int writable, int ndim,
+                      const Py_ssize_t *shape, const char *what)
 {
-    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) < 0)
         return 0;
-    Py_ssize_t size = view->len / (Py_ssize_t)sizeof(double);
-    if (view->format == NULL || strcmp(view->format, "d") != 0
-        || (count >= 0 && size != count) || (count < 0 && size % (-count) != 0)) {
-        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous float64 array of %zd values%s",
-                     what, count >= 0 ? count : -count, count >= 0 ? "" : " per row");
+    int ok = view->format != NULL && strcmp(view->format, "d") == 0 && view->ndim == ndim;
+    for (int i = 0; ok && i < ndim; i++)
+        ok = shape[i] < 0 || view->shape[i] == shape[i];
+    if (!ok) {
         PyBuffer_Release(view);
-        return 0;
+        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous float64 array of that shape", what);
     }
-    return 1;
+    return ok;
+}
+
+/* Rows of `row` doubles: shape (B, row), or (row,) for one. */
+static int get_rows_buffer(PyObject *obj, Py_buffer *view, Py_ssize_t row, const char *what)
+{
+    Py_ssize_t one[1] = {row}, many[2] = {-1, row};
+    if (PyObject_CheckBuffer(obj)) {
+        Py_buffer probe;
+        if (PyObject_GetBuffer(obj, &probe, PyBUF_ND) == 0) {
+            int ndim = probe.ndim;
+            PyBuffer_Release(&probe);
+            if (ndim == 1)
+                return get_shaped(obj, view, 0, 1, one, what);
+        } else {
+            PyErr_Clear();
+        }
+    }
+    return get_shaped(obj, view, 0, 2, many, what);
 }
 
 /* A target placement from a 4x4 homogeneous matrix (row-major float64). */
 static int get_target(PyObject *obj, Placement *target)
 {
     Py_buffer view;
-    if (!get_doubles(obj, &view, 16, "target (4x4 homogeneous)"))
+    static const Py_ssize_t shape[2] = {4, 4};
+    if (!get_shaped(obj, &view, 0, 2, shape, "a placement (4x4 homogeneous)"))
         return 0;
     const double *h = view.buf;
     for (int i = 0; i < 3; i++) {
@@ -384,7 +412,7 @@ static int get_sequence(PyObject *obj, int n, double *out, const char *what)
         Py_buffer view;
         if (PyObject_GetBuffer(obj, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) == 0) {
             int doubles = view.format != NULL && strcmp(view.format, "d") == 0
-                          && view.len == n * (Py_ssize_t)sizeof(double);
+                          && view.ndim == 1 && view.len == n * (Py_ssize_t)sizeof(double);
             if (doubles)
                 memcpy(out, view.buf, sizeof(double) * n);
             PyBuffer_Release(&view);
@@ -394,16 +422,22 @@ static int get_sequence(PyObject *obj, int n, double *out, const char *what)
             PyErr_Clear();                      /* (read it as a sequence) */
         }
     }
-    PyObject *seq = PySequence_Fast(obj, what);
-    if (seq == NULL)
+    /* (a tuple of its own: an item's __float__ may change the sequence it came from) */
+    PyObject *seq = PySequence_Check(obj) ? PySequence_Tuple(obj) : NULL;
+    if (seq == NULL) {
+        if (!PyErr_Occurred() || PyErr_ExceptionMatches(PyExc_TypeError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "%s: a sequence of %d numbers", what, n);
+        }
         return 0;
-    if (PySequence_Fast_GET_SIZE(seq) != n) {
+    }
+    if (PyTuple_GET_SIZE(seq) != n) {
         Py_DECREF(seq);
         PyErr_Format(PyExc_ValueError, "%s: %d values", what, n);
         return 0;
     }
     for (int i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        out[i] = PyFloat_AsDouble(PyTuple_GET_ITEM(seq, i));
         if (out[i] == -1.0 && PyErr_Occurred()) {
             Py_DECREF(seq);
             return 0;
@@ -416,17 +450,17 @@ static int get_sequence(PyObject *obj, int n, double *out, const char *what)
 /* Read a sequence of joint indices (each in [0, n)) into out; their count, or -1. */
 static int get_indices(PyObject *obj, int n, int most, int *out, const char *what)
 {
-    PyObject *seq = PySequence_Fast(obj, what);
+    PyObject *seq = PySequence_Tuple(obj);      /* (its own: see get_sequence) */
     if (seq == NULL)
         return -1;
-    Py_ssize_t count = PySequence_Fast_GET_SIZE(seq);
+    Py_ssize_t count = PyTuple_GET_SIZE(seq);
     if (count > most) {
         Py_DECREF(seq);
         PyErr_Format(PyExc_ValueError, "%s: at most %d", what, most);
         return -1;
     }
     for (Py_ssize_t c = 0; c < count; c++) {
-        long index = PyLong_AsLong(PySequence_Fast_GET_ITEM(seq, c));
+        long index = PyLong_AsLong(PyTuple_GET_ITEM(seq, c));
         if (index < 0 || index >= n) {
             Py_DECREF(seq);
             if (!PyErr_Occurred())
@@ -450,8 +484,16 @@ static int get_constant(PyObject *constants, const char *name, double *out)
     return !(*out == -1.0 && PyErr_Occurred());
 }
 
-static int Chain_init(Chain *self, PyObject *args, PyObject *kwargs)
+static int Chain_init(Chain *chain, PyObject *args, PyObject *kwargs)
 {
+    /* (read into a copy, given to the object only when all is read: a Chain never changes
+     * once made, so the threads of ChainIK.with_own_data's twins may share it) */
+    Chain copy, *self = &copy;
+    if (chain->ready) {
+        PyErr_SetString(PyExc_TypeError, "a Chain is made once: make another one");
+        return -1;
+    }
+    memset(&copy, 0, sizeof(copy));
     static char *names[] = {"placements", "axes", "tip", "base", "tool", "solved", "signs",
                             "continuous", "limits", "check_limits", "free", "constants", NULL};
     PyObject *placements, *axes, *tip, *base, *tool, *solved, *signs, *continuous, *limits;
@@ -461,15 +503,17 @@ static int Chain_init(Chain *self, PyObject *args, PyObject *kwargs)
                                      &check_limits, &free, &PyDict_Type, &constants))
         return -1;
     Py_buffer pv, av;
-    if (!get_doubles(placements, &pv, -16, "placements (n 4x4 homogeneous)"))
+    static const Py_ssize_t placement_shape[3] = {-1, 4, 4};
+    if (!get_shaped(placements, &pv, 0, 3, placement_shape, "placements (n, 4, 4)"))
         return -1;
-    int n = (int)(pv.len / (Py_ssize_t)sizeof(double) / 16);
+    int n = (int)pv.shape[0];
     if (n < 1 || n > MAX_JOINTS) {
         PyBuffer_Release(&pv);
         PyErr_Format(PyExc_ValueError, "a chain of 1 to %d joints, got %d", MAX_JOINTS, n);
         return -1;
     }
-    if (!get_doubles(axes, &av, 3 * n, "axes (n x 3)")) {
+    Py_ssize_t axes_shape[2] = {n, 3};
+    if (!get_shaped(axes, &av, 0, 2, axes_shape, "axes (n, 3)")) {
         PyBuffer_Release(&pv);
         return -1;
     }
@@ -537,28 +581,47 @@ static int Chain_init(Chain *self, PyObject *args, PyObject *kwargs)
         || !get_constant(constants, "NEAR", &self->near)
         || !get_constant(constants, "QUATERNION_TOLERANCE", &self->quaternion_tolerance))
         return -1;
+    if (!(steps >= 0.0 && steps <= 1e6 && stall >= 0.0 && stall <= 1e6)) {
+        PyErr_SetString(PyExc_ValueError, "NEWTON_STEPS and STALL_STEPS: 0 to 10^6");
+        return -1;
+    }
     self->newton_steps = (int)steps;
     self->stall_steps = (int)stall;
+    /* (the data after the object's header) */
+    size_t header = offsetof(Chain, ready);
+    memcpy((char *)chain + header, (char *)self + header, sizeof(Chain) - header);
+    chain->ready = 1;
     return 0;
 }
 
 static int get_q(const Chain *self, PyObject *obj, double *q, Py_buffer *view)
 {
-    if (!get_doubles(obj, view, self->n, "q (n joint angles)"))
+    Py_ssize_t shape[1] = {self->n};
+    if (!get_shaped(obj, view, 0, 1, shape, "q (n joint angles)"))
         return 0;
     memcpy(q, view->buf, sizeof(double) * self->n);
     PyBuffer_Release(view);
     return 1;
 }
 
+static int ready(const Chain *self)
+{
+    if (!self->ready)
+        PyErr_SetString(PyExc_ValueError, "the Chain was not made (its __init__ failed or did "
+                                          "not run)");
+    return self->ready;
+}
+
 static PyObject *Chain_check(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *branches, *target_obj;
     Placement target, joints[MAX_JOINTS], tip;
     Py_buffer view;
     if (!PyArg_ParseTuple(args, "OO", &branches, &target_obj) || !get_target(target_obj, &target))
         return NULL;
-    if (!get_doubles(branches, &view, -self->n, "branches (B x n)"))
+    if (!get_rows_buffer(branches, &view, self->n, "branches (B, n)"))
         return NULL;
     Py_ssize_t count = view.len / (Py_ssize_t)sizeof(double) / self->n;
     PyObject *out = PyList_New(count);
@@ -660,6 +723,8 @@ static PyObject *float_list(const double *values, int n)
 
 static PyObject *Chain_refine(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *q_obj, *target_obj;
     Placement target;
     Py_buffer view;
@@ -697,10 +762,12 @@ static int same(const double *a, const double *b, int n, double tolerance)
 {
     for (int i = 0; i < n; i++) {
         double d = fabs(a[i] - b[i]);
-        if (d > tolerance && d < TWO_PI - tolerance)
+        if (d <= tolerance)
+            continue;
+        if (d < TWO_PI - tolerance)
             return 0;                   /* (no multiple of 2 pi within tolerance of d) */
-        if (d > tolerance && fabs(py_mod(a[i] - b[i] + PI, TWO_PI) - PI) > tolerance)
-            return 0;
+        if (!(fabs(py_mod(a[i] - b[i] + PI, TWO_PI) - PI) <= tolerance))
+            return 0;                   /* (also a NaN: no value's duplicate) */
     }
     return 1;
 }
@@ -769,10 +836,10 @@ static int singular_rows(const Chain *self, const double *rows, Py_ssize_t count
 /* Rows of n doubles from a sequence of sequences (Python lists); NULL with an error set. */
 static double *get_rows(const Chain *self, PyObject *obj, Py_ssize_t *count)
 {
-    PyObject *seq = PySequence_Fast(obj, "rows: a sequence of joint value rows");
+    PyObject *seq = PySequence_Tuple(obj);      /* (its own: see get_sequence) */
     if (seq == NULL)
         return NULL;
-    *count = PySequence_Fast_GET_SIZE(seq);
+    *count = PyTuple_GET_SIZE(seq);
     double *rows = PyMem_Malloc(sizeof(double) * self->n * (*count > 0 ? *count : 1));
     if (rows == NULL) {
         Py_DECREF(seq);
@@ -780,7 +847,7 @@ static double *get_rows(const Chain *self, PyObject *obj, Py_ssize_t *count)
         return NULL;
     }
     for (Py_ssize_t b = 0; b < *count; b++) {
-        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, b), self->n, rows + b * self->n,
+        if (!get_sequence(PyTuple_GET_ITEM(seq, b), self->n, rows + b * self->n,
                           "a row of joint values")) {
             PyMem_Free(rows);
             Py_DECREF(seq);
@@ -834,23 +901,19 @@ static int pose_of(const Chain *self, const double *v, double *eaik, double *goa
     return 1;
 }
 
+/* Writable float64 placements: (4, 4) when count < 0, else (count, 4, 4). */
 static int get_writable(PyObject *obj, Py_buffer *view, Py_ssize_t count, const char *what)
 {
-    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0)
-        return 0;
-    if (view->format == NULL || strcmp(view->format, "d") != 0
-        || view->len != count * (Py_ssize_t)sizeof(double)) {
-        PyErr_Format(PyExc_ValueError, "%s: a writable C-contiguous float64 array of %zd values",
-                     what, count);
-        PyBuffer_Release(view);
-        return 0;
-    }
-    return 1;
+    Py_ssize_t one[2] = {4, 4}, many[3] = {count, 4, 4};
+    return count < 0 ? get_shaped(obj, view, 1, 2, one, what)
+                     : get_shaped(obj, view, 1, 3, many, what);
 }
 
 /* pose(position, quaternion, eaik (4x4 out), goal (4x4 out)) -> valid (see pose_of). */
 static PyObject *Chain_pose(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *position, *quaternion, *eaik_obj, *goal_obj;
     double v[7];
     Py_buffer eaik, goal;
@@ -858,9 +921,9 @@ static PyObject *Chain_pose(Chain *self, PyObject *args)
         || !get_sequence(position, 3, v, "position (x, y, z)")
         || !get_sequence(quaternion, 4, v + 3, "quaternion (x, y, z, w)"))
         return NULL;
-    if (!get_writable(eaik_obj, &eaik, 16, "eaik"))
+    if (!get_writable(eaik_obj, &eaik, -1, "eaik (4, 4)"))
         return NULL;
-    if (!get_writable(goal_obj, &goal, 16, "goal")) {
+    if (!get_writable(goal_obj, &goal, -1, "goal (4, 4)")) {
         PyBuffer_Release(&eaik);
         return NULL;
     }
@@ -873,23 +936,26 @@ static PyObject *Chain_pose(Chain *self, PyObject *args)
 /* poses(rows (N, 7), eaik (N, 4, 4) out, goal (N, 4, 4) out, valid (N,) bool out). */
 static PyObject *Chain_poses(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *rows_obj, *eaik_obj, *goal_obj, *valid_obj;
     Py_buffer rows, eaik, goal, valid;
     if (!PyArg_ParseTuple(args, "OOOO", &rows_obj, &eaik_obj, &goal_obj, &valid_obj)
-        || !get_doubles(rows_obj, &rows, -7, "poses (N x 7)"))
+        || !get_rows_buffer(rows_obj, &rows, 7, "poses (N, 7)"))
         return NULL;
     Py_ssize_t count = rows.len / (Py_ssize_t)sizeof(double) / 7;
-    if (!get_writable(eaik_obj, &eaik, 16 * count, "eaik")) {
+    if (!get_writable(eaik_obj, &eaik, count, "eaik (N, 4, 4)")) {
         PyBuffer_Release(&rows);
         return NULL;
     }
-    if (!get_writable(goal_obj, &goal, 16 * count, "goal")) {
+    if (!get_writable(goal_obj, &goal, count, "goal (N, 4, 4)")) {
         PyBuffer_Release(&rows);
         PyBuffer_Release(&eaik);
         return NULL;
     }
     if (PyObject_GetBuffer(valid_obj, &valid, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0
-        || valid.format == NULL || strcmp(valid.format, "?") != 0 || valid.len != count) {
+        || valid.format == NULL || strcmp(valid.format, "?") != 0 || valid.ndim != 1
+        || valid.len != count) {
         if (!PyErr_Occurred())
             PyErr_Format(PyExc_ValueError, "valid: a writable bool array of %zd", count);
         else
@@ -942,10 +1008,12 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
         PyBuffer_Release(&qv);
         return 0;
     }
-    if (fv.ndim != 1 || strcmp(fv.format, "?") != 0 || fv.shape[0] != count) {
+    if (fv.ndim != 1 || strcmp(fv.format, "?") != 0 || fv.shape[0] != count
+        || count > MAX_BRANCHES) {
         PyBuffer_Release(&qv);
         PyBuffer_Release(&fv);
-        PyErr_Format(PyExc_ValueError, "flagged: %zd bools", count);
+        PyErr_Format(PyExc_ValueError, "flagged: %zd bools, Q: at most %d branches", count,
+                     MAX_BRANCHES);
         return 0;
     }
     double *all = PyMem_Malloc(sizeof(double) * ((3 * n + 2) * count + 1));
@@ -964,9 +1032,12 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
     out->has_closest = out->singular = 0;
     for (Py_ssize_t b = 0; b < count; b++) {
         double e[2], refined[MAX_JOINTS];
-        for (int j = 0; j < n; j++)
-            row[j] = *(const double *)((const char *)qv.buf + b * qv.strides[0]
-                                       + j * qv.strides[1]) * self->sign[j];
+        for (int j = 0; j < n; j++) {
+            double value;               /* (memcpy: any strides, aligned or not) */
+            memcpy(&value, (const char *)qv.buf + b * qv.strides[0] + j * qv.strides[1],
+                   sizeof(value));
+            row[j] = value * self->sign[j];
+        }
         forward(self, row, joints, &tip);
         errors(&tip, goal, e);
         const double *add = NULL;
@@ -1030,6 +1101,8 @@ static PyObject *rows_list(const double *rows, Py_ssize_t count, int n)
  */
 static PyObject *Chain_first(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *q_obj, *flag_obj, *goal_obj;
     Placement goal;
     Stage stage;
@@ -1228,6 +1301,8 @@ static int get_seed(const Chain *self, PyObject *seed_obj, double *seed)
  */
 static PyObject *Chain_finish(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *exact_obj, *errors_obj, *goal_obj, *seed_obj;
     int singular;
     Placement goal;
@@ -1241,16 +1316,18 @@ static PyObject *Chain_finish(Chain *self, PyObject *args)
     if (rows == NULL)
         return NULL;
     double *errs = PyMem_Malloc(sizeof(double) * 2 * (m > 0 ? m : 1));
-    PyObject *seq = PySequence_Fast(errors_obj, "errors: (position, orientation) per row");
+    PyObject *seq = PySequence_Tuple(errors_obj);   /* (its own: see get_sequence) */
     PyObject *out = NULL;
+    if (errs == NULL)
+        PyErr_NoMemory();
     if (errs == NULL || seq == NULL)
         goto done;
-    if (PySequence_Fast_GET_SIZE(seq) != m) {
+    if (PyTuple_GET_SIZE(seq) != m) {
         PyErr_SetString(PyExc_ValueError, "errors: one pair per row");
         goto done;
     }
     for (Py_ssize_t i = 0; i < m; i++)
-        if (!get_sequence(PySequence_Fast_GET_ITEM(seq, i), 2, errs + 2 * i, "errors"))
+        if (!get_sequence(PyTuple_GET_ITEM(seq, i), 2, errs + 2 * i, "errors"))
             goto done;
     out = finish_stage(self, rows, errs, m, &goal, seed, singular);
 done:
@@ -1292,6 +1369,8 @@ static long parallel_pairs(const Chain *self, const double *q)
  */
 static PyObject *Chain_answer(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *q_obj, *flag_obj, *goal_obj, *seed_obj, *out = NULL;
     long pairs;
     Placement goal;
@@ -1320,10 +1399,12 @@ static PyObject *Chain_answer(Chain *self, PyObject *args)
 
 static PyObject *Chain_singular(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *branches;
     Py_buffer view;
     if (!PyArg_ParseTuple(args, "O", &branches)
-        || !get_doubles(branches, &view, -self->n, "branches (B x n)"))
+        || !get_rows_buffer(branches, &view, self->n, "branches (B, n)"))
         return NULL;
     int singular = singular_rows(self, view.buf, view.len / (Py_ssize_t)sizeof(double) / self->n);
     PyBuffer_Release(&view);
@@ -1332,6 +1413,8 @@ static PyObject *Chain_singular(Chain *self, PyObject *args)
 
 static PyObject *Chain_parallel_axes(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     PyObject *q_obj;
     Py_buffer view;
     double q[MAX_JOINTS];
@@ -1342,6 +1425,8 @@ static PyObject *Chain_parallel_axes(Chain *self, PyObject *args)
 
 static PyObject *Chain_tip(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     /* (the tests' handle on the FK: the tip's 4x4 homogeneous placement, nested lists) */
     PyObject *q_obj;
     Py_buffer view;
@@ -1357,6 +1442,8 @@ static PyObject *Chain_tip(Chain *self, PyObject *args)
 
 static PyObject *Chain_jacobian(Chain *self, PyObject *args)
 {
+    if (!ready(self))
+        return NULL;
     /* (the tests' handle: the LOCAL Jacobian of the solved joints, 6 rows of k) */
     PyObject *q_obj;
     Py_buffer view;
@@ -1373,8 +1460,14 @@ static PyObject *Chain_jacobian(Chain *self, PyObject *args)
             Py_CLEAR(rows);
             break;
         }
-        for (int c = 0; c < self->k; c++) PyList_SET_ITEM(row, c, PyFloat_FromDouble(J[r * self->k + c]));
         PyList_SET_ITEM(rows, r, row);
+        for (int c = 0; rows != NULL && c < self->k; c++) {
+            PyObject *value = PyFloat_FromDouble(J[r * self->k + c]);
+            if (value == NULL)
+                Py_CLEAR(rows);
+            else
+                PyList_SET_ITEM(row, c, value);
+        }
     }
     return rows;
 }

@@ -87,6 +87,10 @@ SELF_CHECK_TOLERANCE = 1e-6
 DUPLICATE_TOLERANCE = 1e-9
 # A quaternion whose norm is off 1 by more than this is refused (INVALID_INPUT).
 QUATERNION_TOLERANCE = 1e-6
+# A seed value beyond this [rad] is refused (INVALID_INPUT): a continuous joint's answer is
+# its value moved by turns to the seed's, which rounds by about 1e-10 rad at 1e6 rad and
+# would miss the pose further out.
+MAX_SEED = 1e6
 # Newton steps on the real chain for a branch that misses the check: an idealised chain's
 # branches miss by about the idealisation, which near a singularity (a wrist almost
 # stretched) moves the solution by much more. While the miss |log6| is above UNDAMPED
@@ -505,6 +509,9 @@ class ChainIK:
         if len(seed) != self.n or not all(math.isfinite(v) for v in seed):
             return (f'the seed must be {self.n} finite joint values, got '
                     f'{list(seed)!r:.200}')
+        if not all(abs(v) <= MAX_SEED for v in seed):
+            return (f'the seed must be within ±{MAX_SEED:g} rad in every joint, got '
+                    f'{list(seed)!r:.200}')
         return None
 
     def _eaik_pose(self, target_base: pin.SE3) -> np.ndarray:
@@ -579,7 +586,7 @@ class ChainIK:
 
     def _result(self, solutions, position_error, orientation_error, singular, broken,
                 count) -> PoseIKResult:
-        """The answer of the compiled last stage (``count``: the branches after duplicates)."""
+        """Return the answer of the compiled last stage (``count``: branches after duplicates)."""
         status = IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS
         message = f'{len(solutions)} solution(s)' if solutions else 'out of limits'
         if broken:
@@ -708,6 +715,6 @@ def _single_free_joints(names, H, P) -> Tuple[str, ...]:
 def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
     """Whether two branches are within ``tolerance`` [rad] in every joint, modulo 2π."""
     for u, v in zip(a, b):
-        if abs((u - v + math.pi) % TWO_PI - math.pi) > tolerance:
+        if not abs((u - v + math.pi) % TWO_PI - math.pi) <= tolerance:     # (NaN: not)
             return False
     return True
