@@ -32,7 +32,7 @@ PURE_TOOLS = ('tools/demo_motion', 'tools/formatting', 'tools/plot')
 COMPILED_CORES = tuple(sorted(f'core/{p.stem}' for p in (SOURCE_PACKAGE / 'core').glob('*.c')))
 PURE_MODULES = tuple(sorted(f'core/{p.stem}' for p in (SOURCE_PACKAGE / 'core').glob('*.py')
                             if p.stem != '__init__')) + PURE_TOOLS + COMPILED_CORES
-C_HEADERS = {'Python.h', 'math.h', 'string.h'}
+C_HEADERS = {'Python.h', 'math.h', 'stddef.h', 'string.h'}
 PACKAGES = {'kinodyn'} | {f'kinodyn.{role}' for role in ROLES}
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator',
