@@ -4,7 +4,9 @@
 A. The core in this process (kinodyn.core.chain_ik.ChainIK): 10^4 poses of random configurations
    within the limits, one ``solve`` call each (EAIK, the FK check of every branch on
    Pinocchio's model, limits, order), µs per pose; the bar is <= 30 µs. Beside it EAIK's own call alone for the
-   same poses, and ``solve_batch`` of all of them (EAIK's batched call on two threads).
+   same poses, and ``solve_batch`` of all of them (EAIK's batched call on two threads). And
+   one ``solve``'s CPU after a 2 ms pause, as between a node's requests, against the same
+   call repeated at once (an info row: the machine's cost of cold caches).
 B. The service, from a client in this process (bench/services.py's Client): the installed
    ``urdf_ik_node`` (/pik) and the baseline ``serve.py replay_pose_ik node`` (/pik_replay): the
    urdf_ik node answering each request from a table of its own answers made at start-up (the
@@ -28,6 +30,9 @@ import services
 UR5 = ROOT / 'src' / 'kinodyn' / 'test' / 'fixtures' / 'ur5.urdf'
 TIP = 'tool0'
 POSES = 10**4
+# The solve after a pause (a node's request after an idle gap) against back to back.
+PAUSE = 0.002
+PAUSED_POSES = 300
 
 
 def chain() -> ChainIK:
@@ -87,8 +92,27 @@ def core(rows: np.ndarray, quick: bool) -> dict:
         t = time.perf_counter()
         ik.solve_batch(rows[:n])
         batch_us.append((time.perf_counter() - t) / n * 1e6)
+    cold = paused_solve(ik, pairs[:PAUSED_POSES])
     return {'poses': n, 'solve_us': median(solve_us), 'eaik_us': median(eaik_us),
-            'batch_us': median(batch_us), 'solve_runs': solve_us}
+            'batch_us': median(batch_us), 'solve_runs': solve_us, **cold}
+
+
+def paused_solve(ik: ChainIK, pairs) -> dict:
+    """
+    CPU [µs] of one ``solve`` after a pause of PAUSE s (as a node between requests) and back
+    to back, the same poses in turn: the thread's CPU time around each call.
+    """
+    paused, back_to_back = [], []
+    for p, q in pairs:
+        time.sleep(PAUSE)
+        t = time.thread_time_ns()
+        ik.solve(p, q)
+        paused.append((time.thread_time_ns() - t) / 1e3)
+        t = time.thread_time_ns()
+        ik.solve(p, q)
+        back_to_back.append((time.thread_time_ns() - t) / 1e3)
+    return {'paused_us': median(paused), 'back_to_back_us': median(back_to_back),
+            'pause_ms': PAUSE * 1e3, 'paused_poses': len(pairs)}
 
 
 def run(quick: bool = False) -> dict:

@@ -333,6 +333,10 @@ def pose_ik_rows(t: Table, r: dict):
           c['solve_us'] <= 30.0)
     t.add('7', '(info) urdf_ik core `ChainIK.solve_batch`, µs/pose', fmt(c['batch_us']),
           f'`solve` {fmt(c["solve_us"])} µs', c['batch_us'] / c['solve_us'])
+    t.add('7', f'(info) one `solve` after a {c["pause_ms"]:g} ms pause (as between a node\'s '
+          f'requests), thread CPU µs, median of {c["paused_poses"]} poses',
+          fmt(c['paused_us']), f'the same call again at once {fmt(c["back_to_back_us"])} µs',
+          c['paused_us'] / c['back_to_back_us'])
     ik, rp = r['ik'], r['replay']
     t.add('7', f'`solve_ik` (urdf_ik, UR5) round trip p50, µs ({ik["calls"]:,} calls interleaved '
           'one by one with the replay server)', fmt(ik['p50_us']),
