@@ -126,20 +126,20 @@ def test_refinement_lands_on_an_exact_solution_or_gives_up(chain, data):
     assert ik._chain.refine(q, far) is None
 
 
-@pytest.mark.parametrize('name', ['ur5', 'kr6'])
-def test_a_nearby_start_converges(name):
-    text, tip, free, base = CHAINS[name]
-    ik = ChainIK(text, tip, base or '', free)
-    oracle = Oracle(text, ik.joint_names, tip, base)
+def test_a_nearby_start_converges(chain):
+    ik, oracle = chain
+    solved = [k for k, name in enumerate(ik.joint_names) if name not in ik.free_joints]
     rng = np.random.default_rng(7)
     converged = 0
     for _ in range(200):
         q = rng.uniform(-math.pi, math.pi, ik.n)
-        values = np.linalg.svd(oracle.jacobian(q, oracle.joints), compute_uv=False)
+        values = np.linalg.svd(oracle.jacobian(q, [oracle.joints[k] for k in solved]),
+                               compute_uv=False)
         if values[-1] < 1e-2 * values[0]:
             continue                                    # (near a singularity: may not)
-        found = ik._chain.refine(q + rng.uniform(-1e-3, 1e-3, ik.n),
-                                 homogeneous(ik._base * oracle.fk(q)))
+        start = q.copy()
+        start[solved] += rng.uniform(-1e-3, 1e-3, len(solved))
+        found = ik._chain.refine(start, homogeneous(ik._base * oracle.fk(q)))
         assert found is not None
         assert max(oracle.errors(found[0], oracle.fk(q))) <= 1e-9
         assert np.allclose(found[0], q, atol=1e-6)
