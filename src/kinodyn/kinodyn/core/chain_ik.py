@@ -60,7 +60,11 @@ import math
 from typing import NamedTuple, Optional, Sequence, Tuple
 
 from eaik.IK_HP import HPRobot
-from kinodyn.core._chain import Chain
+try:
+    from kinodyn.core._chain import Chain
+except ImportError as exc:          # (a source tree used without `colcon build`)
+    raise ImportError('kinodyn.core._chain, the compiled part of urdf_ik, is not built: run '
+                      '`colcon build` (or `make build`) and use the installed package') from exc
 from kinodyn.core.chain_geometry import axis_signs, chain_from_xml, idealise
 from kinodyn.core.reasons import listed
 # rrp's ANGLE_TOLERANCE; the compiled answer follows rrp.angle_within's equivalents and tie rule
