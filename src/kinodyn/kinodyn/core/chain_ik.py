@@ -270,15 +270,9 @@ class ChainIK:
             if not lower <= upper:       # (also a NaN limit)
                 raise InvalidDescription(f'joint {name!r}: its limits lower {lower:g} > upper '
                                          f'{upper:g} rad leave no angle to it')
-        # the limits the checks use, widened as rrp_ik's (a value on a limit stays within)
-        self._lower = np.array([lower for lower, _ in self.limits]) - ANGLE_TOLERANCE
-        self._upper = np.array([upper for _, upper in self.limits]) + ANGLE_TOLERANCE
         self._free_index = tuple(self.joint_names.index(name) for name in self.free_joints)
         self._solved_index = [k for k in range(self.n) if k not in self._free_index]
-        self._snapped_joints = [k for k in self._solved_index if not self.continuous[k]]
         self._tip = model.getFrameId(tip_link)
-        self._last_joint = model.njoints - 1
-        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
         data = self._data
         q0 = pin.neutral(model)
         pin.framesForwardKinematics(model, data, q0)
@@ -418,8 +412,10 @@ class ChainIK:
                      self._eaik_tool.homogeneous, list(self._solved_index),
                      self._signs.tolist(), [float(c) for c in self.continuous],
                      [value for pair in self.limits for value in pair],
-                     [value for pair in zip(self._lower_list, self._upper_list)
-                      for value in pair],
+                     # the limits the checks use, widened as rrp_ik's (a value on a limit
+                     # stays within)
+                     [value for lower, upper in self.limits
+                      for value in (lower - ANGLE_TOLERANCE, upper + ANGLE_TOLERANCE)],
                      list(self._free_index), constants)
 
     def with_own_data(self) -> 'ChainIK':
