@@ -47,10 +47,10 @@ endpoints take QoS overrides from parameters (:mod:`kinodyn.ros.qos`).
 
 Per message cost is kept low: joint states are taken serialized and read by
 :class:`kinodyn.ros.joint_states.JointStateReader` (a message that does not deserialize is
-rejected as malformed), the outgoing messages are allocated once and refilled in place
-(publishing serialises them synchronously), an output message without subscribers is not built
-(with volatile durability nobody could receive it), and the joint states that arrive while one
-is handled are taken in the same wake-up: by the lean wait loop the nodes spin on
+rejected as malformed), the outputs are published as bytes written in place
+(:mod:`kinodyn.ros.cdr`: rclpy converts no message), an output without subscribers is not
+built (with volatile durability nobody could receive it), and the joint states that arrive
+while one is handled are taken in the same wake-up: by the lean wait loop the nodes spin on
 (:func:`kinodyn.ros.rclpy_compat.lean_executor`, 64 or 10 ms at most), or on rclpy's executor
 (the fallback) by the callback itself (MAX_TAKES_PER_CALLBACK).
 
@@ -70,6 +70,7 @@ from kinodyn.core.estimation import StreamEstimator
 from kinodyn.core.loss import LossCounter
 from kinodyn.core.reasons import listed, not_a_permutation
 from kinodyn.ros import qos
+from kinodyn.ros.cdr import DynamicsTermsBytes, Float64ArrayBytes, JointStateBytes
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.joint_states import JointStateError, JointStateReader, KINDS, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
@@ -123,14 +124,6 @@ def fill_terms(out: DynamicsTerms, position, velocity, acceleration, estimated: 
     out.lagrangian = float(terms.lagrangian)
 
 
-def _stamp(header, sec: int, nanosec: int, frame_id: str) -> None:
-    """Write a stamp and a frame_id into an output message's header (kept, not replaced)."""
-    stamp = header.stamp
-    stamp.sec = sec
-    stamp.nanosec = nanosec
-    header.frame_id = frame_id
-
-
 class DynamicsNode(Node):
     """Efforts of an arm for its joint states, on topics and as services (module docstring)."""
 
@@ -148,9 +141,6 @@ class DynamicsNode(Node):
         config = self._validated.model
         self._estimator = StreamEstimator(config.max_dt)
         self._config = None
-        self._efforts = JointState()
-        self._terms = DynamicsTerms()
-        self._gravity = Float64MultiArray()
         self._use(config)
         self._clock = self.get_clock()
         # The keys of every count exist from the start (the published ones are read by name on
@@ -203,9 +193,10 @@ class DynamicsNode(Node):
         if self._config is None or key != self._stream:
             # the old samples were of other joints, or of another arm
             self._estimator.reset(len(arm.joint_names), arm.continuous)
-            names = list(arm.joint_names)
-            self._efforts.name = names
-            self._terms.joint_names = names
+            # the outputs' bytes, laid out for these joints
+            self._efforts = JointStateBytes(arm.joint_names)
+            self._terms = DynamicsTermsBytes(arm.joint_names)
+            self._gravity = Float64ArrayBytes(len(arm.joint_names))
         self._estimator.max_dt = config.max_dt
         self._names = arm.joint_names
         self._arm = arm
@@ -304,24 +295,17 @@ class DynamicsNode(Node):
         counts = self.counts
         counts['accepted'] += 1
         counts['stream restarts'] += self._estimator.streams - streams
+        frame_id = state.frame_id
         if to_efforts:
-            efforts = self._efforts
-            _stamp(efforts.header, sec, nanosec, state.frame_id)
-            efforts.position = doubles(position)
-            efforts.velocity = doubles(velocity)
-            efforts.effort = doubles(terms.effort)
-            effort_pub.publish(efforts)
+            effort_pub.publish(self._efforts.write(sec, nanosec, frame_id, position, velocity,
+                                                   terms.effort))
             counts[_PUBLISHED_EFFORTS] += 1
         if to_terms:
-            out = self._terms
-            _stamp(out.header, sec, nanosec, state.frame_id)
-            fill_terms(out, position, velocity, acceleration, estimated, terms)
-            terms_pub.publish(out)
+            terms_pub.publish(self._terms.write(sec, nanosec, frame_id, position, velocity,
+                                                acceleration, estimated, terms))
             counts[_PUBLISHED_TERMS] += 1
         if gravity_pub.get_subscription_count():
-            gravity = self._gravity
-            gravity.data = doubles(gravity_effort)
-            gravity_pub.publish(gravity)
+            gravity_pub.publish(self._gravity.write(gravity_effort))
             counts[_PUBLISHED_GRAVITY] += 1
 
     # The services ------------------------------------------------------------------------

@@ -6,6 +6,7 @@ import sys
 from typing import NamedTuple, Optional, Sequence, Tuple
 
 from kinodyn.core.reasons import listed
+from kinodyn.ros.cdr import CDR_LE
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
@@ -85,8 +86,6 @@ class JointStateFields(NamedTuple):
 
 _STAMP_AND_FRAME = struct.Struct('<iII')      # sec, nanosec, length of frame_id (with its NUL)
 _UINT32 = struct.Struct('<I').unpack_from
-# The CDR encapsulation kind a ROS 2 publisher on this machine writes: CDR, little-endian.
-_CDR_LE = b'\x00\x01'
 _FAST = sys.byteorder == 'little'             # the float64 views read native doubles
 
 
@@ -112,7 +111,7 @@ class JointStateReader:
 
     def read(self, data: bytes) -> JointStateFields:
         """Return the fields of the serialized JointState ``data``; JointStateError if none."""
-        if _FAST and data[:2] == _CDR_LE:
+        if _FAST and data[:2] == CDR_LE:
             try:
                 fields = self._parse(data)
             except struct.error:
