@@ -270,6 +270,11 @@ def topics_rows(t: Table, r: dict, s: dict):
         t.add('4', '(info) a warning that is not due, µs per call: kinodyn Throttle.due',
               fmt(c['throttle_us']), f"rclpy throttle_duration_sec {fmt(c['rclpy_throttle_us'])} µs",
               c['throttle_us'] / c['rclpy_throttle_us'])
+        if 'written_us' in c:
+            t.add('4', "(info) the three outputs of one state as bytes in-process, µs: "
+                  'kinodyn.ros.cdr writers', fmt(c['written_us']),
+                  f"messages filled + rclpy serialize_message {fmt(c['converted_us'])} µs",
+                  c['written_us'] / c['converted_us'])
     if 'node_counted_lost' in r:
         t.add('4', '(info) states lost over the whole run, counted by the node itself (its '
               'final log line) / measured (published − received)',

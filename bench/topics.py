@@ -280,9 +280,14 @@ def per_message_costs(count: int = 20000) -> dict:
 
     Reading the publisher's JointState: kinodyn's JointStateReader against rclpy's
     deserialize_message (what a typed take converts); a warning that is not due: a Throttle
-    against rclpy's ``throttle_duration_sec`` (the first call logs, the rest are held back).
+    against rclpy's ``throttle_duration_sec`` (the first call logs, the rest are held back);
+    the three outputs of one PPR state: kinodyn.ros.cdr's writers against filling the messages
+    and rclpy's serialize_message (what ``publish(msg)`` converts before it writes).
     """
-    from rclpy.serialization import deserialize_message
+    from rclpy.serialization import deserialize_message, serialize_message
+    from kinodyn.core.ppr import DynamicsTerms as Terms
+    from kinodyn.nodes.dynamics_node import doubles, fill_terms
+    from kinodyn.ros.cdr import DynamicsTermsBytes, Float64ArrayBytes, JointStateBytes
     from kinodyn.ros.joint_states import JointStateReader
     from kinodyn.ros.throttle import Throttle
     import publisher
@@ -290,6 +295,29 @@ def per_message_costs(count: int = 20000) -> dict:
     data = bytes(publisher.ring('p00001', 1000.0)[1])
     reader, throttle = JointStateReader(), Throttle(60.0)
     logger = rclpy.logging.get_logger('bench_throttle')
+
+    names, state = ('d1', 'd2', 'theta3'), (0.1, 0.2, 0.3)
+    terms = Terms(state, tuple(0.1 * k for k in range(9)), state, state, 1.0, 2.0, -1.0)
+    writers = JointStateBytes(names), DynamicsTermsBytes(names), Float64ArrayBytes(3)
+    messages = JointState(name=names), DynamicsTerms(joint_names=names), Float64MultiArray()
+
+    def written():
+        efforts, terms_out, gravity = writers
+        efforts.write(1, 2, 'base', state, state, terms.effort)
+        terms_out.write(1, 2, 'base', state, state, state, True, terms)
+        gravity.write(terms.gravity_effort)
+
+    def converted():
+        efforts, terms_out, gravity = messages
+        efforts.header.stamp.sec, efforts.header.frame_id = 1, 'base'
+        efforts.position, efforts.velocity = doubles(state), doubles(state)
+        efforts.effort = doubles(terms.effort)
+        serialize_message(efforts)
+        terms_out.header.stamp.sec, terms_out.header.frame_id = 1, 'base'
+        fill_terms(terms_out, state, state, state, True, terms)
+        serialize_message(terms_out)
+        gravity.data = doubles(terms.gravity_effort)
+        serialize_message(gravity)
 
     def best(call, n=count):
         times = []
@@ -302,6 +330,7 @@ def per_message_costs(count: int = 20000) -> dict:
     return {'reader_us': best(lambda: reader.read(data)),
             'deserialize_us': best(lambda: deserialize_message(data, JointState)),
             'throttle_us': best(throttle.due),
+            'written_us': best(written, count // 4), 'converted_us': best(converted, count // 4),
             'rclpy_throttle_us': best(lambda: logger.warning('held back',
                                                              throttle_duration_sec=60.0),
                                       count // 20)}

@@ -315,6 +315,10 @@ class DynamicsTerms(NamedTuple):
 
         Finite states can overflow: a velocity of 1e200 m/s squares to inf.
         """
+        if math.isfinite(sum(self.effort) + sum(self.mass_matrix) + sum(self.velocity_effort)
+                         + sum(self.gravity_effort) + self.kinetic_energy
+                         + self.potential_energy + self.lagrangian):
+            return ()       # (a finite sum: every value finite)
         return tuple(name for name, value in zip(self._fields, self)
                      if not all(map(math.isfinite, value if isinstance(value, tuple)
                                     else (value,))))

@@ -47,8 +47,10 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
         if length and length != n:
             raise JointStateError(f'{field} has {length} value(s) but name has {n}',
                                   LENGTH_MISMATCH)
+    # (a stream usually names exactly the joints, in their order: JointStateReader's tuple)
+    in_order = isinstance(all_names, tuple) and all_names == tuple(names)
     indices = []
-    for name in names:
+    for name in () if in_order else names:
         count = all_names.count(name)
         if count != 1:
             raise JointStateError(
@@ -63,11 +65,13 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
                 raise JointStateError(f'{field} is empty', EMPTY_FIELD)
             selected.append(None)
             continue
-        picked = tuple([float(values[i]) for i in indices])
-        for name, value in zip(names, picked):
-            if not math.isfinite(value):
-                raise JointStateError(f'{field} of joint {name!r} is not finite ({value})',
-                                      NON_FINITE_VALUE)
+        picked = (tuple(map(float, values)) if in_order
+                  else tuple([float(values[i]) for i in indices]))
+        if not math.isfinite(sum(picked)):      # (a finite sum: every value finite)
+            for name, value in zip(names, picked):
+                if not math.isfinite(value):
+                    raise JointStateError(f'{field} of joint {name!r} is not finite ({value})',
+                                          NON_FINITE_VALUE)
         selected.append(picked)
     return tuple(selected)
 
