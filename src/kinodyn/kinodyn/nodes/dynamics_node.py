@@ -23,8 +23,9 @@ for the stream rules (``max_dt``; continuous joints' differences unwrapped acros
 message that lacks a configured joint, has position/velocity/effort arrays whose lengths differ
 from ``name``, has no positions, or holds a non-finite position or velocity of a configured
 joint, or whose dynamics are not finite (finite values can overflow: a velocity of 1e200 m/s
-squares to inf; the terms the node builds for its subscribers: with only gravity_efforts
-subscribed, or no output, just G(q)), is rejected: nothing is published, a throttled warning
+squares to inf; the terms the node builds for its subscribers: without dynamics_terms
+subscribed, τ for joint_efforts and G(q) for gravity_efforts, with no output just G(q)), is
+rejected: nothing is published, a throttled warning
 says why, and the stream state is left as it was (the message neither restarts the stream nor
 takes part in a difference). ``counts`` holds the accepted and rejected states (by reason), the
 stream restarts and the states lost before the node could take them (gaps in the publishers'
@@ -58,8 +59,8 @@ A node class derives from :class:`DynamicsNode` and says how its configuration (
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
 ``joint_names``, ``continuous`` (per joint: its position differences wrap; or None),
 ``dynamics_terms(q, qd, qdd)`` (fields of :class:`kinodyn.core.ppr.DynamicsTerms`, with
-``non_finite()``), ``gravity_effort(q)`` (G(q), n floats) and
-``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
+``non_finite()``), ``inverse_dynamics(q, qd, qdd)`` (τ, n floats), ``gravity_effort(q)``
+(G(q), n floats) and ``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
 """
 import array
 from collections import Counter
@@ -274,17 +275,23 @@ class DynamicsNode(Node):
         streams = self._estimator.streams
         velocity, acceleration, estimated = self._estimator.update(t_ns, position, velocity)
         # An output without subscribers is not built (publishing it would deliver nothing:
-        # volatile durability); with only gravity_efforts subscribed (or none), only G(q).
+        # volatile durability): without dynamics_terms, τ by inverse dynamics and G(q) alone,
+        # each for its topic (with no output subscribed, G(q) decides the state's acceptance).
         effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
         to_efforts = effort_pub.get_subscription_count()
         to_terms = terms_pub.get_subscription_count()
-        if to_efforts or to_terms:
+        to_gravity = gravity_pub.get_subscription_count()
+        if to_terms:
             terms = arm.dynamics_terms(position, velocity, acceleration)
             non_finite = terms.non_finite()
-            gravity_effort = terms.gravity_effort
+            effort, gravity_effort = terms.effort, terms.gravity_effort
         else:
-            gravity_effort = arm.gravity_effort(position)
-            non_finite = [] if all(map(math.isfinite, gravity_effort)) else ['gravity_effort']
+            effort = (arm.inverse_dynamics(position, velocity, acceleration) if to_efforts
+                      else ())
+            gravity_effort = arm.gravity_effort(position) if to_gravity or not to_efforts else ()
+            non_finite = [name for name, values in (('effort', effort),
+                                                    ('gravity_effort', gravity_effort))
+                          if not all(map(math.isfinite, values))]
         if non_finite or not all(map(math.isfinite, velocity + acceleration)):
             self._estimator.undo()
             what = ', '.join(non_finite) or 'velocity or acceleration'
@@ -298,13 +305,13 @@ class DynamicsNode(Node):
         frame_id = state.frame_id
         if to_efforts:
             effort_pub.publish(self._efforts.write(sec, nanosec, frame_id, position, velocity,
-                                                   terms.effort))
+                                                   effort))
             counts[_PUBLISHED_EFFORTS] += 1
         if to_terms:
             terms_pub.publish(self._terms.write(sec, nanosec, frame_id, position, velocity,
                                                 acceleration, estimated, terms))
             counts[_PUBLISHED_TERMS] += 1
-        if gravity_pub.get_subscription_count():
+        if to_gravity:
             gravity_pub.publish(self._gravity.write(gravity_effort))
             counts[_PUBLISHED_GRAVITY] += 1
 

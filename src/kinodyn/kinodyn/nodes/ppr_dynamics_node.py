@@ -41,6 +41,10 @@ class PPRArmDynamics:
         """Return ppr.dynamics_terms of the state."""
         return ppr.dynamics_terms(self.params, q, qd, qdd)
 
+    def inverse_dynamics(self, q, qd, qdd) -> ppr.Vec3:
+        """Return ppr.inverse_dynamics of the state."""
+        return ppr.inverse_dynamics(self.params, q, qd, qdd)
+
     def gravity_effort(self, q) -> ppr.Vec3:
         """Return ppr.gravity_effort of the configuration."""
         return ppr.gravity_effort(self.params, q)
