@@ -17,7 +17,7 @@ The background group: test_executors.py; stop signals at any moment: test_stop_s
 import threading
 import time
 
-from helpers import call, configuration, declared_ppr_params, in_order, spin_until
+from helpers import call, configuration, declared_ppr_params, in_order, spin_until, tangent
 from kinodyn.core import ppr
 from kinodyn.nodes.dynamics_node import PUBLISHED
 from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
@@ -25,6 +25,7 @@ from kinodyn.ros import rclpy_compat
 from kinodyn.ros.executors import BackgroundGroupExecutor
 from kinodyn.ros.qos import SERVICE_CLIENT_QOS, TOPIC_QOS
 from kinodyn.ros.rclpy_compat import lean_executor, LeanExecutor
+import numpy as np
 import pinocchio as pin
 import pytest
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
@@ -146,6 +147,34 @@ def test_urdf_dynamics_with_only_gravity_subscribed_gives_pinocchios_gravity(
         model, data, configuration(model, names, q)))
     assert list(gravity[0].data) == pytest.approx(exact, rel=1e-12, abs=1e-12)
     assert node.counts['accepted'] == 1 and node.counts[PUBLISHED['gravity_efforts']] == 1
+
+
+def test_urdf_dynamics_with_only_efforts_subscribed_gives_pinocchios_rnea(executor, ros_context):
+    names = ['wrist', 'turret', 'slide', 'shoulder', 'elbow', 'boom']
+    node = urdf_node(ros_context, 'arm6e', ARM6, joint_names=names)
+    peer = Node('efforts_peer', context=ros_context)
+    executor.add_node(node)
+    executor.add_node(peer)
+    states = peer.create_publisher(JointState, '/arm6e/joint_states', TOPIC_QOS)
+    efforts = []
+    peer.create_subscription(JointState, '/arm6e/joint_efforts', efforts.append, TOPIC_QOS)
+    assert spin_until(executor, lambda: states.get_subscription_count() == 1
+                      and node._effort_pub.get_subscription_count() == 1)
+    model = pin.buildModelFromXML(ARM6)
+    data = model.createData()
+    q, qd = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2], [0.5, -1.0, 0.2, 0.3, 0.8, -0.6]
+    states.publish(JointState(name=names, position=q, velocity=qd))
+    assert spin_until(executor, lambda: efforts)
+    # (the first state of a stream: q̈ = 0)
+    exact = in_order(model, names, pin.rnea(model, data, configuration(model, names, q),
+                                            tangent(model, names, qd), np.zeros(model.nv)))
+    assert list(efforts[0].effort) == pytest.approx(exact, rel=1e-12, abs=1e-12)
+    # a velocity that overflows τ: refused, nothing published
+    states.publish(JointState(name=names, position=q, velocity=[1e200] * 6))
+    assert spin_until(executor, lambda: node.counts['rejected'] == 1)
+    assert len(efforts) == 1 and node.counts[PUBLISHED['joint_efforts']] == 1
+    assert node.counts[PUBLISHED['dynamics_terms']] == node.counts[
+        PUBLISHED['gravity_efforts']] == 0
 
 
 def test_qos_events_reach_their_callbacks(loop, ros_context):
