@@ -24,16 +24,19 @@ whole steps per tick of the publish timer) lives in :mod:`kinodyn.core.simulatio
 A node class derives from :class:`SimNode` and says how its configuration (see
 :class:`kinodyn.nodes.ppr_parameters.SimConfig` for the attributes) simulates: :meth:`_simulator`;
 and, when it publishes more joints than it simulates, :meth:`_state_names` and
-:meth:`_fill_state`.
+:meth:`_state_values`. joint_states is published as bytes written in place
+(:mod:`kinodyn.ros.cdr`).
 """
 from collections import Counter
 import math
 import time
 from typing import Optional, Sequence
 
+from builtin_interfaces.msg import Time
 from kinodyn.core import simulation
 from kinodyn.core.reasons import listed
 from kinodyn.ros import qos
+from kinodyn.ros.cdr import JointStateBytes
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.joint_states import JointStateError, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
@@ -66,7 +69,7 @@ class SimNode(Node):
         self._saturation_said = False         # ... and it was logged
         self._refused_reported = 0
         self._effort = simulation.saturate(effort, config.effort_limits)[0]
-        self._state = JointState(name=self._state_names(config))
+        self._state = JointStateBytes(self._state_names(config))
         self._publisher = qos.create_publisher(self, JointState, 'joint_states')
         qos.create_subscription(self, Float64MultiArray, 'effort_commands',
                                 self._on_effort_array)
@@ -90,11 +93,9 @@ class SimNode(Node):
         """Return the names of the published joint states (default: the simulated joints)."""
         return list(config.arm.joint_names)
 
-    def _fill_state(self, state: JointState, sim: simulation.Simulator, effort) -> None:
-        """Write the simulated state and the applied effort into the published message."""
-        state.position = sim.q
-        state.velocity = sim.qd
-        state.effort = effort
+    def _state_values(self, sim: simulation.Simulator, effort) -> tuple:
+        """Return the published position, velocity and effort (the simulated state, applied)."""
+        return sim.q, sim.qd, effort
 
     # ---------------------------------------------------------------------------------------
 
@@ -171,15 +172,14 @@ class SimNode(Node):
                 self.get_logger().warning(
                     f'{self.counts["refused steps"]} integration steps refused since start: the '
                     f'state would not be finite; holding q = {listed(sim.q, 10)}')
-        state = self._state
         seconds = math.floor(sim.time)
-        state.header.stamp.sec = int(seconds)
-        state.header.stamp.nanosec = min(int(round((sim.time - seconds) * 1e9)), 999_999_999)
-        self._fill_state(state, sim, self._effort)
-        self._publisher.publish(state)
+        sec = int(seconds)
+        nanosec = min(int(round((sim.time - seconds) * 1e9)), 999_999_999)
+        self._publisher.publish(self._state.write(sec, nanosec, '',
+                                                  *self._state_values(sim, self._effort)))
         self.counts['states published'] += 1
         if self._clock_publisher is not None:
-            self._clock_publisher.publish(Clock(clock=state.header.stamp))
+            self._clock_publisher.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
 
     def _report(self, period: float):
         """Return the /diagnostics status: counts since start, real-time factor, the level."""
@@ -206,5 +206,5 @@ class SimNode(Node):
         sim = self._sim
         self._sim = self._simulator(config, sim.q, sim.qd, sim.time)
         self._start, self._ticks, self._refused_reported = sim.time, 0, 0
-        self._state.name = self._state_names(config)
+        self._state = JointStateBytes(self._state_names(config))
         self._applied = config

@@ -22,7 +22,6 @@ from kinodyn.nodes.sim_node import SimNode
 from kinodyn.nodes.urdf_parameters import SIM_NODE_NAME, SIM_PARAMETERS, URDFSimConfig
 from kinodyn.ros.node_main import run_node
 from kinodyn.ros.rclpy_compat import lean_executor
-from sensor_msgs.msg import JointState
 
 
 class URDFSimNode(SimNode):
@@ -49,15 +48,14 @@ class URDFSimNode(SimNode):
     def _state_names(self, config: URDFSimConfig) -> list:
         return list(config.arm.joint_names) + [name for name, _, _, _ in config.arm.mimics]
 
-    def _fill_state(self, state: JointState, sim: simulation.Simulator, effort) -> None:
+    def _state_values(self, sim: simulation.Simulator, effort) -> tuple:
         mimics = self._applied.arm.mimics
         if not mimics:
-            super()._fill_state(state, sim, effort)
-            return
+            return super()._state_values(sim, effort)
         q, qd = sim.q, sim.qd
-        state.position = q + tuple([m * q[p] + o for _, p, m, o in mimics])
-        state.velocity = qd + tuple([m * qd[p] for _, p, m, _ in mimics])
-        state.effort = tuple(effort) + (0.0,) * len(mimics)
+        return (q + tuple([m * q[p] + o for _, p, m, o in mimics]),
+                qd + tuple([m * qd[p] for _, p, m, _ in mimics]),
+                tuple(effort) + (0.0,) * len(mimics))
 
 
 def main(args=None):
