@@ -318,10 +318,11 @@ class RigidBodyArm:
             return np.full(self.n, math.nan)
 
     def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],
-                         qdd: Sequence[float]) -> np.ndarray:
-        """Return τ = M q̈ + C q̇ + G (rnea), in joint order."""
-        return pin.rnea(self.model, self.data, self.configuration(q), self._tangent(qd),
-                        self._tangent(qdd))[self._v_index]
+                         qdd: Sequence[float]) -> Tuple[float, ...]:
+        """Return τ = M q̈ + C q̇ + G (rnea), in joint order, as dynamics_terms' effort."""
+        tau = pin.rnea(self.model, self.data, self.configuration(q), self._tangent(qd),
+                       self._tangent(qdd)).tolist()
+        return tuple([tau[k] for k in self._v_list])
 
     def mass_matrix(self, q: Sequence[float]) -> np.ndarray:
         """Return M(q), shape (n, n), in joint order (crba's upper triangle mirrored)."""
