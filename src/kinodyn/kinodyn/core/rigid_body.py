@@ -317,12 +317,17 @@ class RigidBodyArm:
         except np.linalg.LinAlgError:
             return np.full(self.n, math.nan)
 
-    def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],
-                         qdd: Sequence[float]) -> Tuple[float, ...]:
+    def effort(self, q: Sequence[float], qd: Sequence[float],
+               qdd: Sequence[float]) -> Tuple[float, ...]:
         """Return τ = M q̈ + C q̇ + G (rnea), in joint order, as dynamics_terms' effort."""
         tau = pin.rnea(self.model, self.data, self.configuration(q), self._tangent(qd),
                        self._tangent(qdd)).tolist()
         return tuple([tau[k] for k in self._v_list])
+
+    def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],
+                         qdd: Sequence[float]) -> np.ndarray:
+        """Return τ = M q̈ + C q̇ + G (rnea), in joint order."""
+        return np.array(self.effort(q, qd, qdd))
 
     def mass_matrix(self, q: Sequence[float]) -> np.ndarray:
         """Return M(q), shape (n, n), in joint order (crba's upper triangle mirrored)."""

@@ -59,7 +59,7 @@ A node class derives from :class:`DynamicsNode` and says how its configuration (
 parameters build) computes: :meth:`DynamicsNode._arm_of` returns an object with
 ``joint_names``, ``continuous`` (per joint: its position differences wrap; or None),
 ``dynamics_terms(q, qd, qdd)`` (fields of :class:`kinodyn.core.ppr.DynamicsTerms`, with
-``non_finite()``), ``inverse_dynamics(q, qd, qdd)`` (τ, n floats), ``gravity_effort(q)``
+``non_finite()``), ``effort(q, qd, qdd)`` (τ, n floats), ``gravity_effort(q)``
 (G(q), n floats) and ``inverse_dynamics_batch(q, qd, qdd)`` (arrays (N, n)).
 """
 import array
@@ -286,8 +286,7 @@ class DynamicsNode(Node):
             non_finite = terms.non_finite()
             effort, gravity_effort = terms.effort, terms.gravity_effort
         else:
-            effort = (arm.inverse_dynamics(position, velocity, acceleration) if to_efforts
-                      else ())
+            effort = arm.effort(position, velocity, acceleration) if to_efforts else ()
             gravity_effort = arm.gravity_effort(position) if to_gravity or not to_efforts else ()
             non_finite = [name for name, values in (('effort', effort),
                                                     ('gravity_effort', gravity_effort))

@@ -41,7 +41,7 @@ class PPRArmDynamics:
         """Return ppr.dynamics_terms of the state."""
         return ppr.dynamics_terms(self.params, q, qd, qdd)
 
-    def inverse_dynamics(self, q, qd, qdd) -> ppr.Vec3:
+    def effort(self, q, qd, qdd) -> ppr.Vec3:
         """Return ppr.inverse_dynamics of the state."""
         return ppr.inverse_dynamics(self.params, q, qd, qdd)
 
