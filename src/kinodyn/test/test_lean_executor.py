@@ -124,19 +124,29 @@ def test_outputs_are_built_only_for_subscribers_and_a_new_one_gets_the_next_stat
     assert {report[PUBLISHED[t]] for t in PUBLISHED} == {1, 0, 6}
 
 
-def test_urdf_dynamics_with_only_gravity_subscribed_gives_pinocchios_gravity(
-        executor, ros_context):
-    names = ['wrist', 'turret', 'slide', 'shoulder', 'elbow', 'boom']
-    node = urdf_node(ros_context, 'arm6', ARM6, joint_names=names)
-    peer = Node('gravity_peer', context=ros_context)
+ARM6_NAMES = ['wrist', 'turret', 'slide', 'shoulder', 'elbow', 'boom']
+
+
+def urdf_with_one_output(executor, ros_context, namespace, topic, msg_type):
+    """Return urdf_dynamics on ARM6, a joint_states publisher and what ``topic`` received."""
+    node = urdf_node(ros_context, namespace, ARM6, joint_names=ARM6_NAMES)
+    peer = Node(f'{namespace}_peer', context=ros_context)
     executor.add_node(node)
     executor.add_node(peer)
-    states = peer.create_publisher(JointState, '/arm6/joint_states', TOPIC_QOS)
-    gravity = []
-    peer.create_subscription(Float64MultiArray, '/arm6/gravity_efforts', gravity.append,
-                             TOPIC_QOS)
+    states = peer.create_publisher(JointState, f'/{namespace}/joint_states', TOPIC_QOS)
+    received = []
+    peer.create_subscription(msg_type, f'/{namespace}/{topic}', received.append, TOPIC_QOS)
+    output = next(p for p in node.publishers if p.topic_name == f'/{namespace}/{topic}')
     assert spin_until(executor, lambda: states.get_subscription_count() == 1
-                      and node._gravity_pub.get_subscription_count() == 1)
+                      and output.get_subscription_count() == 1)
+    return node, states, received
+
+
+def test_urdf_dynamics_with_only_gravity_subscribed_gives_pinocchios_gravity(
+        executor, ros_context):
+    names = ARM6_NAMES
+    node, states, gravity = urdf_with_one_output(executor, ros_context, 'arm6',
+                                                 'gravity_efforts', Float64MultiArray)
     model = pin.buildModelFromXML(ARM6)
     data = model.createData()
     q = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2]
@@ -150,16 +160,9 @@ def test_urdf_dynamics_with_only_gravity_subscribed_gives_pinocchios_gravity(
 
 
 def test_urdf_dynamics_with_only_efforts_subscribed_gives_pinocchios_rnea(executor, ros_context):
-    names = ['wrist', 'turret', 'slide', 'shoulder', 'elbow', 'boom']
-    node = urdf_node(ros_context, 'arm6e', ARM6, joint_names=names)
-    peer = Node('efforts_peer', context=ros_context)
-    executor.add_node(node)
-    executor.add_node(peer)
-    states = peer.create_publisher(JointState, '/arm6e/joint_states', TOPIC_QOS)
-    efforts = []
-    peer.create_subscription(JointState, '/arm6e/joint_efforts', efforts.append, TOPIC_QOS)
-    assert spin_until(executor, lambda: states.get_subscription_count() == 1
-                      and node._effort_pub.get_subscription_count() == 1)
+    names = ARM6_NAMES
+    node, states, efforts = urdf_with_one_output(executor, ros_context, 'arm6e',
+                                                 'joint_efforts', JointState)
     model = pin.buildModelFromXML(ARM6)
     data = model.createData()
     q, qd = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2], [0.5, -1.0, 0.2, 0.3, 0.8, -0.6]

@@ -87,6 +87,7 @@ class _Output:
     def __init__(self, names: Sequence[str]):
         self.names = tuple(names)
         self.n = len(self.names)
+        self._values = struct.Struct(f'<{self.n}d')
         self._frame_id = None
         self._lay_out('')
 
@@ -107,6 +108,12 @@ class _Output:
             self._lay_out(frame_id)
         _STAMP.pack_into(self._data, self._stamp_at, sec, nanosec)
 
+    def _pack(self, offsets: Sequence[int], arrays: Sequence[Sequence[float]]) -> None:
+        """Write float64[n] arrays' values at their offsets."""
+        data, pack = self._data, self._values.pack_into
+        for at, values in zip(offsets, arrays):
+            pack(data, at, *values)
+
 
 class JointStateBytes(_Output):
     """sensor_msgs/JointState: header, name, position, velocity, effort (n values each)."""
@@ -114,18 +121,13 @@ class JointStateBytes(_Output):
     def _fields(self, layout: _Layout) -> None:
         layout.strings(self.names)
         self._arrays = tuple(layout.doubles(self.n) for _ in range(3))
-        self._values = struct.Struct(f'<{self.n}d')
 
     def write(self, sec: int, nanosec: int, frame_id: str, position: Sequence[float],
               velocity: Sequence[float], effort: Sequence[float]) -> bytes:
         """Return the serialized message (each sequence n floats)."""
         self._header(sec, nanosec, frame_id)
-        data, pack = self._data, self._values.pack_into
-        at_position, at_velocity, at_effort = self._arrays
-        pack(data, at_position, *position)
-        pack(data, at_velocity, *velocity)
-        pack(data, at_effort, *effort)
-        return bytes(data)
+        self._pack(self._arrays, (position, velocity, effort))
+        return bytes(self._data)
 
 
 class DynamicsTermsBytes(_Output):
@@ -134,13 +136,13 @@ class DynamicsTermsBytes(_Output):
     def _fields(self, layout: _Layout) -> None:
         n = self.n
         layout.strings(self.names)
-        self._state = tuple(layout.doubles(n) for _ in range(3))
+        state = tuple(layout.doubles(n) for _ in range(3))    # position, velocity, acceleration
         self._estimated = layout.boolean()
-        self._effort = layout.doubles(n)
+        effort = layout.doubles(n)
         self._mass = layout.doubles(n * n)
-        self._terms = tuple(layout.doubles(n) for _ in range(2))
+        terms = tuple(layout.doubles(n) for _ in range(2))    # velocity_effort, gravity_effort
         self._energies = layout.double(3)
-        self._values = struct.Struct(f'<{n}d')
+        self._arrays = (*state, effort, *terms)
         self._matrix = struct.Struct(f'<{n * n}d')
 
     def write(self, sec: int, nanosec: int, frame_id: str, position: Sequence[float],
@@ -148,17 +150,11 @@ class DynamicsTermsBytes(_Output):
               terms) -> bytes:
         """Return the serialized message; ``terms``: a ppr or rigid_body DynamicsTerms."""
         self._header(sec, nanosec, frame_id)
-        data, pack = self._data, self._values.pack_into
-        at_position, at_velocity, at_acceleration = self._state
-        pack(data, at_position, *position)
-        pack(data, at_velocity, *velocity)
-        pack(data, at_acceleration, *acceleration)
+        data = self._data
+        self._pack(self._arrays, (position, velocity, acceleration, terms.effort,
+                                  terms.velocity_effort, terms.gravity_effort))
         data[self._estimated] = 1 if estimated else 0
-        pack(data, self._effort, *terms.effort)
         self._matrix.pack_into(data, self._mass, *terms.mass_matrix)
-        at_velocity_effort, at_gravity_effort = self._terms
-        pack(data, at_velocity_effort, *terms.velocity_effort)
-        pack(data, at_gravity_effort, *terms.gravity_effort)
         _ENERGIES.pack_into(data, self._energies, terms.kinetic_energy, terms.potential_energy,
                             terms.lagrangian)
         return bytes(data)
