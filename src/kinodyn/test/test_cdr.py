@@ -110,3 +110,13 @@ def test_float64_array_reads_back(case):
         msg = deserialize_message(writer.write(row), Float64MultiArray)
         assert bits(msg.data) == bits(row)
         assert (list(msg.layout.dim), msg.layout.data_offset) == ([], 0)
+
+
+def test_stamps_beyond_the_fields_wrap_as_rclpy_converts_them():
+    writer = JointStateBytes(['j'])
+    for sec, nanosec in ((2**31, 2**32), (-2**31 - 1, -1), (2**40 + 5, 2**33 + 7)):
+        msg = deserialize_message(writer.write(sec, nanosec, 'f', (1.0,), (2.0,), (3.0,)),
+                                  JointState)
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (
+            (sec + 2**31) % 2**32 - 2**31, nanosec % 2**32)
+        assert list(msg.position) == [1.0]

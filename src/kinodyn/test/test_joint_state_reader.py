@@ -1,20 +1,24 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-kinodyn.ros.joint_states.JointStateReader against rclpy's own deserialization.
+kinodyn.ros.joint_states: JointStateReader against rclpy's own deserialization.
 
 The oracle is ``rclpy.serialization.deserialize_message``: every JointState rclpy serializes
 reads back field for field as rclpy reads it (values compared bit for bit, NaN included), with
 one reader over a stream of messages (the names are decoded again only when their bytes
 change); bytes that are not a JointState are refused with JointStateError (MALFORMED) or read as
-rclpy reads them, never another exception.
+rclpy reads them, never another exception. select_joints' shortcut (the joints named in their
+order) is held to its lookup by name, DynamicsTerms.non_finite's to its definition.
 """
+import math
 import struct
 from unittest import mock
 
 from builtin_interfaces.msg import Time
 from hypothesis import example, given, settings, strategies as st
+from kinodyn.core.ppr import DynamicsTerms
 from kinodyn.ros import joint_states
-from kinodyn.ros.joint_states import JointStateError, JointStateReader, MALFORMED
+from kinodyn.ros.joint_states import (JointStateError, JointStateFields, JointStateReader,
+                                      MALFORMED, select_joints)
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -130,3 +134,41 @@ def test_broken_bytes_are_refused_or_read_as_rclpy(msg, data):
 @given(st.binary(max_size=200))
 def test_any_bytes(data):
     read_or_refuse(data)
+
+
+HOSTILE = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, 1.7976931348623157e308,
+                                     -1.7976931348623157e308, 5e-324, -0.0]),
+                    st.floats(allow_nan=True, allow_infinity=True, width=64))
+
+
+def outcome(call):
+    try:
+        return 'ok', tuple(None if v is None else tuple(map(repr, v)) for v in call())
+    except JointStateError as exc:
+        return 'refused', exc.kind, str(exc)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.lists(st.sampled_from(['a', 'b', 'c', 'théta']), max_size=5), st.data())
+def test_select_joints_takes_joints_named_in_order_as_the_general_lookup_does(wanted, data):
+    """The shortcut (the message names exactly ``wanted``, a tuple) against the lookup by name."""
+    present = wanted if data.draw(st.booleans()) else data.draw(
+        st.lists(st.sampled_from(['a', 'b', 'c', 'théta']), max_size=6))
+    arrays = [data.draw(st.lists(HOSTILE, min_size=size, max_size=size)) for size in
+              (len(present), data.draw(st.sampled_from([0, len(present)])), len(present))]
+    fields = JointStateFields(0, 0, '', tuple(present), *arrays)
+    looked_up = fields._replace(name=list(present))     # a list: never the shortcut
+    for required, optional in ((('position',), ('velocity',)), (('effort',), ())):
+        assert outcome(lambda: select_joints(fields, tuple(wanted), required, optional)) == \
+            outcome(lambda: select_joints(looked_up, tuple(wanted), required, optional))
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.integers(0, 4).flatmap(lambda n: st.tuples(
+    *[st.lists(HOSTILE, min_size=size, max_size=size).map(tuple) for size in (n, n * n, n, n)],
+    HOSTILE, HOSTILE, HOSTILE)))
+def test_non_finite_names_exactly_the_terms_with_a_value_not_finite(values):
+    terms = DynamicsTerms(*values)
+    assert terms.non_finite() == tuple(
+        name for name, value in zip(terms._fields, values)
+        if not all(map(math.isfinite, value if isinstance(value, tuple) else (value,))))

@@ -48,7 +48,8 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
             raise JointStateError(f'{field} has {length} value(s) but name has {n}',
                                   LENGTH_MISMATCH)
     # (a stream usually names exactly the joints, in their order: JointStateReader's tuple)
-    in_order = isinstance(all_names, tuple) and all_names == tuple(names)
+    in_order = (isinstance(all_names, tuple) and all_names == tuple(names)
+                and len(set(all_names)) == n)
     indices = []
     for name in () if in_order else names:
         count = all_names.count(name)
