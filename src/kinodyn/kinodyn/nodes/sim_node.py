@@ -94,7 +94,7 @@ class SimNode(Node):
         return list(config.arm.joint_names)
 
     def _state_values(self, sim: simulation.Simulator, effort) -> tuple:
-        """Return the published position, velocity and effort (the simulated state, applied)."""
+        """Return the published position, velocity and effort: the state and the applied effort."""
         return sim.q, sim.qd, effort
 
     # ---------------------------------------------------------------------------------------
