@@ -251,6 +251,8 @@ def lean_rows(t: Table, section: str, label: str, s: dict, subject: str, echo: s
         'flood' if r == '0' else f'{int(r) // 1000} kHz' for r in rates) + ' input, outputs/s',
         ' / '.join(fmt(s[f'{subject}@{r}']['recv_rate']) for r in rates),
         'echo ' + ' / '.join(fmt(s[f'{echo}@{r}']['recv_rate']) for r in rates))
+    if 'relay@5000' in s and section == '4':
+        floor_rows(t, section, s, rates, echo)
     d5, e5 = s[f'{subject}@5000'], s[f'{echo}@5000']
     t.add(section, '(info) at 5 kHz: node CPU per output received µs; publisher CPU per message '
           f'sent µs; machine busy, cores (of {os.cpu_count()})',
@@ -258,6 +260,28 @@ def lean_rows(t: Table, section: str, label: str, s: dict, subject: str, echo: s
           f'{fmt(d5["machine_busy_cores"])}',
           f'echo {fmt(e5["cpu_us_per_msg"])}; {fmt(e5["publisher_cpu_us_per_msg"])}; '
           f'{fmt(e5["machine_busy_cores"])}')
+
+
+def floor_rows(t: Table, section: str, s: dict, rates, echo: str):
+    """Info rows of the relay: raw bytes in, the same bytes out on the lean loop, no work.
+
+    What any Python node costs on this machine's rclpy and Fast DDS before it does anything:
+    the floor under the lean-loop bars.
+    """
+    kilohertz = ('1000', '2000', '5000')
+    lost = ' / '.join(f'{s[f"relay@{rate}"]["lost_total"]:,}' for rate in kilohertz)
+    sent = ' / '.join(f'{s[f"relay@{rate}"]["sent_total"]:,}' for rate in kilohertz)
+    t.add(section, '(info) the floor: raw bytes relayed on the lean loop (no conversion, no '
+          'work), lost at 1 / 2 / 5 kHz', f'{lost} of {sent}', '—')
+    rmax = max(s[f'relay@{r}']['recv_rate'] for r in rates if f'relay@{r}' in s)
+    emax = max(s[f'{echo}@{r}']['recv_rate'] for r in rates)
+    r1, r5 = s['relay@1000'], s['relay@5000']
+    t.add(section, '(info) the floor: max sustained rate (1, 5, 10 kHz), outputs/s; CPU per '
+          'state at 1 kHz, µs; at 5 kHz CPU per output µs, machine busy cores',
+          f'{fmt(rmax)}; {fmt(r1["cpu_us_per_state"])}; {fmt(r5["cpu_us_per_msg"])}, '
+          f'{fmt(r5["machine_busy_cores"])}',
+          f'echo {fmt(emax)}/s; {fmt(s[f"{echo}@1000"]["cpu_us_per_state"])} µs',
+          rmax / emax)
 
 
 def topics_rows(t: Table, r: dict, s: dict):

@@ -10,6 +10,9 @@ KIND:
   echo          baseline: subscribes ``joint_states`` (sensor_msgs/JointState) and publishes
                 each message back unchanged on ``joint_efforts``, with the QoS of the PPR
                 dynamics node (reliable, keep last 10)
+  relay         the floor of any Python node: a raw subscription of ``joint_states`` whose bytes
+                are published unchanged on ``joint_efforts`` (``Publisher.publish(bytes)``), no
+                conversion and no work; run on ``lean`` it is the lean loop's own cost
   echo3         the echo node plus an idle second publisher and an idle service, the
                 entities the dynamics node has besides its subscription and effort publisher
   rrp_ik        kinodyn's RRPIKNode (for the executor options; the headline figures use the
@@ -72,6 +75,17 @@ def make_echo() -> Node:
     node = Node('bench_echo')
     publisher = node.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
     node.create_subscription(JointState, 'joint_states', publisher.publish, TOPIC_QOS)
+    return node
+
+
+def make_relay() -> Node:
+    from sensor_msgs.msg import JointState
+
+    from kinodyn.ros.qos import TOPIC_QOS
+
+    node = Node('bench_relay')
+    publisher = node.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
+    node.create_subscription(JointState, 'joint_states', publisher.publish, TOPIC_QOS, raw=True)
     return node
 
 
@@ -173,6 +187,7 @@ def make_trajectory_echo() -> Node:
 
 
 KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
+         'relay': make_relay,
          'echo3': make_echo3, 'rrp_ik': make_rrp_ik, 'replay_ik': make_replay_ik,
          'ppr_dynamics': make_ppr_dynamics, 'trajectory_echo': make_trajectory_echo,
          'replay_pose_ik': make_replay_pose_ik}

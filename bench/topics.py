@@ -5,7 +5,9 @@ Processes: the installed ``ppr_dynamics_node`` (namespace /dyn, config/ppr_dynam
 baseline echo node (``serve.py echo single``, namespace /echo: subscribes joint_states and
 publishes every message back unchanged on joint_efforts, same QoS, same spin), ``echo3`` (the
 echo node plus an idle second publisher and an idle service, the other entities the dynamics
-node has: what the executor costs for that interface with no work), the publisher
+node has: what the executor costs for that interface with no work), the relay (``serve.py
+relay lean``, namespace /relay: the joint_states bytes published back unchanged on the lean
+loop, the floor of any Python node here), the publisher
 (``publisher.py``), and the receiver, which is this process: raw subscriptions (no Python
 message conversion, a struct read of the CDR header) stamp each arrival with the wall clock.
 
@@ -367,6 +369,12 @@ def run(quick: bool = False) -> dict:
                              log_path=log_path('echo_node'))
         procs.append(echo)
         subjects['echo'] = (echo, '/echo', OUTPUTS['efforts'], every)
+        # the floor: raw bytes relayed on the lean loop, no conversion, no work
+        relay = ScriptProcess('serve.py', ['relay', 'lean', '--ros-args', '-r', '__ns:=/relay'],
+                              log_path=log_path('relay_node'))
+        procs.append(relay)
+        subjects['relay'] = (relay, '/relay', OUTPUTS['efforts'],
+                             tuple(rate for rate in every if rate))     # (no flood: time)
         publisher = ScriptProcess('publisher.py', log_path=log_path('publisher'), pipes=True)
         procs.append(publisher)
         if publisher.read_line(30.0) != 'ready':
