@@ -4,8 +4,10 @@ import time
 
 from helpers import spin_until
 from kinodyn.ros.qos import TOPIC_QOS
-from kinodyn.ros.rclpy_compat import is_interrupted_conversion, QueuedTaker
+from kinodyn.ros.rclpy_compat import is_interrupted_conversion, publisher_calls, QueuedTaker
+import pytest
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 
@@ -73,6 +75,52 @@ def test_taker_switches_off_when_take_message_changed():
     assert taker.supported
     assert taker.take() is None
     assert not taker.supported
+
+
+def test_publisher_calls_publish_and_count_as_the_public_methods(executor, ros_context):
+    node = Node('compat_publisher', context=ros_context)
+    executor.add_node(node)
+    publisher = node.create_publisher(JointState, 'compat_calls', TOPIC_QOS)
+    calls = publisher_calls(publisher)
+    assert calls.publish == publisher.handle.publish_raw    # the handle's own (rclpy 7.1.6)
+    assert calls.subscription_count() == publisher.get_subscription_count() == 0
+    received = []
+    subscription = node.create_subscription(JointState, 'compat_calls', received.append,
+                                            TOPIC_QOS)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() == 1)
+    assert calls.subscription_count() == 1
+    sent = JointState(name=['a', 'b'], position=[1.5, -2.0])
+    sent.header.frame_id = 'base'
+    calls.publish(serialize_message(sent))
+    assert spin_until(executor, lambda: received, timeout=10.0)
+    assert received == [sent]
+    node.destroy_subscription(subscription)
+    assert spin_until(executor, lambda: calls.subscription_count() == 0)
+    assert publisher.get_subscription_count() == 0
+    # after the publisher is gone: an error, as the public methods raise one, no crash
+    node.destroy_publisher(publisher)
+    for call in (calls.subscription_count, lambda: calls.publish(serialize_message(sent))):
+        with pytest.raises(Exception, match='publisher pointer is invalid'):
+            call()
+
+
+class _Publisher:
+    """A publisher whose handle lacks the raw calls (another rclpy)."""
+
+    handle = _Handle()
+
+    def publish(self, msg):
+        pass
+
+    def get_subscription_count(self):
+        return 3
+
+
+def test_publisher_calls_fall_back_to_the_public_methods():
+    publisher = _Publisher()
+    calls = publisher_calls(publisher)
+    assert calls.publish == publisher.publish
+    assert calls.subscription_count() == 3
 
 
 def test_interrupted_conversion_is_recognised(ros_context):

@@ -14,7 +14,7 @@ Topics and services (relative names), n joints in the node's joint order:
                                                               of every point of a trajectory
 
 For every accepted joint state, exactly one message on each output topic that has a subscriber
-at that moment (``Publisher.get_subscription_count()``): an output nobody subscribes to is not
+at that moment (the publisher's subscription count): an output nobody subscribes to is not
 built, and a subscriber that appears gets the output of the next state; joint_efforts and
 dynamics_terms carry the input's header (stamp and frame_id); a zero stamp is replaced by the
 arrival time on the node's clock, the time the estimate used. q̈ (and q̇ when the velocity
@@ -75,7 +75,7 @@ from kinodyn.ros.cdr import DynamicsTermsBytes, Float64ArrayBytes, JointStateByt
 from kinodyn.ros.diagnostics import DiagnosticsUpdater, OK, PeriodCounts, WARN
 from kinodyn.ros.joint_states import JointStateError, JointStateReader, KINDS, select_joints
 from kinodyn.ros.parameters import Description, ParameterSpec, ValidatedParameters
-from kinodyn.ros.rclpy_compat import QueuedTaker
+from kinodyn.ros.rclpy_compat import publisher_calls, QueuedTaker
 from kinodyn.ros.throttle import Throttle
 from kinodyn_interfaces.msg import DynamicsTerms
 from kinodyn_interfaces.srv import ComputeDynamics, ComputeTrajectoryEfforts
@@ -155,6 +155,9 @@ class DynamicsNode(Node):
         self._effort_pub, self._terms_pub, self._gravity_pub = (
             qos.create_publisher(self, msg_type, topic) for msg_type, topic in zip(
                 (JointState, DynamicsTerms, Float64MultiArray), OUTPUT_TOPICS))
+        # (per state: the handles' own calls, rclpy_compat.publisher_calls says why)
+        self._outputs = tuple(publisher_calls(publisher) for publisher in (
+            self._effort_pub, self._terms_pub, self._gravity_pub))
         # (taken as bytes: JointStateReader reads them faster than rclpy converts a message)
         self._reader = JointStateReader()
         self._joint_states = qos.create_subscription(self, JointState, 'joint_states',
@@ -277,10 +280,10 @@ class DynamicsNode(Node):
         # An output without subscribers is not built (publishing it would deliver nothing:
         # volatile durability): without dynamics_terms, τ by inverse dynamics and G(q) alone,
         # each for its topic (with no output subscribed, G(q) decides the state's acceptance).
-        effort_pub, terms_pub, gravity_pub = self._effort_pub, self._terms_pub, self._gravity_pub
-        to_efforts = effort_pub.get_subscription_count()
-        to_terms = terms_pub.get_subscription_count()
-        to_gravity = gravity_pub.get_subscription_count()
+        efforts_out, terms_out, gravity_out = self._outputs
+        to_efforts = efforts_out.subscription_count()
+        to_terms = terms_out.subscription_count()
+        to_gravity = gravity_out.subscription_count()
         if to_terms:
             terms = arm.dynamics_terms(position, velocity, acceleration)
             non_finite = terms.non_finite()
@@ -303,15 +306,15 @@ class DynamicsNode(Node):
         counts['stream restarts'] += self._estimator.streams - streams
         frame_id = state.frame_id
         if to_efforts:
-            effort_pub.publish(self._efforts.write(sec, nanosec, frame_id, position, velocity,
-                                                   effort))
+            efforts_out.publish(self._efforts.write(sec, nanosec, frame_id, position, velocity,
+                                                    effort))
             counts[_PUBLISHED_EFFORTS] += 1
         if to_terms:
-            terms_pub.publish(self._terms.write(sec, nanosec, frame_id, position, velocity,
+            terms_out.publish(self._terms.write(sec, nanosec, frame_id, position, velocity,
                                                 acceleration, estimated, terms))
             counts[_PUBLISHED_TERMS] += 1
         if to_gravity:
-            gravity_pub.publish(self._gravity.write(gravity_effort))
+            gravity_out.publish(self._gravity.write(gravity_effort))
             counts[_PUBLISHED_GRAVITY] += 1
 
     # The services ------------------------------------------------------------------------

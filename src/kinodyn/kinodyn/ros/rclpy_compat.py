@@ -15,6 +15,11 @@ on and falls back to the public behaviour when that is missing:
   pybind11's ``Unable to convert call argument`` RuntimeError; one that landed inside rclpy's
   C++ code (a take) reaches it as a SystemError caused by the KeyboardInterrupt. Fallback: only
   an error raised after the context was shut down counts as a clean stop.
+- :func:`publisher_calls` returns a publisher's ``publish_raw`` and ``get_subscription_count``
+  as its handle's own methods. rclpy's ``Publisher.publish`` and ``get_subscription_count``
+  enter the handle's context at every call, 0.7–1.3 µs of the 1.1 µs and 4 µs they take here,
+  which a dynamics node pays up to six times per state (BENCHMARKS.md). Fallback: the public
+  methods.
 - :class:`LeanExecutor` (made by :func:`lean_executor`) is a wait loop with one
   ``_rclpy.WaitSet`` reused at every wake-up and the callbacks called directly, through the
   handles' ``take_message``, ``service_take_request``, ``take_response`` and ``call_timer``
@@ -28,7 +33,7 @@ import inspect
 import queue
 import threading
 import time
-from typing import Any, Optional, Tuple
+from typing import Any, Callable, NamedTuple, Optional, Tuple
 
 import rclpy
 from rclpy import executors
@@ -76,6 +81,31 @@ class QueuedTaker:
             self.supported = False
             return None
         return taken
+
+
+class PublisherCalls(NamedTuple):
+    """What a streaming node calls on one of its publishers, per message."""
+
+    publish: Callable[[bytes], None]       # a serialized message, as Publisher.publish(bytes)
+    subscription_count: Callable[[], int]  # as Publisher.get_subscription_count()
+
+
+def publisher_calls(publisher) -> PublisherCalls:
+    """
+    Return ``publisher``'s raw publish and subscription count, called on its handle directly.
+
+    For the thread that spins the node only: rclpy's methods guard the handle against being
+    destroyed during the call, which these skip; the nodes destroy their publishers after
+    spinning, and a call after that raises rclpy's RCLError ("publisher pointer is invalid")
+    as the guarded one raises InvalidHandle. Without those methods on the handle: the public
+    ``publish`` and ``get_subscription_count``.
+    """
+    handle = getattr(publisher, 'handle', None)
+    publish_raw = getattr(handle, 'publish_raw', None)
+    count = getattr(handle, 'get_subscription_count', None)
+    if callable(publish_raw) and callable(count):
+        return PublisherCalls(publish_raw, count)
+    return PublisherCalls(publisher.publish, publisher.get_subscription_count)
 
 
 def is_interrupted_conversion(exc: Exception, context=None) -> bool:
