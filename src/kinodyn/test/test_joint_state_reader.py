@@ -80,6 +80,18 @@ def test_the_stream_case():
         assert list(fields.position) == [0.1 * k, 0.2, 0.3] and fields.effort == ()
 
 
+def test_a_message_of_the_same_size_with_other_counts_is_read_anew():
+    # the same names, frame_id and size, the four values in another array
+    reader = JointStateReader()
+    changed = [serialize_message(JointState_(
+        name=['a', 'b'], position=p, velocity=v, effort=[],
+        header={'stamp': Time(sec=1), 'frame_id': 'f'})) for p, v in (
+            ([1.0, 2.0, 3.0, 4.0], []), ([], [1.0, 2.0, 3.0, 4.0]))]
+    assert len(changed[0]) == len(changed[1])
+    for data in changed + changed[::-1]:
+        assert_reads_as_rclpy(reader.read(data), data)
+
+
 def test_a_string_ends_at_its_first_nul_as_rclpy_reads_it():
     msg = JointState_(name=['abcde', 'd2'], position=[1.0, 2.0], velocity=[], effort=[],
                       header={'stamp': Time(sec=1), 'frame_id': 'xyzw'})
@@ -91,14 +103,15 @@ def test_a_string_ends_at_its_first_nul_as_rclpy_reads_it():
     assert_reads_as_rclpy(fields, bytes(data))
 
 
-def read_or_refuse(data):
+def read_or_refuse(data, reader=None):
     """
     Return the fields, or None when refused as MALFORMED (any other error fails).
 
-    What the reader refuses by itself (a count past the end), rclpy refuses too.
+    What the reader refuses by itself (a count past the end), rclpy refuses too. ``reader``:
+    one that has read other messages (its last layout kept), else a new one.
     """
     try:
-        return JointStateReader().read(data)
+        return (reader or JointStateReader()).read(data)
     except JointStateError as exc:
         assert exc.kind == MALFORMED, exc
         if 'before the values it announces' in str(exc):
@@ -117,8 +130,11 @@ def test_broken_bytes_are_refused_or_read_as_rclpy(msg, data):
     position = data.draw(st.integers(0, len(good) - 1))
     flipped = bytearray(good)
     flipped[position] ^= data.draw(st.integers(1, 255))
-    for broken in (good[:cut], bytes(flipped)):
-        fields = read_or_refuse(broken)
+    primed = JointStateReader()
+    for broken, reader in ((good[:cut], None), (bytes(flipped), None), (bytes(flipped), primed)):
+        if reader is not None:
+            assert_reads_as_rclpy(reader.read(good), good)     # (its layout kept)
+        fields = read_or_refuse(broken, reader)
         if fields is not None:
             try:
                 expected = deserialize_message(broken, JointState)

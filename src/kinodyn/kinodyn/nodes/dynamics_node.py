@@ -291,10 +291,12 @@ class DynamicsNode(Node):
         else:
             effort = arm.effort(position, velocity, acceleration) if to_efforts else ()
             gravity_effort = arm.gravity_effort(position) if to_gravity or not to_efforts else ()
-            non_finite = [name for name, values in (('effort', effort),
-                                                    ('gravity_effort', gravity_effort))
-                          if not all(map(math.isfinite, values))]
-        if non_finite or not all(map(math.isfinite, velocity + acceleration)):
+            # (a finite sum: every value finite; else the values are looked at one by one)
+            non_finite = [] if math.isfinite(sum(effort) + sum(gravity_effort)) else [
+                name for name, values in (('effort', effort), ('gravity_effort', gravity_effort))
+                if not all(map(math.isfinite, values))]
+        if non_finite or not (math.isfinite(sum(velocity) + sum(acceleration))
+                              or all(map(math.isfinite, velocity + acceleration))):
             self._estimator.undo()
             what = ', '.join(non_finite) or 'velocity or acceleration'
             self._reject(NON_FINITE_OUTPUT, f'its dynamics are not finite ({what}; position '

@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Looking joints up by name in a sensor_msgs/JointState, shared by the kinodyn nodes."""
+import functools
 import math
 import struct
-import sys
 from typing import NamedTuple, Optional, Sequence, Tuple
 
 from kinodyn.core.reasons import listed
@@ -49,7 +49,7 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
                                   LENGTH_MISMATCH)
     # (a stream usually names exactly the joints, in their order: JointStateReader's tuple)
     in_order = (isinstance(all_names, tuple) and all_names == tuple(names)
-                and len(set(all_names)) == n)
+                and _distinct(all_names))
     indices = []
     for name in () if in_order else names:
         count = all_names.count(name)
@@ -66,8 +66,12 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
                 raise JointStateError(f'{field} is empty', EMPTY_FIELD)
             selected.append(None)
             continue
-        picked = (tuple(map(float, values)) if in_order
-                  else tuple([float(values[i]) for i in indices]))
+        if not in_order:
+            picked = tuple([float(values[i]) for i in indices])
+        elif type(values) is tuple:             # (JointStateReader's: floats already)
+            picked = values
+        else:
+            picked = tuple(map(float, values))
         if not math.isfinite(sum(picked)):      # (a finite sum: every value finite)
             for name, value in zip(names, picked):
                 if not math.isfinite(value):
@@ -77,6 +81,12 @@ def select_joints(msg, names: Sequence[str], required: Sequence[str],
     return tuple(selected)
 
 
+@functools.lru_cache(maxsize=64)
+def _distinct(names: Tuple[str, ...]) -> bool:
+    """Whether no name is listed twice (a stream's names, asked once per message)."""
+    return len(set(names)) == len(names)
+
+
 class JointStateFields(NamedTuple):
     """A JointState's fields as :class:`JointStateReader` reads them; select_joints takes it."""
 
@@ -84,14 +94,31 @@ class JointStateFields(NamedTuple):
     nanosec: int
     frame_id: str               # header.frame_id
     name: Tuple[str, ...]
-    position: Sequence[float]   # float64 views of the message's bytes, or ()
+    position: Sequence[float]   # tuples of the message's float64 values, or ()
     velocity: Sequence[float]
     effort: Sequence[float]
 
 
 _STAMP_AND_FRAME = struct.Struct('<iII')      # sec, nanosec, length of frame_id (with its NUL)
+_STAMP = struct.Struct('<iI').unpack_from
 _UINT32 = struct.Struct('<I').unpack_from
-_FAST = sys.byteorder == 'little'             # the float64 views read native doubles
+
+
+@functools.lru_cache(maxsize=64)
+def _doubles(count: int):
+    """Return the reader of ``count`` little-endian float64 at an offset, as a tuple."""
+    return struct.Struct(f'<{count}d').unpack_from
+
+
+class _Layout(NamedTuple):
+    """Where a JointState's fields lie in its bytes, for the next of the same layout."""
+
+    size: int                   # len(data)
+    head: bytes                 # data[12:names_end]: frame_id's length, frame_id, the names
+    names_end: int
+    counted: Tuple[Tuple[int, int], ...]    # (offset, count) of position, velocity, effort
+    arrays: Tuple[tuple, ...]   # (reader of the values or None, their offset), each array
+    frame_id: str
 
 
 class JointStateReader:
@@ -100,23 +127,27 @@ class JointStateReader:
 
     rclpy's conversion of a taken JointState into Python objects (the C message, then the
     message classes' constructors and setters) was 35-40 µs of a dynamics node's ~200 µs per
-    state at 5 kHz; this reads the CDR bytes directly in ~7 µs (BENCHMARKS.md, section 4):
-    the stamp, the frame_id, the names (decoded again only when their bytes change: a stream
-    names the same joints every time) and float64 views of the three arrays. A count or a
-    length that runs past the end is a JointStateError (MALFORMED) at once; anything else it
-    does not read — another encapsulation, a big-endian machine, a string without its NUL —
-    goes through rclpy's own ``deserialize_message``, and what that refuses is a
-    JointStateError (MALFORMED) too.
+    state at 5 kHz; this reads the CDR bytes directly (BENCHMARKS.md, section 4): the stamp,
+    the frame_id, the names (decoded again only when their bytes change: a stream names the
+    same joints every time) and the three arrays' values as tuples. A message laid out as the
+    last one (its size, frame_id, names and array counts the same: a stream) is read at the
+    last one's offsets. A count or a length that runs past the end is a JointStateError
+    (MALFORMED) at once; anything else it does not read — another encapsulation, a string
+    without its NUL — goes through rclpy's own ``deserialize_message``, and what that refuses
+    is a JointStateError (MALFORMED) too.
     """
 
     def __init__(self):
         """Start with no names read."""
         self._names_bytes = None
         self._names: Tuple[str, ...] = ()
+        # The last message's layout (_Layout): the next of the same size, frame_id, names and
+        # array counts is read at its offsets.
+        self._layout: Optional[_Layout] = None
 
     def read(self, data: bytes) -> JointStateFields:
         """Return the fields of the serialized JointState ``data``; JointStateError if none."""
-        if _FAST and data[:2] == CDR_LE:
+        if data[:2] == CDR_LE:
             try:
                 fields = self._parse(data)
             except struct.error:
@@ -133,6 +164,17 @@ class JointStateReader:
     def _parse(self, data: bytes) -> Optional[JointStateFields]:
         """Read CDR (offsets from the start of ``data``; alignment from the 4 bytes after)."""
         size = len(data)
+        layout = self._layout
+        if (layout is not None and size == layout.size
+                and data[12:layout.names_end] == layout.head
+                and _UINT32(data, layout.counted[0][0])[0] == layout.counted[0][1]
+                and _UINT32(data, layout.counted[1][0])[0] == layout.counted[1][1]
+                and _UINT32(data, layout.counted[2][0])[0] == layout.counted[2][1]):
+            # (a stream: the layout of the last message; the stamp and the values change)
+            sec, nanosec = _STAMP(data, 4)
+            return JointStateFields(sec, nanosec, layout.frame_id, self._names,
+                                    *[values(data, at) if values else ()
+                                      for values, at in layout.arrays])
         sec, nanosec, length = _STAMP_AND_FRAME.unpack_from(data, 4)
         offset = 16 + length
         if offset > size:
@@ -164,22 +206,26 @@ class JointStateReader:
                 names.append(data[at + 4:at + 3 + length].partition(b'\x00')[0].decode())
                 at += 4 + length
             self._names, self._names_bytes = tuple(names), names_bytes
-        arrays = []
-        view = memoryview(data)
+        names_end = offset
+        counted, placed = [], []
         for _ in range(3):
             offset = (offset + 3) & ~3
             (count,) = _UINT32(data, offset)
+            counted.append((offset, count))
             offset += 4
             if count:
                 offset = ((offset + 3) & ~7) + 4  # 8-aligned counted from byte 4
                 end = offset + 8 * count
                 if end > size:
                     raise struct.error('past the end')
-                arrays.append(view[offset:end].cast('d'))
+                placed.append((_doubles(count), offset))
                 offset = end
             else:
-                arrays.append(())
-        return JointStateFields(sec, nanosec, frame_id, self._names, *arrays)
+                placed.append((None, 0))
+        self._layout = _Layout(size, data[12:names_end], names_end, tuple(counted),
+                               tuple(placed), frame_id)
+        return JointStateFields(sec, nanosec, frame_id, self._names,
+                                *[values(data, at) if values else () for values, at in placed])
 
 
 def _deserialized(data: bytes) -> JointStateFields:
