@@ -81,11 +81,12 @@ def make_echo() -> Node:
 def make_relay() -> Node:
     from sensor_msgs.msg import JointState
 
-    from kinodyn.ros.qos import TOPIC_QOS
+    from kinodyn.ros.qos import JOINT_STATES_QOS, TOPIC_QOS
 
-    node = Node('bench_relay')
+    node = Node('bench_relay')        # (the dynamics nodes' QoS, in and out)
     publisher = node.create_publisher(JointState, 'joint_efforts', TOPIC_QOS)
-    node.create_subscription(JointState, 'joint_states', publisher.publish, TOPIC_QOS, raw=True)
+    node.create_subscription(JointState, 'joint_states', publisher.publish, JOINT_STATES_QOS,
+                             raw=True)
     return node
 
 

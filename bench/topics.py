@@ -25,6 +25,7 @@ from typing import Dict, List
 
 import numpy as np
 import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
 from common import (ScriptProcess, cpu_seconds, log_path, machine_cpu, median, percentiles,
@@ -33,6 +34,12 @@ from kinodyn.ros.qos import TOPIC_QOS
 from kinodyn.tools.processes import config_file
 from kinodyn_interfaces.msg import DynamicsTerms
 from std_msgs.msg import Float64MultiArray
+
+
+# The receiver's queue: reliable as the nodes' outputs, deep enough that the instrument loses
+# nothing while its thread waits for a core (10 deep, it lost 60-120 states at 5 kHz).
+RECEIVER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=TOPIC_QOS.reliability, durability=TOPIC_QOS.durability)
 
 
 class Receiver:
@@ -103,7 +110,8 @@ class Receiver:
     def subscribe(self, topic: str, msg_type=JointState, mode: str = 'timed'):
         """Take ``topic``: 'timed' (stamp and arrival per phase tag), 'counted' (per phase tag:
         a header, not timed) or 'total' (the topic's total only: a message without header)."""
-        sub = self.node.create_subscription(msg_type, topic, lambda _: None, TOPIC_QOS, raw=True)
+        sub = self.node.create_subscription(msg_type, topic, lambda _: None, RECEIVER_QOS,
+                                            raw=True)
         self._modes[topic] = mode
         self.subs[topic] = sub
         self._changed.set()

@@ -191,6 +191,11 @@ class RigidBodyArm:
         self._turning = np.array(turning, dtype=np.intp)
         self._cos_q = np.array([joints[i].idx_q for i in turning], dtype=np.intp)
         self._sin_q = self._cos_q + 1
+        # Joint order that is Pinocchio's, without continuous joints (the usual arm): the
+        # vectors are the values as they come.
+        self._v_identity = model.nv == self.n and self._v_list == tuple(range(self.n))
+        self._q_identity = (self._v_identity and model.nq == self.n
+                            and [joint.idx_q for joint in joints] == list(range(self.n)))
         # The mimic joints, in model order: (name, index of the primary in joint order,
         # multiplier, offset). Pinocchio 4.1 has no aba, computeMinverse or energy functions
         # for a model with mimic joints: see forward_dynamics and _potential_energy.
@@ -227,6 +232,8 @@ class RigidBodyArm:
 
     def configuration(self, q: Sequence[float]) -> np.ndarray:
         """Return Pinocchio's configuration vector (nq) for positions in joint order."""
+        if self._q_identity:
+            return np.array(q, dtype=float)
         # A Python loop: for one state it costs a third of the numpy indexing.
         out = []
         cos, sin = math.cos, math.sin
@@ -251,6 +258,8 @@ class RigidBodyArm:
 
     def _tangent(self, values: Sequence[float]) -> np.ndarray:
         """Return a velocity-like vector (nv) in Pinocchio's order for values in joint order."""
+        if self._v_identity:
+            return np.array(values, dtype=float)
         return np.array([values[i] for i in self._from_v_list], dtype=float)
 
     # ----------------------------------------------------------------------------------------
@@ -322,7 +331,7 @@ class RigidBodyArm:
         """Return τ = M q̈ + C q̇ + G (rnea), in joint order, as dynamics_terms' effort."""
         tau = pin.rnea(self.model, self.data, self.configuration(q), self._tangent(qd),
                        self._tangent(qdd)).tolist()
-        return tuple([tau[k] for k in self._v_list])
+        return tuple(tau) if self._v_identity else tuple([tau[k] for k in self._v_list])
 
     def inverse_dynamics(self, q: Sequence[float], qd: Sequence[float],
                          qdd: Sequence[float]) -> np.ndarray:
@@ -336,8 +345,9 @@ class RigidBodyArm:
 
     def gravity_effort(self, q: Sequence[float]) -> np.ndarray:
         """Return G(q), in joint order."""
-        return pin.computeGeneralizedGravity(self.model, self.data,
-                                             self.configuration(q))[self._v_index]
+        gravity = pin.computeGeneralizedGravity(self.model, self.data, self.configuration(q))
+        # (a copy either way: Pinocchio returns its data's vector, which the next call changes)
+        return gravity.copy() if self._v_identity else gravity[self._v_index]
 
     def inverse_dynamics_batch(self, q, qd, qdd, out: Optional[np.ndarray] = None) -> np.ndarray:
         """
