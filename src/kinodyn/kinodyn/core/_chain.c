@@ -48,8 +48,8 @@ typedef struct {
     int free_index[MAX_JOINTS];     /* joints whose value the seed gives */
     /* chain_ik's constants (given by ChainIK, written there) */
     double position_tolerance, orientation_tolerance;
-    int newton_steps, stall_steps, flat_steps;
-    double progress, damping, min_damping, max_damping, undamped, max_step, rcond, singular_tolerance;
+    int newton_steps, stall_steps;
+    double damping, min_damping, max_damping, undamped, max_step, rcond, singular_tolerance;
     double refine_radius, perturb_radius, search_duplicate_tolerance, duplicate_tolerance;
     double merging_tolerance, limit_snap, near, quaternion_tolerance;
 } Chain;
@@ -559,7 +559,7 @@ static int Chain_init(Chain *chain, PyObject *args, PyObject *kwargs)
         self->lower_check[i] = check_bounds[2 * i];
         self->upper_check[i] = check_bounds[2 * i + 1];
     }
-    double steps, stall, flat;
+    double steps, stall;
     if (!get_constant(constants, "POSITION_TOLERANCE", &self->position_tolerance)
         || !get_constant(constants, "ORIENTATION_TOLERANCE", &self->orientation_tolerance)
         || !get_constant(constants, "NEWTON_STEPS", &steps)
@@ -569,8 +569,6 @@ static int Chain_init(Chain *chain, PyObject *args, PyObject *kwargs)
         || !get_constant(constants, "UNDAMPED", &self->undamped)
         || !get_constant(constants, "MAX_STEP", &self->max_step)
         || !get_constant(constants, "STALL_STEPS", &stall)
-        || !get_constant(constants, "PROGRESS", &self->progress)
-        || !get_constant(constants, "FLAT_STEPS", &flat)
         || !get_constant(constants, "LSTSQ_RCOND", &self->rcond)
         || !get_constant(constants, "SINGULAR_TOLERANCE", &self->singular_tolerance)
         || !get_constant(constants, "refine_radius", &self->refine_radius)
@@ -583,15 +581,12 @@ static int Chain_init(Chain *chain, PyObject *args, PyObject *kwargs)
         || !get_constant(constants, "NEAR", &self->near)
         || !get_constant(constants, "QUATERNION_TOLERANCE", &self->quaternion_tolerance))
         return -1;
-    if (!(steps >= 0.0 && steps <= 1e6 && stall >= 0.0 && stall <= 1e6 && flat >= 1.0
-          && flat <= 1e6)) {
-        PyErr_SetString(PyExc_ValueError, "NEWTON_STEPS, STALL_STEPS: 0 to 10^6, FLAT_STEPS: "
-                        "1 to 10^6");
+    if (!(steps >= 0.0 && steps <= 1e6 && stall >= 0.0 && stall <= 1e6)) {
+        PyErr_SetString(PyExc_ValueError, "NEWTON_STEPS and STALL_STEPS: 0 to 10^6");
         return -1;
     }
     self->newton_steps = (int)steps;
     self->stall_steps = (int)stall;
-    self->flat_steps = (int)flat;
     /* (the data after the object's header) */
     size_t header = offsetof(Chain, ready);
     memcpy((char *)chain + header, (char *)self + header, sizeof(Chain) - header);
@@ -660,12 +655,10 @@ static int refine(const Chain *self, const double *q0, const Placement *target, 
     for (int r = 0; r < 6; r++) size += error[r] * error[r];
     size = sqrt(size);
     double damping = self->damping, best = size;
-    int stalled = 0, flat = 0;
+    int stalled = 0;
     for (int iteration = 0; iteration < self->newton_steps; iteration++) {
-        if (!isfinite(size) || damping > self->max_damping || stalled >= self->stall_steps
-            || flat >= self->flat_steps)
+        if (!isfinite(size) || damping > self->max_damping || stalled >= self->stall_steps)
             return 0;                           /* not converging: no solution near */
-        double before = size;
         jacobian(self, joints, &tip, J);
         int newton = size <= self->undamped;
         if (newton) {
@@ -710,8 +703,6 @@ static int refine(const Chain *self, const double *q0, const Placement *target, 
         } else {
             stalled++;
         }
-        /* (a least-squares minimum that misses: the miss no longer falls) */
-        flat = size > (1.0 - self->progress) * before ? flat + 1 : 0;
     }
     return 0;
 }

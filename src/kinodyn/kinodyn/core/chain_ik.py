@@ -102,9 +102,7 @@ MAX_SEED = 1e6
 # after a step that lowers the miss and multiplied by 10 after one that does not (which is
 # not taken), within [MIN_DAMPING, MAX_DAMPING]; steps of at most MAX_STEP [rad]. Below it,
 # Gauss-Newton steps, which square the error. A refinement that has not halved the miss in
-# STALL_STEPS steps is given up, and so is one whose miss has fallen by less than the fraction
-# PROGRESS in each of FLAT_STEPS steps in a row (a least-squares minimum that misses the pose;
-# BENCHMARKS.md, section 7, says what it saves and what it was checked on).
+# STALL_STEPS steps is given up.
 NEWTON_STEPS = 60
 DAMPING = 1e-2
 MIN_DAMPING = 1e-6
@@ -112,8 +110,6 @@ MAX_DAMPING = 1e6
 UNDAMPED = 1e-3
 MAX_STEP = 0.5
 STALL_STEPS = 20
-PROGRESS = 1e-3
-FLAT_STEPS = 5
 # The Gauss-Newton step's least squares: singular values at most this fraction of the largest
 # count as zero (the minimal step, as numpy.linalg.lstsq's rcond).
 LSTSQ_RCOND = 1e-10
@@ -407,8 +403,8 @@ class ChainIK:
         constants = {name: float(globals()[name]) for name in (
             'QUATERNION_TOLERANCE', 'POSITION_TOLERANCE', 'ORIENTATION_TOLERANCE',
             'NEWTON_STEPS', 'DAMPING', 'MIN_DAMPING', 'MAX_DAMPING', 'UNDAMPED', 'MAX_STEP',
-            'STALL_STEPS', 'PROGRESS', 'FLAT_STEPS', 'LSTSQ_RCOND', 'SINGULAR_TOLERANCE',
-            'SEARCH_DUPLICATE_TOLERANCE', 'DUPLICATE_TOLERANCE', 'MERGING_TOLERANCE', 'LIMIT_SNAP')}
+            'STALL_STEPS', 'LSTSQ_RCOND', 'SINGULAR_TOLERANCE', 'SEARCH_DUPLICATE_TOLERANCE',
+            'DUPLICATE_TOLERANCE', 'MERGING_TOLERANCE', 'LIMIT_SNAP')}
         constants.update(refine_radius=self._refine_radius, perturb_radius=self._perturb_radius,
                          NEAR=_NEAR)
         return Chain(placements, np.array(self._local_axes, dtype=float),
