@@ -92,6 +92,25 @@ def test_a_message_of_the_same_size_with_other_counts_is_read_anew():
         assert_reads_as_rclpy(reader.read(data), data)
 
 
+def test_a_refused_message_leaves_neither_its_names_nor_its_layout():
+    # (found by review: the names of a message refused after they were read came with the
+    # next message of the last good layout)
+    def serialized(names):
+        return serialize_message(JointState_(name=names, position=[1.0, 2.0], velocity=[0.0, 0.0],
+                                             effort=[], header={'stamp': Time(sec=1),
+                                                                'frame_id': 'base'}))
+    good = serialized(['j1', 'j2'])
+    refused = bytearray(serialized(['j2', 'j1']))        # the same size, the names swapped
+    at = (12 + 4 + 8 + 4 + 2 * (4 + 3) + 3) & ~3          # the position count, after the names
+    assert struct.unpack_from('<I', refused, at)[0] == 2
+    struct.pack_into('<I', refused, at, 1000)             # runs past the end
+    reader = JointStateReader()
+    assert reader.read(good).name == ('j1', 'j2')
+    with pytest.raises(JointStateError, match='before the values it announces'):
+        reader.read(bytes(refused))
+    assert_reads_as_rclpy(reader.read(good), good)
+
+
 def test_a_string_ends_at_its_first_nul_as_rclpy_reads_it():
     msg = JointState_(name=['abcde', 'd2'], position=[1.0, 2.0], velocity=[], effort=[],
                       header={'stamp': Time(sec=1), 'frame_id': 'xyzw'})
@@ -131,10 +150,13 @@ def test_broken_bytes_are_refused_or_read_as_rclpy(msg, data):
     flipped = bytearray(good)
     flipped[position] ^= data.draw(st.integers(1, 255))
     primed = JointStateReader()
-    for broken, reader in ((good[:cut], None), (bytes(flipped), None), (bytes(flipped), primed)):
+    for broken, reader in ((good[:cut], None), (bytes(flipped), None), (good[:cut], primed),
+                           (bytes(flipped), primed)):
         if reader is not None:
             assert_reads_as_rclpy(reader.read(good), good)     # (its layout kept)
         fields = read_or_refuse(broken, reader)
+        if reader is not None:                  # and the good one read right after it
+            assert_reads_as_rclpy(reader.read(good), good)
         if fields is not None:
             try:
                 expected = deserialize_message(broken, JointState)

@@ -119,6 +119,7 @@ class _Layout(NamedTuple):
     counted: Tuple[Tuple[int, int], ...]    # (offset, count) of position, velocity, effort
     arrays: Tuple[tuple, ...]   # (reader of the values or None, their offset), each array
     frame_id: str
+    names: Tuple[str, ...]
 
 
 class JointStateReader:
@@ -172,9 +173,10 @@ class JointStateReader:
                 and _UINT32(data, layout.counted[2][0])[0] == layout.counted[2][1]):
             # (a stream: the layout of the last message; the stamp and the values change)
             sec, nanosec = _STAMP(data, 4)
-            return JointStateFields(sec, nanosec, layout.frame_id, self._names,
+            return JointStateFields(sec, nanosec, layout.frame_id, layout.names,
                                     *[values(data, at) if values else ()
                                       for values, at in layout.arrays])
+        self._layout = None         # (until this message is read to its end)
         sec, nanosec, length = _STAMP_AND_FRAME.unpack_from(data, 4)
         offset = 16 + length
         if offset > size:
@@ -198,14 +200,16 @@ class JointStateReader:
             if length == 0 or data[offset - 1] != 0:
                 return None
         names_bytes = data[start:offset]
-        if names_bytes != self._names_bytes:
-            names, at = [], start
+        if names_bytes == self._names_bytes:
+            names = self._names
+        else:
+            decoded, at = [], start
             for _ in range(count):
                 at = (at + 3) & ~3
                 (length,) = _UINT32(data, at)
-                names.append(data[at + 4:at + 3 + length].partition(b'\x00')[0].decode())
+                decoded.append(data[at + 4:at + 3 + length].partition(b'\x00')[0].decode())
                 at += 4 + length
-            self._names, self._names_bytes = tuple(names), names_bytes
+            names = tuple(decoded)
         names_end = offset
         counted, placed = [], []
         for _ in range(3):
@@ -222,9 +226,11 @@ class JointStateReader:
                 offset = end
             else:
                 placed.append((None, 0))
+        # (kept only now: a message refused above leaves neither its names nor its layout)
+        self._names, self._names_bytes = names, names_bytes
         self._layout = _Layout(size, data[12:names_end], names_end, tuple(counted),
-                               tuple(placed), frame_id)
-        return JointStateFields(sec, nanosec, frame_id, self._names,
+                               tuple(placed), frame_id, names)
+        return JointStateFields(sec, nanosec, frame_id, names,
                                 *[values(data, at) if values else () for values, at in placed])
 
 
