@@ -232,7 +232,7 @@ class RigidBodyArm:
 
     def configuration(self, q: Sequence[float]) -> np.ndarray:
         """Return Pinocchio's configuration vector (nq) for positions in joint order."""
-        if self._q_identity:
+        if self._q_identity and len(q) == self.n:       # (else as before: by index)
             return np.array(q, dtype=float)
         # A Python loop: for one state it costs a third of the numpy indexing.
         out = []
@@ -258,7 +258,7 @@ class RigidBodyArm:
 
     def _tangent(self, values: Sequence[float]) -> np.ndarray:
         """Return a velocity-like vector (nv) in Pinocchio's order for values in joint order."""
-        if self._v_identity:
+        if self._v_identity and len(values) == self.n:
             return np.array(values, dtype=float)
         return np.array([values[i] for i in self._from_v_list], dtype=float)
 
