@@ -102,7 +102,10 @@ def test_log6_is_pinocchios(rotation, translation):
                                                                    abs=1e-9)
     angle = float(np.linalg.norm(pin.log3(rotation)))
     if angle < math.pi - 1e-6:
-        assert ours == pytest.approx(pin.log6(placement).vector, abs=1e-12)
+        # (the translation's part is ill-conditioned near π, as 1 / (π - angle): two roundings
+        # of it differ by ~1e-14 |t| / (π - angle), 1.03e-12 at 3.109 rad and |t| = 4)
+        rounding = 1e-14 * (1.0 + float(np.linalg.norm(translation))) / (math.pi - angle)
+        assert ours == pytest.approx(pin.log6(placement).vector, abs=1e-12 + rounding)
 
 
 @SETTINGS
