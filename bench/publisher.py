@@ -7,7 +7,9 @@
                          publish COUNT sensor_msgs/JointState on TOPIC at RATE Hz (0: as fast
                          as possible), header.frame_id = TAG, header.stamp = the wall-clock time
                          (CLOCK_REALTIME) just before each publish; answers
-                         ``sent COUNT SECONDS`` (SECONDS from the first to the last publish),
+                         ``sent COUNT SECONDS LATE`` (SECONDS from the first to the last
+                         publish; LATE [s] how far the publisher fell behind its schedule at
+                         most, after which it sent the states due back to back),
                          or ``nosub TOPIC`` when no subscriber matched within 10 s. ARM: the
                          joints, ``ppr`` (default) or ``arm6`` (the 6-joint test fixture).
   quit                   exit.
@@ -73,16 +75,19 @@ def publish(node, publishers, topic: str, rate: float, count: int, tag: str,
     raw = pub.publish
     period = 1.0 / rate if rate > 0 else 0.0
     start = perf()
+    late = 0.0
     for i in range(count):
         if period:
             ahead = start + i * period - perf()
             if ahead > 0.0:
                 sleep(ahead)
+            elif -ahead > late:
+                late = -ahead
         buf = buffers[i % RING]
         now = time_ns()
         pack_into('<iI', buf, 4, now // 1_000_000_000, now % 1_000_000_000)
         raw(bytes(buf))
-    return f'sent {count} {perf() - start:.6f}'
+    return f'sent {count} {perf() - start:.6f} {late:.6f}'
 
 
 def main() -> int:

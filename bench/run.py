@@ -255,11 +255,14 @@ def lean_rows(t: Table, section: str, label: str, s: dict, subject: str, echo: s
         floor_rows(t, section, s, rates, echo)
     d5, e5 = s[f'{subject}@5000'], s[f'{echo}@5000']
     t.add(section, '(info) at 5 kHz: node CPU per output received µs; publisher CPU per message '
-          f'sent µs; machine busy, cores (of {os.cpu_count()})',
+          f'sent µs; machine busy, cores (of {os.cpu_count()}); lost per repeat; the '
+          'publisher at most behind its schedule, ms',
           f'{fmt(d5["cpu_us_per_msg"])}; {fmt(d5["publisher_cpu_us_per_msg"])}; '
-          f'{fmt(d5["machine_busy_cores"])}',
+          f'{fmt(d5["machine_busy_cores"])}; {" / ".join(map(str, d5["lost_runs"]))}; '
+          f'{fmt(d5["publisher_late_max_ms"])}',
           f'echo {fmt(e5["cpu_us_per_msg"])}; {fmt(e5["publisher_cpu_us_per_msg"])}; '
-          f'{fmt(e5["machine_busy_cores"])}')
+          f'{fmt(e5["machine_busy_cores"])}; {" / ".join(map(str, e5["lost_runs"]))}; '
+          f'{fmt(e5["publisher_late_max_ms"])}')
 
 
 def floor_rows(t: Table, section: str, s: dict, rates, echo: str):
@@ -272,7 +275,9 @@ def floor_rows(t: Table, section: str, s: dict, rates, echo: str):
     lost = ' / '.join(f'{s[f"relay@{rate}"]["lost_total"]:,}' for rate in kilohertz)
     sent = ' / '.join(f'{s[f"relay@{rate}"]["sent_total"]:,}' for rate in kilohertz)
     t.add(section, '(info) the floor: raw bytes relayed on the lean loop (no conversion, no '
-          'work), lost at 1 / 2 / 5 kHz', f'{lost} of {sent}', '—')
+          'work), lost at 1 / 2 / 5 kHz; at 5 kHz per repeat; latency p99 at 5 kHz µs',
+          f'{lost} of {sent}; {" / ".join(map(str, s["relay@5000"]["lost_runs"]))}; '
+          f'{fmt(s["relay@5000"]["p99_us"])}', '—')
     rmax = max(s[f'relay@{r}']['recv_rate'] for r in rates if f'relay@{r}' in s)
     emax = max(s[f'{echo}@{r}']['recv_rate'] for r in rates)
     r1, r5 = s['relay@1000'], s['relay@5000']

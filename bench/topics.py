@@ -166,7 +166,8 @@ class TopicBench:
             raise RuntimeError(f'publisher did not answer ({answer!r}) for {ns} at {rate} Hz'
                                + (f'; the node process exited with {proc.poll()}'
                                   if proc is not None and proc.poll() is not None else ''))
-        sent, seconds = int(answer.split()[1]), float(answer.split()[2])
+        sent, seconds, late = (int(answer.split()[1]), float(answer.split()[2]),
+                               float(answer.split()[3]))
         self.sent_to[ns] = self.sent_to.get(ns, 0) + sent
         publisher_us = (cpu_seconds(self.publisher.pid) - publisher0) / sent * 1e6
         machine1 = machine_cpu()
@@ -199,6 +200,7 @@ class TopicBench:
                 'machine_busy_cores': busy, 'sent': sent, 'received': received,
                 'lost': sent - received,
                 'send_s': seconds, 'send_rate': sent / seconds if seconds else float('nan'),
+                'publisher_late_ms': late * 1e3,
                 'recv_rate': received / span if span == span and span > 0 else float('nan'),
                 'p50_us': p50, 'p99_us': p99, 'max_us': float(lat.max()) if lat.size else
                 float('nan')}
@@ -465,4 +467,6 @@ def summarise(out: dict) -> dict:
         for field in ('lost', 'sent', 'received', 'terms_received', 'gravity_received'):
             if field in runs[0]:
                 summary[key][f'{field}_total'] = sum(r[field] for r in runs)
+        summary[key]['lost_runs'] = [r['lost'] for r in runs]
+        summary[key]['publisher_late_max_ms'] = max(r['publisher_late_ms'] for r in runs)
     return summary
