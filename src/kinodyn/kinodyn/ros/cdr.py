@@ -2,11 +2,12 @@
 """
 The dynamics nodes' outputs and the simulators' joint states written directly as serialized bytes.
 
-``Publisher.publish(bytes)`` (public rclpy API) sends bytes as they are; a message object is
-first converted by rclpy into its C message (every field, every string), ~30 µs per publish
-here (BENCHMARKS.md, section "4 and 6"). These writers keep each output as its CDR bytes: what
-is constant — the layout, the joint names, the array counts — is written once, and each state
-writes only its stamp and its values in place.
+``Publisher.publish(bytes)`` (public rclpy API; the dynamics nodes call its handle's own
+``publish_raw``, :func:`kinodyn.ros.rclpy_compat.publisher_calls`) sends bytes as they are; a
+message object is first converted by rclpy into its C message (every field, every string),
+~30 µs per publish here (BENCHMARKS.md, section "4 and 6"). These writers keep each output as its
+CDR bytes: what is constant — the layout, the joint names, the array counts — is written once,
+and each state writes only its stamp and its values in place.
 
 The bytes are the plain CDR that a ROS 2 publisher on this machine writes (rmw_fastrtps): the
 encapsulation header ``CDR_LE`` (CDR, little-endian), then the fields in the message's order,
