@@ -41,6 +41,26 @@ def call(executor, client, request, timeout: float = 10.0):
     return future.result()
 
 
+def first_call(executor, client, request, timeout: float = 30.0, resend: float = 2.0):
+    """
+    Call a server in another process first: the request sent again every ``resend`` s.
+
+    rmw_fastrtps waits at most 100 ms for the client's response reader to match before it sends
+    a response, and drops it after that: a client that found the service (its request writer
+    matched) can lose the first answer while discovery is slow (a loaded machine). For
+    idempotent requests only. Fails after ``timeout`` s.
+    """
+    assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        future = client.call_async(request)
+        executor.spin_until_future_complete(
+            future, timeout_sec=min(resend, max(0.0, deadline - time.monotonic())))
+        if future.done():
+            return future.result()
+    raise AssertionError(f'no response from {client.srv_name} within {timeout} s')
+
+
 def exit_of(process, timeout: float = 30.0):
     """Return (exit code or None, output) of a NodeProcess, stopped after ``timeout`` [s]."""
     try:

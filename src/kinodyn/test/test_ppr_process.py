@@ -9,7 +9,7 @@ import threading
 import time
 
 from builtin_interfaces.msg import Time
-from helpers import call, DYNAMICS_CONFIG, exit_of, spin_until, stamp_ns
+from helpers import DYNAMICS_CONFIG, exit_of, first_call, spin_until, stamp_ns
 from kinodyn.core import ppr
 from kinodyn.nodes.ppr_parameters import DYNAMICS_PARAMETERS as PARAMETERS
 from kinodyn.nodes.ppr_parameters import SIM_PARAMETERS
@@ -61,7 +61,7 @@ def test_node_process_serves_and_publishes_and_stops_cleanly(executor, ros_conte
         client = peer.create_client(ComputeDynamics, 'compute_dynamics',
                                     qos_profile=SERVICE_CLIENT_QOS)
         q, qd, qdd = (0.3, -0.1, 0.8), (0.5, -0.2, 1.1), (1.0, 2.0, -3.0)
-        response = call(executor, client, ComputeDynamics.Request(
+        response = first_call(executor, client, ComputeDynamics.Request(
             position=list(q), velocity=list(qd), acceleration=list(qdd)), timeout=30.0)
         assert response.success, response.message
         assert list(response.terms.effort) == pytest.approx(

@@ -3,7 +3,7 @@
 import math
 
 from geometry_msgs.msg import Pose2D
-from helpers import call, config_arm, IK_CONFIG
+from helpers import config_arm, first_call, IK_CONFIG
 from kinodyn.core import rrp
 from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn.tools.processes import NodeProcess
@@ -24,9 +24,10 @@ def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context
         arm = config_arm()
         for pose in [(1.1, 0.6, 0.0), (0.5, -1.0, 0.0), (0.0, 3.0, 0.0), (-2.0, 0.0, 0.0),
                      (math.nan, 0.0, 0.0)]:
-            response = call(executor, client,
-                            SolveIK.Request(pose=Pose2D(x=pose[0], y=pose[1], theta=pose[2])),
-                            timeout=20.0)
+            response = first_call(executor, client,
+                                  SolveIK.Request(pose=Pose2D(x=pose[0], y=pose[1],
+                                                              theta=pose[2])),
+                                  timeout=20.0)
             expected = rrp.solve_ik(arm, *pose)
             assert response.status == expected.status, response.message
             assert [list(s.position) for s in response.solutions] == [

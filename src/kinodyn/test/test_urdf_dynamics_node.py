@@ -16,8 +16,8 @@ import math
 import random
 
 from builtin_interfaces.msg import Duration, Time
-from helpers import (call, configuration, exit_of, in_order, Sinusoid, spin_until, stamp_ns,
-                     tangent)
+from helpers import (call, configuration, exit_of, first_call, in_order, Sinusoid,
+                     spin_until, stamp_ns, tangent)
 from kinodyn.core import ppr, rigid_body
 from kinodyn.nodes.ppr_dynamics_node import PPRDynamicsNode
 from kinodyn.nodes.urdf_dynamics_node import URDFDynamicsNode
@@ -583,7 +583,7 @@ def test_node_process_serves_a_description_from_a_file(executor, ros_context, tm
         client = peer.create_client(ComputeDynamics, '/proc/compute_dynamics',
                                     qos_profile=SERVICE_CLIENT_QOS)
         q, qd, qdd = np.linspace(-1, 1, 6), np.linspace(0.5, -0.5, 6), np.linspace(1, 2, 6)
-        answer = call(executor, client, ComputeDynamics.Request(
+        answer = first_call(executor, client, ComputeDynamics.Request(
             position=list(q), velocity=list(qd), acceleration=list(qdd)), timeout=30.0)
         assert answer.success, answer.message
         assert list(answer.terms.joint_names) == list(ARM6_JOINTS)

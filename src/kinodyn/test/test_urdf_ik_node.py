@@ -11,7 +11,7 @@ import math
 import time
 
 from geometry_msgs.msg import Point, Pose, Quaternion
-from helpers import call, set_parameters
+from helpers import call, first_call, set_parameters
 from hypothesis import given, HealthCheck, settings, strategies as st
 from kinodyn.core.chain_ik import ChainIK
 from kinodyn.nodes.urdf_ik_node import URDFIKNode
@@ -192,7 +192,7 @@ def test_installed_node_serves_and_exits_2_on_a_refused_chain(executor, ros_cont
                      log_path=str(log)) as node:
         client = process_client(executor, ros_context, SolvePoseIK, 'solve_ik')
         position, quaternion = Oracle(UR5, JOINTS, 'tool0').pose(Q)
-        response = call(executor, client, SolvePoseIK.Request(
+        response = first_call(executor, client, SolvePoseIK.Request(
             pose=pose_message(position, quaternion)), timeout=20.0)
         assert response.status == SolvePoseIK.Response.SOLVED and len(response.solutions) == 8
         code = node.stop(timeout=15.0)
