@@ -6,6 +6,7 @@ Shared by the demo and the ``kinodyn`` command line. Every wait is bounded; a no
 not answer raises NoAnswer with a message that says which service was waited for.
 """
 from array import array
+import time
 from typing import Any, List, Optional, Sequence
 
 from geometry_msgs.msg import Point, Pose, Pose2D, Quaternion
@@ -34,15 +35,41 @@ def wait_for_service(client, timeout: float = 5.0) -> None:
                        f'(waited {timeout:g} s; is the node running, in this ROS_DOMAIN_ID?)')
 
 
-def call_service(node: Node, client, request, timeout: float = 5.0):
-    """Call a service, spinning ``node`` until the answer comes; NoAnswer after ``timeout`` s."""
+# [s] A request unanswered this long is sent again (call_service): a node's first answer to a new
+# client can be lost, as rmw_fastrtps drops a response whose reader it has not matched within
+# 100 ms (a slow discovery on a loaded machine).
+RESEND = 1.0
+
+
+def call_service(node: Node, client, request, timeout: float = 5.0,
+                 resend: Optional[float] = RESEND):
+    """
+    Call a service, spinning ``node`` until the answer comes; NoAnswer after ``timeout`` s.
+
+    The request is sent again every ``resend`` s until one is answered; None sends it once
+    (a batch, which costs the node each time and may take longer).
+    """
     wait_for_service(client, timeout)
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done():
-        client.remove_pending_request(future)
-        raise NoAnswer(f'service {client.srv_name} did not answer within {timeout:g} s')
-    return future.result()
+    deadline = time.monotonic() + timeout
+    futures = []
+    try:
+        while True:
+            futures.append(client.call_async(request))
+            until = deadline if resend is None else min(deadline, time.monotonic() + resend)
+            while True:
+                answered = next((future for future in futures if future.done()), None)
+                if answered is not None:
+                    return answered.result()
+                left = until - time.monotonic()
+                if left <= 0.0:
+                    break
+                rclpy.spin_once(node, timeout_sec=min(0.05, left))
+            if time.monotonic() >= deadline:
+                raise NoAnswer(f'service {client.srv_name} did not answer within {timeout:g} s')
+    finally:
+        for future in futures:
+            if not future.done():
+                client.remove_pending_request(future)
 
 
 def get_parameters(node: Node, node_name: str, names: Sequence[str],
@@ -123,6 +150,6 @@ def solve_ik_batch(node: Node, poses: Sequence[Sequence[float]], timeout: float 
     if seed is not None:
         request.seed = seed
     try:
-        return call_service(node, client, request, timeout)
+        return call_service(node, client, request, timeout, resend=None)
     finally:
         node.destroy_client(client)
