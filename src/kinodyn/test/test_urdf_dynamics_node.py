@@ -596,6 +596,47 @@ def test_node_process_serves_a_description_from_a_file(executor, ros_context, tm
     assert 'Traceback' not in output and "ready: robot 'arm6', 6 joints" in output, output
 
 
+@pytest.mark.timeout(90)
+def test_node_process_stops_cleanly_on_sigint_while_it_streams(executor, ros_context, tmp_path):
+    # (the outputs go through the publishers' own handle calls, rclpy_compat.publisher_calls)
+    import signal
+    import time
+    import yaml
+    from kinodyn.tools.processes import NodeProcess
+    params = tmp_path / 'arm6.yaml'
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': ARM6}}}))
+    process = NodeProcess(['urdf_dynamics_node'], params_file=str(params),
+                          ros_args=['-r', '__ns:=/streaming'], log_path=str(tmp_path / 'node.log'))
+    try:
+        peer = Node('urdf_streaming_test', context=ros_context)
+        executor.add_node(peer)
+        received = dict.fromkeys(('joint_efforts', 'dynamics_terms', 'gravity_efforts'), 0)
+        for topic, kind in zip(received, (JointState, DynamicsTerms, Float64MultiArray)):
+            peer.create_subscription(kind, f'/streaming/{topic}',
+                                     lambda _, topic=topic: received.update(
+                                         {topic: received[topic] + 1}), TOPIC_QOS, raw=True)
+        states = peer.create_publisher(JointState, '/streaming/joint_states', TOPIC_QOS)
+        assert spin_until(executor, lambda: states.get_subscription_count() == 1, timeout=30.0)
+        k, signalled = 0, None
+        deadline = time.monotonic() + 40.0
+        while process.poll() is None and time.monotonic() < deadline:
+            q = [0.1 * math.sin(0.01 * k + j) for j in range(len(ARM6_JOINTS))]
+            states.publish(joint_state(T0 + k * MS, q, [0.2] * len(ARM6_JOINTS),
+                                       names=ARM6_JOINTS))
+            k += 1
+            executor.spin_once(timeout_sec=0.0005)
+            if signalled is None and min(received.values()) >= 200:
+                process.signal_group(signal.SIGINT)      # while states keep coming
+                signalled = k
+        assert signalled is not None, f'outputs received: {received}'
+        code = process.wait(10.0)
+    finally:
+        process.stop(timeout=5.0)
+    output = process.output()
+    assert code == 0, output
+    assert 'Traceback' not in output, output
+
+
 @pytest.mark.parametrize('ros_args, reason', [
     ([], 'robot_description: empty'),
     (['-p', 'robot_description:=' + edit(PPR_URDF, lambda root: joint(root, 'theta3').set(
