@@ -570,13 +570,18 @@ def test_handlers_answer_any_input(ros_context):
 # The installed executable
 # --------------------------------------------------------------------------------------------
 
-def test_node_process_serves_a_description_from_a_file(executor, ros_context, tmp_path):
+def arm6_process(tmp_path, namespace: str):
+    """Start the installed urdf_dynamics_node on the 6-joint arm, its description from a file."""
     import yaml
     from kinodyn.tools.processes import NodeProcess
     params = tmp_path / 'arm6.yaml'      # a block scalar: the fixture's comments hold ': '
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': ARM6}}}))
-    process = NodeProcess(['urdf_dynamics_node'], params_file=str(params),
-                          ros_args=['-r', '__ns:=/proc'], log_path=str(tmp_path / 'node.log'))
+    return NodeProcess(['urdf_dynamics_node'], params_file=str(params),
+                       ros_args=['-r', f'__ns:={namespace}'], log_path=str(tmp_path / 'node.log'))
+
+
+def test_node_process_serves_a_description_from_a_file(executor, ros_context, tmp_path):
+    process = arm6_process(tmp_path, '/proc')
     try:
         peer = Node('urdf_process_test', context=ros_context)
         executor.add_node(peer)
@@ -601,12 +606,7 @@ def test_node_process_stops_cleanly_on_sigint_while_it_streams(executor, ros_con
     # (the outputs go through the publishers' own handle calls, rclpy_compat.publisher_calls)
     import signal
     import time
-    import yaml
-    from kinodyn.tools.processes import NodeProcess
-    params = tmp_path / 'arm6.yaml'
-    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': {'robot_description': ARM6}}}))
-    process = NodeProcess(['urdf_dynamics_node'], params_file=str(params),
-                          ros_args=['-r', '__ns:=/streaming'], log_path=str(tmp_path / 'node.log'))
+    process = arm6_process(tmp_path, '/streaming')
     try:
         peer = Node('urdf_streaming_test', context=ros_context)
         executor.add_node(peer)
