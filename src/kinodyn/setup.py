@@ -16,7 +16,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         # config/ is the workspace's config/ (a symlink), installed so `ros2 run` users find it.
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
         # The robot descriptions: `kinodyn urdf rrp|ppr` for config/ (a test keeps them equal).
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],

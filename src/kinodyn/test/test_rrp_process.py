@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The installed rrp_ik_node as its own process, configured by config/rrp_ik.yaml."""
 import math
+import os
 
 from geometry_msgs.msg import Pose2D
 from helpers import config_arm, first_call, IK_CONFIG
 from kinodyn.core import rrp
+from kinodyn.ros import middleware
 from kinodyn.ros.qos import SERVICE_CLIENT_QOS
 from kinodyn.tools.processes import NodeProcess
 from kinodyn_interfaces.srv import SolveIK
@@ -17,7 +19,9 @@ CONFIG = str(IK_CONFIG)
 @pytest.mark.timeout(60)
 def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context, tmp_path):
     log = tmp_path / 'rrp_ik.log'
-    with NodeProcess(['rrp_ik_node'], params_file=CONFIG, log_path=str(log)) as node:
+    # (Fast DDS configured by nothing else: the node applies kinodyn's profile)
+    env = {k: v for k, v in os.environ.items() if k not in middleware.PROFILE_VARIABLES}
+    with NodeProcess(['rrp_ik_node'], params_file=CONFIG, log_path=str(log), env=env) as node:
         client_node = Node('process_test_client', context=ros_context)
         executor.add_node(client_node)
         client = client_node.create_client(SolveIK, 'solve_ik', qos_profile=SERVICE_CLIENT_QOS)
@@ -37,6 +41,8 @@ def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context
     output = log.read_text()
     assert code == 0, output
     assert 'ready' in output and 'Traceback' not in output
+    assert f'Fast DDS profile {middleware.profile_path()}' in output
+    assert 'XMLPARSER' not in output and 'Error' not in output     # Fast DDS read the profile
 
 
 @pytest.mark.timeout(60)

@@ -274,7 +274,7 @@ def make_executor(node: RRPIKNode) -> Executor:
 
 
 def main(args=None):
-    return run_node(RRPIKNode, args, make_executor)
+    return run_node(RRPIKNode, args, make_executor, fastdds_profile=True)
 
 
 if __name__ == '__main__':

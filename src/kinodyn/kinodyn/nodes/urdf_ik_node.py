@@ -223,7 +223,7 @@ def make_executor(node: URDFIKNode) -> Executor:
 
 
 def main(args=None):
-    return run_node(URDFIKNode, args, make_executor)
+    return run_node(URDFIKNode, args, make_executor, fastdds_profile=True)
 
 
 if __name__ == '__main__':

@@ -4,6 +4,7 @@ import sys
 from typing import Callable, List, Optional
 
 from kinodyn.ros import stop_signals
+from kinodyn.ros.middleware import use_kinodyn_profile
 from kinodyn.ros.parameters import InvalidParameters
 from kinodyn.ros.rclpy_compat import is_interrupted_conversion
 import rclpy
@@ -13,7 +14,8 @@ from rclpy.signals import SignalHandlerOptions
 
 
 def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
-             make_executor: Optional[Callable[[Node], Executor]] = None) -> int:
+             make_executor: Optional[Callable[[Node], Executor]] = None,
+             fastdds_profile: bool = False) -> int:
     """
     Spin the node ``make_node()`` builds; return the process exit code.
 
@@ -24,15 +26,18 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None,
     node refuses its parameters or rcl its ROS arguments (the reason is printed). The signal
     handlers are kinodyn's own (:mod:`kinodyn.ros.stop_signals`), not rclpy's: a signal during
     start-up stops the node before it spins, one while it spins interrupts the spin.
+    ``fastdds_profile``: point Fast DDS at kinodyn's profile first, unless it is configured
+    otherwise (:mod:`kinodyn.ros.middleware`; the IK nodes); the node logs what was done.
     """
     stop_signals.install()
+    middleware = use_kinodyn_profile() if fastdds_profile else None
     try:
-        return _init_and_spin(make_node, args, make_executor)
+        return _init_and_spin(make_node, args, make_executor, middleware)
     finally:
         stop_signals.stopping()
 
 
-def _init_and_spin(make_node, args, make_executor) -> int:
+def _init_and_spin(make_node, args, make_executor, middleware: Optional[str]) -> int:
     node = executor = None
     try:
         if stop_signals.received() is None:
@@ -44,6 +49,8 @@ def _init_and_spin(make_node, args, make_executor) -> int:
                 return 2
         if stop_signals.received() is None:
             node = make_node()
+            if middleware:
+                node.get_logger().info(middleware)
             executor = (rclpy.get_global_executor() if make_executor is None
                         else make_executor(node))
             with stop_signals.interruptible(executor.wake):
