@@ -9,7 +9,7 @@ PYTHON ?= python3
 VENV := .venv
 DEPS_STAMP := $(VENV)/.kinodyn-deps
 BUILD_STAMP := install/.kinodyn-build
-SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' -not -path 'src/kinodyn/test/*') $(wildcard config/*.yaml) colcon.meta
+SOURCES := $(shell find src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' -not -path 'src/kinodyn/test/*') $(wildcard config/*.yaml config/*.xml) colcon.meta
 # Run a command inside the workspace environment (venv + built workspace).
 IN_ENV := . tools/env.sh &&
 # Hard bounds: a process stuck in rclpy's C++ can ignore SIGTERM.

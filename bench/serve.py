@@ -38,9 +38,13 @@ EXECUTOR:
                 lean loop; the baselines: rclpy.spin)
   lean          kinodyn's lean wait loop (kinodyn.ros.rclpy_compat.lean_executor) for any KIND
 
+rrp_ik, replay_ik and replay_pose_ik get the IK nodes' Fast DDS profile, as the installed IK
+nodes do (kinodyn.ros.middleware), on every executor: their comparisons are of executors and work.
+
 The runner starts this script in its own session and stops it with SIGINT, then SIGKILL to the
 group (see common.ScriptProcess); the experimental events executor is known to hang.
 """
+from functools import partial
 import sys
 
 from rclpy.node import Node
@@ -194,33 +198,38 @@ KINDS = {'trigger': make_trigger, 'trigger2': make_trigger2, 'echo': make_echo,
          'replay_pose_ik': make_replay_pose_ik}
 
 
+# The servers that stand for an IK node get its Fast DDS profile too (kinodyn.ros.middleware).
+IK_KINDS = ('rrp_ik', 'replay_ik', 'replay_pose_ik')
+
+
 def main() -> int:
     die_with_parent()
     kind, executor = sys.argv[1], sys.argv[2]
     make_node = KINDS[kind]
+    run = partial(run_node, fastdds_profile=kind in IK_KINDS)
     print(f'serve: {kind} on {executor}', flush=True)
     if executor == 'single':
-        return run_node(make_node)
+        return run(make_node)
     if executor == 'multi':
         from rclpy.executors import MultiThreadedExecutor
-        return run_node(make_node, make_executor=lambda node: MultiThreadedExecutor())
+        return run(make_node, make_executor=lambda node: MultiThreadedExecutor())
     if executor == 'node':
         if kind in ('rrp_ik', 'replay_ik'):
             from kinodyn.nodes.rrp_ik_node import make_executor
-            return run_node(make_node, make_executor=make_executor)
+            return run(make_node, make_executor=make_executor)
         if kind == 'replay_pose_ik':
             from kinodyn.nodes.urdf_ik_node import make_executor
-            return run_node(make_node, make_executor=make_executor)
+            return run(make_node, make_executor=make_executor)
         if kind == 'ppr_dynamics':
             from kinodyn.ros.rclpy_compat import lean_executor
-            return run_node(make_node, make_executor=lean_executor)
-        return run_node(make_node)
+            return run(make_node, make_executor=lean_executor)
+        return run(make_node)
     if executor == 'lean':
         from kinodyn.ros.rclpy_compat import lean_executor
-        return run_node(make_node, make_executor=lean_executor)
+        return run(make_node, make_executor=lean_executor)
     if executor == 'events':
         from rclpy.experimental import EventsExecutor
-        return run_node(make_node, make_executor=lambda node: EventsExecutor())
+        return run(make_node, make_executor=lambda node: EventsExecutor())
     raise SystemExit(f'unknown executor {executor!r}')
 
 

@@ -20,7 +20,7 @@ CONFIG = str(IK_CONFIG)
 def test_installed_node_serves_and_stops_cleanly_on_sigint(executor, ros_context, tmp_path):
     log = tmp_path / 'rrp_ik.log'
     # (Fast DDS configured by nothing else: the node applies kinodyn's profile)
-    env = {k: v for k, v in os.environ.items() if k not in middleware.PROFILE_VARIABLES}
+    env = {k: v for k, v in os.environ.items() if k != middleware.PROFILE_VARIABLE}
     with NodeProcess(['rrp_ik_node'], params_file=CONFIG, log_path=str(log), env=env) as node:
         client_node = Node('process_test_client', context=ros_context)
         executor.add_node(client_node)

@@ -10,7 +10,8 @@ makes the node's writers send their heartbeat every 20 ms.
 
 :func:`use_kinodyn_profile` points Fast DDS at the profile, in the node's own process, before
 rclpy.init, unless something else configures Fast DDS already: a profiles file named by
-environment variable or in the working directory (the user's choice wins), or another rmw.
+``FASTRTPS_DEFAULT_PROFILES_FILE`` or a ``DEFAULT_FASTRTPS_PROFILES.xml`` in the working
+directory, the files Fast DDS 2.14 reads (the user's choice wins), or another rmw.
 """
 import os
 from pathlib import Path
@@ -19,10 +20,11 @@ from typing import MutableMapping
 from ament_index_python.packages import get_package_share_directory
 
 PROFILE_FILE = 'fastdds_profile.xml'
-# Fast DDS 2.x reads the first; Fast DDS 3 the second
-PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
-# the files Fast DDS loads from the working directory when no variable names one
-WORKING_DIRECTORY_FILES = ('DEFAULT_FASTRTPS_PROFILES.xml', 'DEFAULT_FASTDDS_PROFILES.xml')
+# What Fast DDS 2.14 (Jazzy) reads besides the code: the file this variable names, then the file
+# of this name in the working directory unless SKIP_DEFAULT_XML_FILE is 1.
+PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+WORKING_DIRECTORY_FILE = 'DEFAULT_FASTRTPS_PROFILES.xml'
+SKIP_VARIABLE = 'SKIP_DEFAULT_XML_FILE'
 FAST_DDS_RMWS = ('', 'rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')   # '': the default
 
 
@@ -42,18 +44,28 @@ def use_kinodyn_profile(environ: MutableMapping[str, str] = os.environ,
     rmw = environ.get('RMW_IMPLEMENTATION', '')
     if rmw not in FAST_DDS_RMWS:
         return f"middleware {rmw}: kinodyn's Fast DDS profile does not apply"
-    named = [f'{name}={environ[name]}' for name in PROFILE_VARIABLES if environ.get(name)]
-    present = [name for name in WORKING_DIRECTORY_FILES
-               if (Path(working_directory) / name).is_file()]
-    if named or present:
-        return (f"Fast DDS is configured by {', '.join(named + present)}: kinodyn's profile "
+    configured = ([f'{PROFILE_VARIABLE}={environ[PROFILE_VARIABLE]}']
+                  if environ.get(PROFILE_VARIABLE) else [])
+    if environ.get(SKIP_VARIABLE) != '1' and _is_file(Path(working_directory)
+                                                      / WORKING_DIRECTORY_FILE):
+        configured.append(f'{WORKING_DIRECTORY_FILE} in the working directory')
+    if configured:
+        return (f"Fast DDS is configured by {' and '.join(configured)}: kinodyn's profile "
                 'is not applied (a solve_ik answer lost behind a large batch answer is sent '
                 "again at that profile's heartbeat period, 3 s by default)")
     try:
         path = profile_path()
     except (LookupError, ValueError) as exc:      # (PackageNotFoundError is a LookupError)
         return f"kinodyn's Fast DDS profile is not installed ({exc}): Fast DDS's defaults"
-    if not Path(path).is_file():
+    if not _is_file(Path(path)):
         return f"kinodyn's Fast DDS profile {path} is missing: Fast DDS's defaults"
-    environ[PROFILE_VARIABLES[0]] = path
+    environ[PROFILE_VARIABLE] = path
     return f'Fast DDS profile {path}: a lost answer is sent again at its short heartbeat period'
+
+
+def _is_file(path: Path) -> bool:
+    """Return whether ``path`` is a file; False where it cannot be looked at (EACCES)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
