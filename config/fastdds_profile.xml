@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   kinodyn's Fast DDS profile for the IK nodes (rrp_ik_node, urdf_ik_node), which point Fast DDS
-  at it when nothing else configures Fast DDS (kinodyn.ros.middleware; docs/developing.md).
+  at it when nothing else configures Fast DDS (kinodyn.ros.middleware; docs/robot_stack.md).
 
   A solve_ik_batch answer of megabytes passes through the node's shared-memory segment (512 KiB)
   and can overwrite a small answer a client has not read yet. Fast DDS sends it again once the
