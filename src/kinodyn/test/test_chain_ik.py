@@ -155,10 +155,15 @@ def test_round_trips_find_the_original_branch_and_only_exact_solutions(arm):
         for s in solutions:
             position, orientation = oracle.errors(s, target)
             assert position <= 1e-9 and orientation <= 1e-9, (name, i, s)
-        for a in range(len(solutions)):            # one of each
-            assert not any(same(solutions[a], solutions[b], 1e-9) for b in range(a))
+        # one of each: a branch refined onto a solution EAIK also gives exactly agrees with
+        # it only to about the check (1e-9), so distinct means further apart than that
+        for a in range(len(solutions)):
+            assert not any(same(solutions[a], solutions[b],
+                                chain_ik.SEARCH_DUPLICATE_TOLERANCE) for b in range(a)), (name, i)
         distance = np.abs(solutions - target_q).sum(axis=1)
         assert (np.diff(distance) >= 0).all()
+    # configurations away from singular ones have poses that are not
+    assert not answer.singular.any(), (name, np.flatnonzero(answer.singular))
     # the reported errors are the FK check's
     assert (answer.position_error <= 1e-9).all() and (answer.orientation_error <= 1e-9).all()
 

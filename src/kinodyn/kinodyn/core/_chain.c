@@ -989,7 +989,10 @@ typedef struct {
     int singular;
 } Stage;
 
-/* EAIK's Q (B x n, any strides) and flags (B bools) into a Stage of capacity B; 0: error set. */
+/* EAIK's Q (B x n, any strides) and flags (B bools) into a Stage of capacity B; 0: error set.
+ * The branches that pass first, then the refined ones, each compared with all that passed: a
+ * branch refined onto a solution EAIK also gives exactly agrees with it only to about the
+ * check, so it would not be dropped as a duplicate later (and would make the pose singular). */
 static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
                        const Placement *goal, Stage *out, double **memory)
 {
@@ -1016,7 +1019,8 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
                      MAX_BRANCHES);
         return 0;
     }
-    double *all = PyMem_Malloc(sizeof(double) * ((3 * n + 2) * count + 1));
+    /* rows, lost rows (n each), errors (2), misses (2 and a flag) per branch */
+    double *all = PyMem_Malloc(sizeof(double) * ((2 * n + 5) * count + 1));
     if (all == NULL) {
         PyBuffer_Release(&qv);
         PyBuffer_Release(&fv);
@@ -1027,11 +1031,13 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
     out->rows = all;
     out->lost_rows = all + n * count;
     out->errs = all + 2 * n * count;
-    double *row = all + (2 * n + 2) * count;        /* the branch at hand */
+    /* the branches that missed: their rows, position errors and flags */
+    double *missed = all + (2 * n + 2) * count;
+    Py_ssize_t misses = 0;
     out->count = out->lost = 0;
     out->has_closest = out->singular = 0;
     for (Py_ssize_t b = 0; b < count; b++) {
-        double e[2], refined[MAX_JOINTS];
+        double e[2], *row = out->rows + out->count * n;
         for (int j = 0; j < n; j++) {
             double value;               /* (memcpy: any strides, aligned or not) */
             memcpy(&value, (const char *)qv.buf + b * qv.strides[0] + j * qv.strides[1],
@@ -1040,39 +1046,48 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
         }
         forward(self, row, joints, &tip);
         errors(&tip, goal, e);
-        const double *add = NULL;
-        double add_e[2];
         if (passes(self, e)) {
-            add = row;
-            add_e[0] = e[0];
-            add_e[1] = e[1];
+            out->errs[2 * out->count] = e[0];
+            out->errs[2 * out->count + 1] = e[1];
+            out->count++;
             out->singular = out->singular || singular_at(self, joints, &tip);  /* (its FK) */
-        } else if (e[0] <= self->refine_radius && refine(self, row, goal, refined, add_e)) {
-            /* (two branches refined onto one solution agree to about the check) */
+        } else if (isfinite(e[0])) {
+            /* (a miss kept in lost_rows' space until the second pass; lost rows go there in
+             * order, never past the misses read so far) */
+            double *kept = out->lost_rows + misses * n;
+            memcpy(kept, row, sizeof(double) * n);
+            missed[2 * misses] = e[0];
+            missed[2 * misses + 1] = e[1];
+            missed[2 * count + misses] =
+                *(const char *)((const char *)fv.buf + b * fv.strides[0]) != 0;
+            misses++;
+        }
+    }
+    for (Py_ssize_t b = 0; b < misses; b++) {
+        double refined[MAX_JOINTS], add_e[2], row[MAX_JOINTS];
+        const double *e = missed + 2 * b;
+        memcpy(row, out->lost_rows + b * n, sizeof(double) * n);
+        if (e[0] <= self->refine_radius && refine(self, row, goal, refined, add_e)) {
             int known = 0;
             for (Py_ssize_t i = 0; i < out->count && !known; i++)
                 known = same(refined, out->rows + i * n, n, self->search_duplicate_tolerance);
             if (!known) {
-                add = refined;
+                memcpy(out->rows + out->count * n, refined, sizeof(double) * n);
+                out->errs[2 * out->count] = add_e[0];
+                out->errs[2 * out->count + 1] = add_e[1];
+                out->count++;
                 out->singular = out->singular || singular_rows(self, refined, 1);
             }
-        } else {
-            if (isfinite(e[0]) && (!out->has_closest || e[0] < out->closest[0]
-                                   || (e[0] == out->closest[0] && e[1] < out->closest[1]))) {
-                out->closest[0] = e[0];
-                out->closest[1] = e[1];
-                out->has_closest = 1;
-            }
-            int flagged = *(const char *)((const char *)fv.buf + b * fv.strides[0]) != 0;
-            if (flagged && e[0] <= self->perturb_radius)
-                memcpy(out->lost_rows + n * out->lost++, row, sizeof(double) * n);
+            continue;
         }
-        if (add != NULL) {
-            memcpy(out->rows + out->count * n, add, sizeof(double) * n);
-            out->errs[2 * out->count] = add_e[0];
-            out->errs[2 * out->count + 1] = add_e[1];
-            out->count++;
+        if (!out->has_closest || e[0] < out->closest[0]
+            || (e[0] == out->closest[0] && e[1] < out->closest[1])) {
+            out->closest[0] = e[0];
+            out->closest[1] = e[1];
+            out->has_closest = 1;
         }
+        if (missed[2 * count + b] != 0.0 && e[0] <= self->perturb_radius)
+            memcpy(out->lost_rows + n * out->lost++, row, sizeof(double) * n);
     }
     PyBuffer_Release(&qv);
     PyBuffer_Release(&fv);
