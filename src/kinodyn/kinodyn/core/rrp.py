@@ -288,8 +288,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
 
     """
     if seed is not None and not _finite_seed(seed):
-        return IKResult(status=IKStatus.INVALID_INPUT, solutions=(), discriminant=math.nan,
-                        singular=False, detail=(px, py, phi, seed))
+        return IKResult(IKStatus.INVALID_INPUT, (), math.nan, False, (px, py, phi, seed))
     a1 = arm.a1
     tolerance = arm.singularity_tolerance * a1 * a1
     phi_given = phi
@@ -297,8 +296,7 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
         # phi is not finite, or beyond [-pi, pi]: taken modulo 2 pi (exactly, as solve_ik_batch
         # does), so that every angle below is within [-pi, pi].
         if not math.isfinite(phi):
-            return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
-                            discriminant=math.nan, singular=False, detail=(px, py, phi, seed))
+            return IKResult(IKStatus.INVALID_INPUT, (), math.nan, False, (px, py, phi, seed))
         phi = math.remainder(phi, TWO_PI)
     cos_phi, sin_phi = math.cos(phi), math.sin(phi)
     p_dot_u = px * cos_phi + py * sin_phi      # projection of P on the tool axis
@@ -308,11 +306,9 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
     if not D >= -tolerance:
         # Unreachable, or px or py is not finite (NaN or inf there makes D NaN or -inf).
         if math.isfinite(px) and math.isfinite(py):
-            return IKResult(status=IKStatus.UNREACHABLE, solutions=(),
-                            discriminant=max(4.0 * D, MOST_NEGATIVE), singular=False,
-                            detail=(h, a1))
-        return IKResult(status=IKStatus.INVALID_INPUT, solutions=(),
-                        discriminant=math.nan, singular=False, detail=(px, py, phi_given, seed))
+            return IKResult(IKStatus.UNREACHABLE, (), max(4.0 * D, MOST_NEGATIVE), False,
+                            (h, a1))
+        return IKResult(IKStatus.INVALID_INPUT, (), math.nan, False, (px, py, phi_given, seed))
     singular = D <= tolerance                  # a double root: the branches meet
     root = 0.0 if singular else math.sqrt(D)
     alpha = math.atan2(root, h)
@@ -329,10 +325,8 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
     plus = _within_limits(arm, raw_plus, seed)
     if singular:
         if plus is not None:
-            return IKResult(status=IKStatus.SOLVED, solutions=(plus,),
-                            discriminant=4.0 * D, singular=True)
-        return IKResult(status=IKStatus.OUT_OF_LIMITS, solutions=(), discriminant=4.0 * D,
-                        singular=True, detail=(arm, ((0, raw_plus),)))
+            return IKResult(IKStatus.SOLVED, (plus,), 4.0 * D, True)
+        return IKResult(IKStatus.OUT_OF_LIMITS, (), 4.0 * D, True, (arm, ((0, raw_plus),)))
     # - branch: d3 = P.u - sqrt(D), theta1 = phi - pi/2 + alpha, theta2 = pi - alpha.
     theta1 = base + alpha
     if theta1 > math.pi:
@@ -341,15 +335,15 @@ def solve_ik(arm: RRPArm, px: float, py: float, phi: float,
         theta1 += TWO_PI
     raw_minus = (theta1, math.pi - alpha, p_dot_u - root)
     minus = _within_limits(arm, raw_minus, seed)
+    if plus is not None and minus is not None:   # the common answer: both branches
+        if seed is not None and seed_distance(minus, seed) < seed_distance(plus, seed):
+            plus, minus = minus, plus          # the branch closer to the seed first
+        return IKResult(IKStatus.SOLVED, (plus, minus), 4.0 * D, False)
     dropped = tuple((index, raw) for index, (raw, valid)
                     in enumerate(((raw_plus, plus), (raw_minus, minus))) if valid is None)
-    if seed is not None and plus is not None and minus is not None and (
-            seed_distance(minus, seed) < seed_distance(plus, seed)):
-        plus, minus = minus, plus              # the branch closer to the seed first
     solutions = tuple(branch for branch in (plus, minus) if branch is not None)
-    return IKResult(status=IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS,
-                    solutions=solutions, discriminant=4.0 * D, singular=False,
-                    detail=(arm, dropped) if dropped else ())
+    return IKResult(IKStatus.SOLVED if solutions else IKStatus.OUT_OF_LIMITS, solutions,
+                    4.0 * D, False, (arm, dropped))
 
 
 def seed_distance(branch: Sequence[float], seed: Sequence[float]) -> float:
