@@ -10,7 +10,8 @@ kinodyn.core.rrp.angle_within; any value given to the module is answered, never 
 import math
 import re
 
-from hypothesis import example, given, HealthCheck, settings, strategies as st
+from hypothesis import assume, example, given, HealthCheck, settings, strategies as st
+from kinodyn.core import chain_ik
 from kinodyn.core.chain_ik import ChainIK
 from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus
 import numpy as np
@@ -61,6 +62,28 @@ def test_the_jacobian_is_pinocchios_local_one(chain, data):
     solved = [oracle.joints[k] for k in range(ik.n) if ik.joint_names[k] not in ik.free_joints]
     assert np.array(ik._chain.jacobian(q)) == pytest.approx(oracle.jacobian(q, solved),
                                                             abs=1e-12)
+
+
+# Values of one joint at and near a singularity (a UR wrist at q5 = 0, an elbow stretched), so
+# that the Jacobian's conditioning falls on both sides of SINGULAR_TOLERANCE.
+NEAR_ZERO = st.sampled_from([0.0, 1e-9, 1e-8, 1e-7, 3e-7, 6e-7, 2e-6, 5e-6, 1e-5, 1e-4, 1e-2]
+                            ).flatmap(lambda v: st.sampled_from([v, -v]))
+
+
+@SETTINGS
+@given(data=st.data())
+def test_singular_is_the_jacobians_conditioning(chain, data):
+    ik, oracle = chain
+    q = data.draw(configurations(ik.n))
+    solved = [k for k in range(ik.n) if ik.joint_names[k] not in ik.free_joints]
+    if data.draw(st.booleans()):                    # one joint at or near 0
+        q[data.draw(st.sampled_from(solved))] = data.draw(NEAR_ZERO)
+    values = np.linalg.svd(oracle.jacobian(q, [oracle.joints[k] for k in solved]),
+                           compute_uv=False)
+    ratio = values[-1] / values[0] if len(solved) == 6 else 1.0
+    # (within 10 % of the tolerance either answer is the rounding's)
+    assume(not 0.9 <= ratio / chain_ik.SINGULAR_TOLERANCE <= 1.1)
+    assert ik._chain.singular(q[np.newaxis]) == (ratio <= chain_ik.SINGULAR_TOLERANCE)
 
 
 @SETTINGS

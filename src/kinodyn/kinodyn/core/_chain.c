@@ -252,10 +252,11 @@ static void svd(const double *A, int k, double *U, double *s, double *V)
     }
 }
 
-/* Whether J^T J - 2 tolerance^2 trace(J^T J) I (J 6 x 6, row-major) has a Cholesky factor. */
+/* Whether J^T J - 2 tolerance^2 trace(J^T J) I (J 6 x 6, row-major) is positive definite: its
+ * LDL^T factors with every pivot d_j > 0 (one division per pivot, no square root). */
 static int well_conditioned(const double *J, double tolerance)
 {
-    double N[36], trace = 0.0;
+    double N[36], L[36], d[6], inverse[6], trace = 0.0;
     for (int i = 0; i < 6; i++) {
         for (int j = 0; j <= i; j++) {
             double sum = 0.0;
@@ -265,17 +266,17 @@ static int well_conditioned(const double *J, double tolerance)
         trace += N[7 * i];
     }
     double shift = 2.0 * tolerance * tolerance * trace;
-    for (int i = 0; i < 6; i++) {
-        for (int j = 0; j <= i; j++) {
-            double sum = N[6 * i + j] - (i == j ? shift : 0.0);
-            for (int m = 0; m < j; m++) sum -= N[6 * i + m] * N[6 * j + m];
-            if (i == j) {
-                if (!(sum > 0.0))
-                    return 0;
-                N[7 * i] = sqrt(sum);
-            } else {
-                N[6 * i + j] = sum / N[7 * j];
-            }
+    for (int j = 0; j < 6; j++) {
+        double pivot = N[7 * j] - shift;
+        for (int m = 0; m < j; m++) pivot -= L[6 * j + m] * L[6 * j + m] * d[m];
+        if (!(pivot > 0.0))
+            return 0;
+        d[j] = pivot;
+        inverse[j] = 1.0 / pivot;
+        for (int i = j + 1; i < 6; i++) {
+            double sum = N[6 * i + j];
+            for (int m = 0; m < j; m++) sum -= L[6 * i + m] * L[6 * j + m] * d[m];
+            L[6 * i + j] = sum * inverse[j];
         }
     }
     return 1;
@@ -801,15 +802,35 @@ static int passes(const Chain *self, const double e[2])
     return e[0] <= self->position_tolerance && e[1] <= self->orientation_tolerance;
 }
 
+/* The tip's Jacobian of the solved joints in the root frame (6 x k): the LOCAL one's rows
+ * turned by the tip's rotation, which changes no singular value. */
+static void root_jacobian(const Chain *chain, const Placement *joints, const Placement *tip,
+                          double *J)
+{
+    for (int c = 0; c < chain->k; c++) {
+        int i = chain->solved[c];
+        const double *R = joints[i].R, *a = chain->axis[i];
+        double w[3], d[3];
+        for (int r = 0; r < 3; r++) {
+            w[r] = R[3 * r] * a[0] + R[3 * r + 1] * a[1] + R[3 * r + 2] * a[2];
+            d[r] = tip->p[r] - joints[i].p[r];
+        }
+        J[c] = w[1] * d[2] - w[2] * d[1];
+        J[chain->k + c] = w[2] * d[0] - w[0] * d[2];
+        J[2 * chain->k + c] = w[0] * d[1] - w[1] * d[0];
+        for (int r = 0; r < 3; r++) J[(3 + r) * chain->k + c] = w[r];
+    }
+}
+
 /* Whether the Jacobian of the solved joints is rank deficient at the placements. */
 static int singular_at(const Chain *self, const Placement *joints, const Placement *tip)
 {
     double J[36], U[36], s[6], V[36], low = INFINITY, high = 0.0;
     if (self->k < 6)                    /* fewer joints than a pose has: no rank-6 question */
         return 0;
-    jacobian(self, joints, tip, J);
+    root_jacobian(self, joints, tip, J);
     /* proven well conditioned without the SVD: sigma_max^2 <= trace(J^T J), so when
-     * J^T J - 2 tolerance^2 trace I is positive definite (its Cholesky factor exists; the 2
+     * J^T J - 2 tolerance^2 trace I is positive definite (its LDL^T pivots are positive; the 2
      * covers the rounding of J^T J, ~1e-15 trace) sigma_min > tolerance sigma_max */
     if (well_conditioned(J, self->singular_tolerance))
         return 0;
