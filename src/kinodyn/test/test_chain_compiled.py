@@ -272,7 +272,7 @@ def test_a_broadcast_branch_array_of_any_length_is_refused():
     branches = np.broadcast_to(np.zeros(6), (count, 6))
     flags = np.broadcast_to(np.zeros(1, bool), (count,))
     with pytest.raises(ValueError, match='at most'):
-        ik._chain.first(branches, flags, np.eye(4))
+        ik._chain.first(branches, flags, np.eye(4), 0)
 
 
 def test_a_seed_beyond_a_million_radians_is_refused():
@@ -305,7 +305,7 @@ def test_wrong_shapes_are_refused_with_a_value_error():
                  lambda: ik._chain.check(np.zeros((2, 6)), np.eye(3)),
                  lambda: ik._chain.check(np.zeros((2, 6), np.float32), goal),
                  lambda: ik._chain.refine(np.zeros(7), goal),
-                 lambda: ik._chain.first(np.zeros((2, 6)), np.zeros(3, bool), goal),
+                 lambda: ik._chain.first(np.zeros((2, 6)), np.zeros(3, bool), goal, 0),
                  lambda: ik._chain.finish([[0.0] * 5], [(0.0, 0.0)], goal, None, False),
                  lambda: ik._chain.pose([0.0] * 3, [0.0] * 3, np.empty((4, 4)), np.empty((4, 4))),
                  lambda: ik._chain.poses(np.zeros((2, 7)), np.empty((1, 4, 4)),

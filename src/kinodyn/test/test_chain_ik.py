@@ -479,6 +479,83 @@ def test_at_and_near_the_wrist_singularity_solutions_are_found_and_said_singular
         assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-3) for s in result.solutions)
 
 
+@pytest.mark.parametrize('wrist', [0.0, 1e-9, -1e-7])
+def test_the_wrist_singularity_with_the_elbow_near_stretched_is_solved_and_said_singular(wrist):
+    # (EAIK's flagged branch there can miss by more than a sixth of the reach, and the nearby
+    # poses' branches by centimetres: the pose came out UNREACHABLE or said regular)
+    ik = ChainIK(UR5, 'tool0')
+    oracle = Oracle(UR5, ik.joint_names, 'tool0')
+    rng = np.random.default_rng(21)
+    for _ in range(60):
+        q = rng.uniform(-3.0, 3.0, 6)
+        q[2] = rng.uniform(-0.4, 0.4)
+        q[4] = wrist
+        position, quaternion = oracle.pose(q)
+        result = ik.solve(position, quaternion)
+        assert result.status == IKStatus.SOLVED and result.singular, (list(q), result.message)
+        target = placement(position, quaternion)
+        for s in result.solutions:
+            assert max(oracle.errors(s, target)) <= 1e-9
+        assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-3) for s in result.solutions)
+
+
+def conditioning(oracle, ik, q) -> float:
+    """sigma_min / sigma_max of the oracle's Jacobian of the solved joints at ``q``."""
+    solved = [oracle.joints[k] for k, name in enumerate(ik.joint_names)
+              if name not in ik.free_joints]
+    values = np.linalg.svd(oracle.jacobian(q, solved), compute_uv=False)
+    return values[-1] / values[0]
+
+
+def most_singular(oracle, ik, q, joint):
+    """``q`` with ``joint`` where the Jacobian is least well conditioned (grid, golden section)."""
+    def ratio(value):
+        return conditioning(oracle, ik, np.r_[q[:joint], value, q[joint + 1:]])
+    lower, upper = max(ik.limits[joint][0], -math.pi), min(ik.limits[joint][1], math.pi)
+    grid = np.linspace(lower, upper, 400)
+    best = grid[int(np.argmin([ratio(v) for v in grid]))]
+    low, high, golden = best - 0.02, best + 0.02, (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(60):
+        a, b = high - golden * (high - low), low + golden * (high - low)
+        low, high = (low, b) if ratio(a) < ratio(b) else (a, high)
+    return np.r_[q[:joint], 0.5 * (low + high), q[joint + 1:]]
+
+
+@pytest.mark.parametrize('name, offset', [('panda', 0.0), ('panda', 1e-7), ('kr6', 0.0),
+                                          ('kr6', 1e-7)])
+def test_shoulder_singularities_are_solved_and_said_singular(name, offset):
+    # The Panda at fer_joint2 = 0 (axes 1 and 3 in line; EAIK gives a placeholder branch), the
+    # KR 6 with its wrist centre on axis 1 (joint_a2 where the Jacobian is least well
+    # conditioned; its idealised chain's branches miss the real one's there): poses of
+    # configurations within the limits came out OUT_OF_LIMITS or UNREACHABLE, said regular.
+    text, tip, free, base = ARMS[name]
+    ik = ChainIK(text, tip, base or '', free)
+    oracle = Oracle(text, ik.joint_names, tip, base)
+    rng = np.random.default_rng(22)
+    lower = np.array([max(lower, -math.pi) for lower, _ in ik.limits])
+    upper = np.array([min(upper, math.pi) for _, upper in ik.limits])
+    tried = 0
+    while tried < 20:
+        q = rng.uniform(lower, upper)
+        if name == 'panda':
+            q[1] = 0.0
+        else:
+            q = most_singular(oracle, ik, q, 1)
+            if conditioning(oracle, ik, q) > 1e-8:
+                continue
+        q[1] += offset
+        if not ((lower <= q) & (q <= upper)).all():
+            continue
+        tried += 1
+        position, quaternion = oracle.pose(q)
+        result = ik.solve(position, quaternion, q if free else None)
+        assert result.status == IKStatus.SOLVED, (list(q), result.message)
+        assert result.singular or conditioning(oracle, ik, q) >= chain_ik.SINGULAR_TOLERANCE
+        target = placement(position, quaternion)
+        for s in result.solutions:
+            assert max(oracle.errors(s, target)) <= 1e-9
+
+
 def test_the_stretched_arm_is_said_singular():
     ik = ChainIK(UR5, 'tool0')
     oracle = Oracle(UR5, ik.joint_names, 'tool0')

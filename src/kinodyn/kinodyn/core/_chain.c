@@ -1003,12 +1003,14 @@ static PyObject *Chain_poses(Chain *self, PyObject *args)
 typedef struct {
     Py_ssize_t count;           /* exact rows (passed, or refined onto a solution) */
     double *rows, *errs;        /* count x n, count x 2 */
-    Py_ssize_t lost;            /* flagged rows within perturb_radius that did not pass */
+    Py_ssize_t lost;            /* rows that did not pass: flagged, or refined in vain */
     double *lost_rows;          /* lost x n */
     int has_closest;
     double closest[2];          /* the closest miss (position, orientation) */
     int singular;
 } Stage;
+
+static int nearby_needed(const Chain *self, const Stage *stage, long pairs);
 
 /* EAIK's Q (B x n, any strides) and flags (B bools) into a Stage of capacity B; 0: error set.
  * The branches that pass first, then the refined ones, each compared with all that passed: a
@@ -1088,7 +1090,8 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
         double refined[MAX_JOINTS], add_e[2], row[MAX_JOINTS];
         const double *e = missed + 2 * b;
         memcpy(row, out->lost_rows + b * n, sizeof(double) * n);
-        if (e[0] <= self->refine_radius && refine(self, row, goal, refined, add_e)) {
+        int near = e[0] <= self->refine_radius;
+        if (near && refine(self, row, goal, refined, add_e)) {
             int known = 0;
             for (Py_ssize_t i = 0; i < out->count && !known; i++)
                 known = same(refined, out->rows + i * n, n, self->search_duplicate_tolerance);
@@ -1107,7 +1110,8 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
             out->closest[1] = e[1];
             out->has_closest = 1;
         }
-        if (missed[2 * count + b] != 0.0 && e[0] <= self->perturb_radius)
+        /* (a flagged branch can miss by far: a placeholder at a degenerate subproblem) */
+        if (missed[2 * count + b] != 0.0 || near)
             memcpy(out->lost_rows + n * out->lost++, row, sizeof(double) * n);
     }
     PyBuffer_Release(&qv);
@@ -1129,11 +1133,11 @@ static PyObject *rows_list(const double *rows, Py_ssize_t count, int n)
 }
 
 /*
- * first(Q, flagged, goal): chain_ik._answer's first stage for EAIK's branches Q (B x n, any
- * strides; EAIK's angles, turned by the signs here) and its least-squares flags (B bools) at
- * the goal (4x4, root frame): each branch checked; one that misses refined when its tip is
- * within refine_radius. Returns (exact rows, their errors, the closest miss (errors) or None,
- * the flagged rows within perturb_radius that did not pass, singular).
+ * first(Q, flagged, goal, parallel_pairs): chain_ik._answer's first stage for EAIK's branches Q
+ * (B x n, any strides; EAIK's angles, turned by the signs here) and its least-squares flags
+ * (B bools) at the goal (4x4, root frame): each branch checked; one that misses refined when
+ * its tip is within refine_radius. Returns (exact rows, their errors, the closest miss (errors)
+ * or None, whether nearby poses are needed (nearby_needed), singular).
  */
 static PyObject *Chain_first(Chain *self, PyObject *args)
 {
@@ -1142,8 +1146,10 @@ static PyObject *Chain_first(Chain *self, PyObject *args)
     PyObject *q_obj, *flag_obj, *goal_obj;
     Placement goal;
     Stage stage;
+    long pairs;
     double *memory = NULL;
-    if (!PyArg_ParseTuple(args, "OOO", &q_obj, &flag_obj, &goal_obj) || !get_target(goal_obj, &goal)
+    if (!PyArg_ParseTuple(args, "OOOl", &q_obj, &flag_obj, &goal_obj, &pairs)
+        || !get_target(goal_obj, &goal)
         || !first_stage(self, q_obj, flag_obj, &goal, &stage, &memory))
         return NULL;
     PyObject *exact = rows_list(stage.rows, stage.count, self->n);
@@ -1155,17 +1161,16 @@ static PyObject *Chain_first(Chain *self, PyObject *args)
         else
             PyList_SET_ITEM(errors_out, i, pair);
     }
-    PyObject *lost = rows_list(stage.lost_rows, stage.lost, self->n);
     PyObject *closest = stage.has_closest ? errors_tuple(stage.closest) : (Py_INCREF(Py_None), Py_None);
+    int nearby = nearby_needed(self, &stage, pairs);
     PyMem_Free(memory);
-    if (exact == NULL || errors_out == NULL || lost == NULL || closest == NULL) {
+    if (exact == NULL || errors_out == NULL || closest == NULL) {
         Py_XDECREF(exact);
         Py_XDECREF(errors_out);
-        Py_XDECREF(lost);
         Py_XDECREF(closest);
         return NULL;
     }
-    return Py_BuildValue("(NNNNO)", exact, errors_out, closest, lost,
+    return Py_BuildValue("(NNNOO)", exact, errors_out, closest, nearby ? Py_True : Py_False,
                          stage.singular ? Py_True : Py_False);
 }
 
@@ -1398,10 +1403,26 @@ static long parallel_pairs(const Chain *self, const double *q)
 }
 
 /*
+ * Whether chain_ik must look at nearby poses: a branch lost (flagged, or refined in vain) where
+ * the pose is singular or where it has more than parallel_pairs parallel axes (EAIK met a
+ * degenerate subproblem), or no exact branch while EAIK's closest misses by at most
+ * perturb_radius (at a singular pose the idealised chain's branches can miss the real one's
+ * and their refinement fail).
+ */
+static int nearby_needed(const Chain *self, const Stage *stage, long pairs)
+{
+    if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->perturb_radius)
+        return 1;
+    for (Py_ssize_t i = 0; i < stage->lost; i++)
+        if (stage->singular || parallel_pairs(self, stage->lost_rows + i * self->n) > pairs)
+            return 1;
+    return 0;
+}
+
+/*
  * answer(Q, flagged, goal, seed or None, parallel_pairs): first and finish in one call, for
  * a chain of six solved joints. Returns finish's tuple; (closest or None,) when no branch is
- * exact; None when ChainIK must look at nearby poses (a flagged branch lost where the pose
- * is singular, or where it has more than parallel_pairs parallel axes).
+ * exact; None when ChainIK must look at nearby poses (nearby_needed).
  */
 static PyObject *Chain_answer(Chain *self, PyObject *args)
 {
@@ -1416,10 +1437,7 @@ static PyObject *Chain_answer(Chain *self, PyObject *args)
         || !get_target(goal_obj, &goal) || !get_seed(self, seed_obj, seed)
         || !first_stage(self, q_obj, flag_obj, &goal, &stage, &memory))
         return NULL;
-    int nearby = 0;
-    for (Py_ssize_t i = 0; i < stage.lost && !nearby; i++)
-        nearby = stage.singular || parallel_pairs(self, stage.lost_rows + i * self->n) > pairs;
-    if (nearby) {
+    if (nearby_needed(self, &stage, pairs)) {
         Py_INCREF(Py_None);
         out = Py_None;
     } else if (stage.count == 0) {
@@ -1531,7 +1549,8 @@ static PyMethodDef Chain_methods[] = {
     {"answer", (PyCFunction)Chain_answer, METH_VARARGS,
      "answer(Q, flagged, goal, seed, parallel_pairs) -> finish's tuple, (closest,) or None"},
     {"first", (PyCFunction)Chain_first, METH_VARARGS,
-     "first(Q (B, n), flagged (B,), goal 4x4) -> (exact, errors, closest, lost, singular)"},
+     "first(Q (B, n), flagged (B,), goal 4x4, parallel_pairs) -> (exact, errors, closest, nearby, "
+     "singular)"},
     {"finish", (PyCFunction)Chain_finish, METH_VARARGS,
      "finish(exact, errors, goal, seed, singular) -> (solutions, position errors, "
      "orientation errors, singular, broken, branches)"},

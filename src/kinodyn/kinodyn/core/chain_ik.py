@@ -32,8 +32,10 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   poses). The pose is *singular* when the Jacobian of the solved joints at a solution is rank
   deficient (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a
   continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
-  makes two axes parallel, a UR wrist at q5 = 0) or the pose is singular, and a branch was
-  lost, the branches of the pose turned by ±PERTURBATION are refined too.
+  makes two axes parallel, a UR wrist at q5 = 0, a Panda's shoulder at q2 = 0) or the pose is
+  singular, and a branch was lost (flagged, or refined in vain), or where no branch is exact
+  but EAIK's closest misses by at most PERTURB_RADIUS times the reach (an idealised chain at
+  a singular pose), the branches of the pose turned by ±PERTURBATION are refined too.
 - Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
   it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
   SEARCH_JOINTS joints); not proven complete.
@@ -142,7 +144,9 @@ _PROBE_ANGLES = (0.4137, -1.1291)
 # The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
 # this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
 PERTURBATION = 1e-3
-PERTURB_RADIUS = 0.15           # times the chain's reach
+# Times the chain's reach: how far EAIK's closest branch may miss for nearby poses to be tried
+# when none is exact, and a nearby pose's branch for it to be refined.
+PERTURB_RADIUS = 0.15
 # A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
 NEAR_FOUND = 0.1
 _PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
@@ -338,8 +342,7 @@ class ChainIK:
         self._solver_h, self._solver_p = solver_h, solver_p
         # Chains of fewer than six solved joints: every branch refined, and a search
         # (SEARCH_ANGLES); rows of the solved joints' starting values.
-        # EAIK's branches at a singular pose can miss by centimetres: where one it flags misses
-        # by at most this [m] and is singular, those of nearby poses are tried (_perturbed).
+        # EAIK's branches at a singular pose can miss by centimetres (_perturbed)
         self._perturb_radius = PERTURB_RADIUS * reach
         self._search_starts = None
         self._nudge = np.zeros(self.n)
@@ -557,15 +560,17 @@ class ChainIK:
             if answer is not None:
                 return self._unreachable(answer[0]) if len(answer) == 1 else self._result(
                     *answer)
-        exact, errors, closest, lost, singular = self._chain.first(branches, flagged, goal)
+        exact, errors, closest, nearby, singular = self._chain.first(branches, flagged, goal,
+                                                                     self._parallel_pairs)
         if self._search_starts is not None:
             self._search(exact, errors, goal, seed)
-        elif lost and (singular or any(self._chain.parallel_axes(np.array(q))
-                                       > self._parallel_pairs for q in lost)):
+        elif nearby:
             # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
             # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
-            # branches there can miss by centimetres): the branches of nearby poses, refined
-            # here. (An elbow out of reach is singular too, but makes no axes parallel.)
+            # branches there can miss by centimetres; a Panda's shoulder at q2 = 0, where EAIK
+            # gives a placeholder); or no exact branch, EAIK's closest near (the idealised
+            # chain's branches at a singular pose): the branches of nearby poses, refined here.
+            # (An elbow out of reach is singular too, but makes no axes parallel.)
             self._perturbed(exact, errors, goal, seed)
             singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
         if not exact:
@@ -608,7 +613,7 @@ class ChainIK:
                 if self.free_joints:
                     q[list(self._free_index)] = [seed[k] for k in self._free_index]
                 # (one near a solution found would be refined onto it)
-                if not self._chain.check(q, goal)[0][0] <= self._refine_radius or any(
+                if not self._chain.check(q, goal)[0][0] <= self._perturb_radius or any(
                         _same(q, other, NEAR_FOUND) for other in exact):
                     continue
                 # (a branch on another singularity, e.g. the elbow stretched, cannot leave it
