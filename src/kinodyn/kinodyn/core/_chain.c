@@ -1406,12 +1406,12 @@ static long parallel_pairs(const Chain *self, const double *q)
  * Whether chain_ik must look at nearby poses: a branch lost (flagged, or refined in vain) where
  * the pose is singular or where it has more than parallel_pairs parallel axes (EAIK met a
  * degenerate subproblem), or no exact branch while EAIK's closest misses by at most
- * perturb_radius (at a singular pose the idealised chain's branches can miss the real one's
- * and their refinement fail).
+ * refine_radius (at a singular pose the idealised chain's branches can miss the real one's
+ * and their refinement fail; an unreachable pose's misses by more).
  */
 static int nearby_needed(const Chain *self, const Stage *stage, long pairs)
 {
-    if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->perturb_radius)
+    if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->refine_radius)
         return 1;
     for (Py_ssize_t i = 0; i < stage->lost; i++)
         if (stage->singular || parallel_pairs(self, stage->lost_rows + i * self->n) > pairs)

@@ -34,8 +34,8 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
   makes two axes parallel, a UR wrist at q5 = 0, a Panda's shoulder at q2 = 0) or the pose is
   singular, and a branch was lost (flagged, or refined in vain), or where no branch is exact
-  but EAIK's closest misses by at most PERTURB_RADIUS times the reach (an idealised chain at
-  a singular pose), the branches of the pose turned by ±PERTURBATION are refined too.
+  but EAIK's closest is near enough to be refined (an idealised chain at a singular pose), the
+  branches of the pose turned by ±PERTURBATION are refined too.
 - Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
   it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
   SEARCH_JOINTS joints); not proven complete.
@@ -144,8 +144,7 @@ _PROBE_ANGLES = (0.4137, -1.1291)
 # The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
 # this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
 PERTURBATION = 1e-3
-# Times the chain's reach: how far EAIK's closest branch may miss for nearby poses to be tried
-# when none is exact, and a nearby pose's branch for it to be refined.
+# Times the chain's reach: how far a nearby pose's branch may miss the pose to be refined.
 PERTURB_RADIUS = 0.15
 # A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
 NEAR_FOUND = 0.1
@@ -568,8 +567,9 @@ class ChainIK:
             # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
             # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
             # branches there can miss by centimetres; a Panda's shoulder at q2 = 0, where EAIK
-            # gives a placeholder); or no exact branch, EAIK's closest near (the idealised
-            # chain's branches at a singular pose): the branches of nearby poses, refined here.
+            # gives a placeholder); or no exact branch, EAIK's closest near enough to be refined
+            # (the idealised chain's branches at a singular pose): the branches of nearby
+            # poses, refined here.
             # (An elbow out of reach is singular too, but makes no axes parallel.)
             self._perturbed(exact, errors, goal, seed)
             singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
