@@ -288,6 +288,11 @@ def test_unreachable_and_invalid_poses():
     assert ik.solve((0.3, 0.1, 0.2), (0, 0, 0, 1), seed=[0.0] * 5).status == \
         IKStatus.INVALID_INPUT
     assert ik.solve((0.3, 0.1, 0.2), (0, 0, 0, 1 + 5e-7)).status != IKStatus.INVALID_INPUT
+    # a float16 quaternion's norm is off 1 by about 1e-3 (in float16 arithmetic it is 1): the
+    # reason is said
+    position, quaternion = ik.forward_kinematics([0.3, -1.0, 1.0, 0.2, 0.5, 0.1])
+    half = ik.solve(position.astype(np.float16), quaternion.astype(np.float16))
+    assert half.status == IKStatus.INVALID_INPUT and 'norm' in half.message, half.message
 
 
 def test_the_panda_with_joint_7_free_takes_its_value_from_the_seed():

@@ -492,10 +492,11 @@ class ChainIK:
 
     def invalid_pose(self, position, quaternion) -> Optional[str]:
         """Return why a pose is refused (non-finite, quaternion norm off 1), or None."""
-        values = [*position, *quaternion]
+        # (as float64, as the compiled check: a float16 quaternion's norm rounds to 1 in float16)
+        values = [float(v) for v in (*position, *quaternion)]
         if not all(math.isfinite(v) for v in values):
             return f'the pose holds a non-finite value: {values!r:.200}'
-        norm = math.sqrt(sum(v * v for v in quaternion))
+        norm = math.sqrt(sum(v * v for v in values[3:]))
         if abs(norm - 1.0) > QUATERNION_TOLERANCE:
             return (f'the orientation quaternion has norm {norm:.9g}, not 1 (within '
                     f'{QUATERNION_TOLERANCE:g})')
