@@ -465,13 +465,19 @@ def test_a_large_geometry_tolerance_is_refined_or_refused():
         ChainIK(PANDA, 'fer_hand_tcp', free_joints=['fer_joint7'], geometry_tolerance=0.01)
 
 
-@pytest.mark.parametrize('wrist', [0.0, 1e-6, -1e-7])
-def test_at_and_near_the_wrist_singularity_solutions_are_found_and_said_singular(wrist):
+@pytest.mark.parametrize('wrist, elbow', [(0.0, None), (1e-6, None), (-1e-7, None),
+                                          (0.0, 0.4), (1e-9, 0.4), (-1e-7, 0.4)])
+def test_at_and_near_the_wrist_singularity_solutions_are_found_and_said_singular(wrist, elbow):
+    # elbow: |q3| drawn below it, the elbow near stretched (EAIK's flagged branch there can
+    # miss by more than a sixth of the reach, and the nearby poses' branches by centimetres:
+    # such poses came out UNREACHABLE or said regular)
     ik = ChainIK(UR5, 'tool0')
     oracle = Oracle(UR5, ik.joint_names, 'tool0')
-    rng = np.random.default_rng(12)
-    for _ in range(15):
+    rng = np.random.default_rng(12 if elbow is None else 21)
+    for _ in range(15 if elbow is None else 60):
         q = rng.uniform(-3.0, 3.0, 6)
+        if elbow is not None:
+            q[2] = rng.uniform(-elbow, elbow)
         q[4] = wrist
         position, quaternion = oracle.pose(q)
         result = ik.solve(position, quaternion)
@@ -481,26 +487,6 @@ def test_at_and_near_the_wrist_singularity_solutions_are_found_and_said_singular
             assert max(oracle.errors(s, target)) <= 1e-9
         # the original's shoulder and wrist 2 (at q5 = 0 axes 2, 3, 4 and 6 are parallel: the
         # continuum through the original moves the others)
-        assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-3) for s in result.solutions)
-
-
-@pytest.mark.parametrize('wrist', [0.0, 1e-9, -1e-7])
-def test_the_wrist_singularity_with_the_elbow_near_stretched_is_solved_and_said_singular(wrist):
-    # (EAIK's flagged branch there can miss by more than a sixth of the reach, and the nearby
-    # poses' branches by centimetres: the pose came out UNREACHABLE or said regular)
-    ik = ChainIK(UR5, 'tool0')
-    oracle = Oracle(UR5, ik.joint_names, 'tool0')
-    rng = np.random.default_rng(21)
-    for _ in range(60):
-        q = rng.uniform(-3.0, 3.0, 6)
-        q[2] = rng.uniform(-0.4, 0.4)
-        q[4] = wrist
-        position, quaternion = oracle.pose(q)
-        result = ik.solve(position, quaternion)
-        assert result.status == IKStatus.SOLVED and result.singular, (list(q), result.message)
-        target = placement(position, quaternion)
-        for s in result.solutions:
-            assert max(oracle.errors(s, target)) <= 1e-9
         assert any(same(q[[0, 4]], np.array(s)[[0, 4]], 1e-3) for s in result.solutions)
 
 
