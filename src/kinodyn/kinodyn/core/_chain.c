@@ -14,6 +14,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -50,7 +51,8 @@ typedef struct {
     double position_tolerance, orientation_tolerance;
     int newton_steps, stall_steps;
     double damping, min_damping, max_damping, undamped, max_step, rcond, singular_tolerance;
-    double refine_radius, perturb_radius, search_duplicate_tolerance, duplicate_tolerance;
+    double refine_radius, perturb_radius, idealised_radius;
+    double search_duplicate_tolerance, duplicate_tolerance;
     double merging_tolerance, limit_snap, near, quaternion_tolerance;
 } Chain;
 
@@ -574,6 +576,7 @@ static int Chain_init(Chain *chain, PyObject *args, PyObject *kwargs)
         || !get_constant(constants, "SINGULAR_TOLERANCE", &self->singular_tolerance)
         || !get_constant(constants, "refine_radius", &self->refine_radius)
         || !get_constant(constants, "perturb_radius", &self->perturb_radius)
+        || !get_constant(constants, "idealised_radius", &self->idealised_radius)
         || !get_constant(constants, "SEARCH_DUPLICATE_TOLERANCE",
                          &self->search_duplicate_tolerance)
         || !get_constant(constants, "DUPLICATE_TOLERANCE", &self->duplicate_tolerance)
@@ -1005,6 +1008,7 @@ typedef struct {
     double *rows, *errs;        /* count x n, count x 2 */
     Py_ssize_t lost;            /* rows that did not pass: flagged, or refined in vain */
     double *lost_rows;          /* lost x n */
+    double *lost_miss;          /* lost: each one's position error [m] */
     int has_closest;
     double closest[2];          /* the closest miss (position, orientation) */
     int singular;
@@ -1042,8 +1046,8 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
                      MAX_BRANCHES);
         return 0;
     }
-    /* rows, lost rows (n each), errors (2), misses (2 and a flag) per branch */
-    double *all = PyMem_Malloc(sizeof(double) * ((2 * n + 5) * count + 1));
+    /* rows, lost rows (n each), errors (2), misses (2 and a flag), lost misses per branch */
+    double *all = PyMem_Malloc(sizeof(double) * ((2 * n + 6) * count + 1));
     if (all == NULL) {
         PyBuffer_Release(&qv);
         PyBuffer_Release(&fv);
@@ -1054,6 +1058,7 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
     out->rows = all;
     out->lost_rows = all + n * count;
     out->errs = all + 2 * n * count;
+    out->lost_miss = all + (2 * n + 5) * count;
     /* the branches that missed: their rows, position errors and flags */
     double *missed = all + (2 * n + 2) * count;
     Py_ssize_t misses = 0;
@@ -1111,8 +1116,10 @@ static int first_stage(const Chain *self, PyObject *q_obj, PyObject *flag_obj,
             out->has_closest = 1;
         }
         /* (a flagged branch can miss by far: a placeholder at a degenerate subproblem) */
-        if (missed[2 * count + b] != 0.0 || near)
+        if (missed[2 * count + b] != 0.0 || near) {
+            out->lost_miss[out->lost] = e[0];
             memcpy(out->lost_rows + n * out->lost++, row, sizeof(double) * n);
+        }
     }
     PyBuffer_Release(&qv);
     PyBuffer_Release(&fv);
@@ -1403,20 +1410,40 @@ static long parallel_pairs(const Chain *self, const double *q)
 }
 
 /*
- * Whether chain_ik must look at nearby poses: a branch lost (flagged, or refined in vain) where
- * the pose is singular or where it has more than parallel_pairs parallel axes (EAIK met a
- * degenerate subproblem), or no exact branch while EAIK's closest misses by at most
- * refine_radius (at a singular pose the idealised chain's branches can miss the real one's
- * and their refinement fail; an unreachable pose's misses by more).
+ * Whether chain_ik must look at nearby poses:
+ * - no exact branch while EAIK's closest misses by at most idealised_radius (at a singular pose
+ *   the idealised chain's branches can miss the real one's and their refinement fail; a pose
+ *   just out of reach misses by more, unless the chain is solved as it is);
+ * - a branch lost (flagged, or refined in vain) where the pose is singular;
+ * - a lost branch with more parallel axes than the chain has (parallel_pairs) and than the
+ *   pose's other branches have: EAIK met a degenerate subproblem there. (A pose can make two
+ *   axes parallel in every branch, a UR's tool pointing down its axis 6 along axis 1: that is
+ *   no degenerate subproblem.)
+ * A lost branch counts however far it misses where some branch is exact (EAIK's placeholder at
+ * a degenerate subproblem can miss by a metre); where none is, the pose may be out of reach,
+ * its flagged branches approximations, and only those within perturb_radius count.
  */
 static int nearby_needed(const Chain *self, const Stage *stage, long pairs)
 {
-    if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->refine_radius)
+    if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->idealised_radius)
         return 1;
-    for (Py_ssize_t i = 0; i < stage->lost; i++)
-        if (stage->singular || parallel_pairs(self, stage->lost_rows + i * self->n) > pairs)
+    long most = 0, fewest = LONG_MAX;
+    for (Py_ssize_t i = 0; i < stage->lost; i++) {
+        if (stage->count == 0 && !(stage->lost_miss[i] <= self->perturb_radius))
+            continue;
+        if (stage->singular)
             return 1;
-    return 0;
+        long lost_pairs = parallel_pairs(self, stage->lost_rows + i * self->n);
+        most = lost_pairs > most ? lost_pairs : most;
+        fewest = lost_pairs < fewest ? lost_pairs : fewest;
+    }
+    if (most <= pairs)
+        return 0;
+    for (Py_ssize_t i = 0; i < stage->count && fewest >= most; i++) {
+        long exact_pairs = parallel_pairs(self, stage->rows + i * self->n);
+        fewest = exact_pairs < fewest ? exact_pairs : fewest;
+    }
+    return most > fewest;
 }
 
 /*

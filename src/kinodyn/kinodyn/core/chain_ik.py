@@ -32,10 +32,11 @@ URDF and solves pose IK for it: every branch, each one verified by forward kinem
   poses). The pose is *singular* when the Jacobian of the solved joints at a solution is rank
   deficient (SINGULAR_TOLERANCE) or two solutions merge (MERGING_TOLERANCE); there may be a
   continuum of solutions there. Where EAIK met a degenerate subproblem (a branch it flags
-  makes two axes parallel, a UR wrist at q5 = 0, a Panda's shoulder at q2 = 0) or the pose is
-  singular, and a branch was lost (flagged, or refined in vain), or where no branch is exact
-  but EAIK's closest is near enough to be refined (an idealised chain at a singular pose), the
-  branches of the pose turned by ±PERTURBATION are refined too.
+  makes more axes parallel than the chain and the pose's other branches have: a UR wrist at
+  q5 = 0, a Panda's shoulder at q2 = 0) or the pose is singular, and a branch was lost
+  (flagged, or refined in vain), or where no branch is exact but EAIK's closest misses by no
+  more than the idealisation moves (an idealised chain at a singular pose), the branches of
+  the pose turned by ±PERTURBATION are refined too (the compiled nearby_needed decides).
 - Chains of fewer than six joints (a pose over-determined, EAIK's branches solving a part of
   it): every branch refined, and a Newton search from the SEARCH_ANGLES grid (up to
   SEARCH_JOINTS joints); not proven complete.
@@ -144,8 +145,10 @@ _PROBE_ANGLES = (0.4137, -1.1291)
 # The nearby poses of a degenerate one: the pose turned about the tip's x and y axes by
 # this angle [rad] either way (a UR wrist at q5 = 0 then has |q5| of about it).
 PERTURBATION = 1e-3
-# Times the chain's reach: how far a nearby pose's branch may miss the pose to be refined.
-PERTURB_RADIUS = 0.15
+# Times the chain's reach: how far a nearby pose's branch may miss the pose to be refined,
+# and a flagged branch of a pose with no exact one to count as lost (an unreachable pose's
+# approximations miss by more; a UR wrist's placeholder at q5 = 0 by its offsets, ~0.18 m).
+PERTURB_RADIUS = 0.2
 # A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
 NEAR_FOUND = 0.1
 _PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
@@ -343,6 +346,9 @@ class ChainIK:
         # (SEARCH_ANGLES); rows of the solved joints' starting values.
         # EAIK's branches at a singular pose can miss by centimetres (_perturbed)
         self._perturb_radius = PERTURB_RADIUS * reach
+        # How far [m] EAIK's closest branch may miss for nearby poses to be tried when none is
+        # exact: what the idealisation moves (a pose just out of reach misses by more)
+        self._idealised_radius = 1e-6 + 10.0 * self.idealised * (1.0 + reach)
         self._search_starts = None
         self._nudge = np.zeros(self.n)
         self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
@@ -408,6 +414,7 @@ class ChainIK:
             'STALL_STEPS', 'LSTSQ_RCOND', 'SINGULAR_TOLERANCE', 'SEARCH_DUPLICATE_TOLERANCE',
             'DUPLICATE_TOLERANCE', 'MERGING_TOLERANCE', 'LIMIT_SNAP')}
         constants.update(refine_radius=self._refine_radius, perturb_radius=self._perturb_radius,
+                         idealised_radius=self._idealised_radius,
                          NEAR=_NEAR)
         return Chain(placements, np.array(self._local_axes, dtype=float),
                      model.frames[self._tip].placement.homogeneous, self._base.homogeneous,
@@ -568,8 +575,8 @@ class ChainIK:
             # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
             # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
             # branches there can miss by centimetres; a Panda's shoulder at q2 = 0, where EAIK
-            # gives a placeholder); or no exact branch, EAIK's closest near enough to be refined
-            # (the idealised chain's branches at a singular pose): the branches of nearby
+            # gives a placeholder); or no exact branch, EAIK's closest within what the
+            # idealisation moves (its branches at a singular pose): the branches of nearby
             # poses, refined here.
             # (An elbow out of reach is singular too, but makes no axes parallel.)
             self._perturbed(exact, errors, goal, seed)
