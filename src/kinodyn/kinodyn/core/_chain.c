@@ -14,7 +14,6 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
-#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -1427,7 +1426,7 @@ static int nearby_needed(const Chain *self, const Stage *stage, long pairs)
 {
     if (stage->count == 0 && stage->has_closest && stage->closest[0] <= self->idealised_radius)
         return 1;
-    long most = 0, fewest = LONG_MAX;
+    long most = 0, fewest = -1;         /* (-1: none counted yet) */
     for (Py_ssize_t i = 0; i < stage->lost; i++) {
         if (stage->count == 0 && !(stage->lost_miss[i] <= self->perturb_radius))
             continue;
@@ -1435,7 +1434,7 @@ static int nearby_needed(const Chain *self, const Stage *stage, long pairs)
             return 1;
         long lost_pairs = parallel_pairs(self, stage->lost_rows + i * self->n);
         most = lost_pairs > most ? lost_pairs : most;
-        fewest = lost_pairs < fewest ? lost_pairs : fewest;
+        fewest = (fewest < 0 || lost_pairs < fewest) ? lost_pairs : fewest;
     }
     if (most <= pairs)
         return 0;
