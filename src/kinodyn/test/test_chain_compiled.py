@@ -76,11 +76,19 @@ def test_singular_is_the_jacobians_conditioning(chain, data):
     ik, oracle = chain
     q = data.draw(configurations(ik.n))
     solved = [k for k in range(ik.n) if ik.joint_names[k] not in ik.free_joints]
-    if data.draw(st.booleans()):                    # one joint at or near 0
-        q[data.draw(st.sampled_from(solved))] = data.draw(NEAR_ZERO)
-    values = np.linalg.svd(oracle.jacobian(q, [oracle.joints[k] for k in solved]),
-                           compute_uv=False)
-    ratio = values[-1] / values[0] if len(solved) == 6 else 1.0
+
+    def conditioning(at):
+        values = np.linalg.svd(oracle.jacobian(at, [oracle.joints[k] for k in solved]),
+                               compute_uv=False)
+        return values[-1] / values[0] if len(solved) == 6 else 1.0
+    # the joints at whose 0 the chain is singular (a UR's elbow and wrist 2, the KR 6's A5, the
+    # Panda's joints 2 and 4), found at an unremarkable configuration
+    probe = np.full(ik.n, 0.7)
+    at_zero = [k for k in solved if conditioning(np.where(np.arange(ik.n) == k, 0.0, probe))
+               < 1e-9] or solved
+    if data.draw(st.booleans()):                    # one of them at or near 0
+        q[data.draw(st.sampled_from(at_zero))] = data.draw(NEAR_ZERO)
+    ratio = conditioning(q)
     # (within 10 % of the tolerance either answer is the rounding's)
     assume(not 0.9 <= ratio / chain_ik.SINGULAR_TOLERANCE <= 1.1)
     assert ik._chain.singular(q[np.newaxis]) == (ratio <= chain_ik.SINGULAR_TOLERANCE)

@@ -545,6 +545,10 @@ def test_shoulder_singularities_are_solved_and_said_singular(name, offset):
         target = placement(position, quaternion)
         for s in result.solutions:
             assert max(oracle.errors(s, target)) <= 1e-9
+        # the original's family: the joints the continuum through it leaves as they are (the
+        # Panda's q1 + q3 is fixed there, the KR 6's q1 free with the wrist following it)
+        kept = [1, 3, 4, 5] if name == 'panda' else [1, 2]
+        assert any(same(q[kept], np.array(s)[kept], 1e-3) for s in result.solutions), list(q)
 
 
 def test_the_stretched_arm_is_said_singular():
