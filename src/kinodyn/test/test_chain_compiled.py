@@ -17,7 +17,7 @@ from kinodyn.core.rrp import ANGLE_TOLERANCE, angle_within, IKStatus
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_chain_ik import ARMS, Oracle, TWO_PI, UR5
+from test_chain_ik import ARMS, conditioning, Oracle, TWO_PI, UR5
 
 CONTINUOUS_UR5 = UR5.replace('<joint name="wrist_3_joint" type="revolute">',
                              '<joint name="wrist_3_joint" type="continuous">')
@@ -76,19 +76,14 @@ def test_singular_is_the_jacobians_conditioning(chain, data):
     ik, oracle = chain
     q = data.draw(configurations(ik.n))
     solved = [k for k in range(ik.n) if ik.joint_names[k] not in ik.free_joints]
-
-    def conditioning(at):
-        values = np.linalg.svd(oracle.jacobian(at, [oracle.joints[k] for k in solved]),
-                               compute_uv=False)
-        return values[-1] / values[0] if len(solved) == 6 else 1.0
     # the joints at whose 0 the chain is singular (a UR's elbow and wrist 2, the KR 6's A5, the
     # Panda's joints 2 and 4), found at an unremarkable configuration
     probe = np.full(ik.n, 0.7)
-    at_zero = [k for k in solved if conditioning(np.where(np.arange(ik.n) == k, 0.0, probe))
-               < 1e-9] or solved
+    at_zero = [k for k in solved if conditioning(
+        oracle, ik, np.where(np.arange(ik.n) == k, 0.0, probe)) < 1e-9] or solved
     if data.draw(st.booleans()):                    # one of them at or near 0
         q[data.draw(st.sampled_from(at_zero))] = data.draw(NEAR_ZERO)
-    ratio = conditioning(q)
+    ratio = conditioning(oracle, ik, q)
     # (within 10 % of the tolerance either answer is the rounding's)
     assume(not 0.9 <= ratio / chain_ik.SINGULAR_TOLERANCE <= 1.1)
     assert ik._chain.singular(q[np.newaxis]) == (ratio <= chain_ik.SINGULAR_TOLERANCE)
