@@ -335,12 +335,15 @@ class ChainIK:
                            + self._free_joint_advice(H, P))
             raise InvalidDescription(reason)
         self.family = probe.getKinematicFamily()
-        # How far [m, rad] a branch may miss and still be refined: EAIK's rounding, plus what
-        # the idealisation may move (EAIK's own family tests are looser than exact), over the
-        # chain's reach.
+        # How far [m, rad] a branch may miss for a change of the axes by ``moved`` [rad, m]:
+        # EAIK's rounding, plus what the change may move over the chain's reach.
         reach = float(np.linalg.norm(P, axis=1).sum())
-        self._refine_radius = 1e-6 + 10.0 * max(self.idealised, geometry_tolerance) * (
-            1.0 + reach)
+
+        def missed_by(moved: float) -> float:
+            return 1e-6 + 10.0 * moved * (1.0 + reach)
+        # A branch is refined within what the idealisation may move (EAIK's own family tests
+        # are looser than exact, so at least geometry_tolerance's)
+        self._refine_radius = missed_by(max(self.idealised, geometry_tolerance))
         self._solver_h, self._solver_p = solver_h, solver_p
         # Chains of fewer than six solved joints: every branch refined, and a search
         # (SEARCH_ANGLES); rows of the solved joints' starting values.
@@ -348,7 +351,7 @@ class ChainIK:
         self._perturb_radius = PERTURB_RADIUS * reach
         # How far [m] EAIK's closest branch may miss for nearby poses to be tried when none is
         # exact: what the idealisation moves (a pose just out of reach misses by more)
-        self._idealised_radius = 1e-6 + 10.0 * self.idealised * (1.0 + reach)
+        self._idealised_radius = missed_by(self.idealised)
         self._search_starts = None
         self._nudge = np.zeros(self.n)
         self._nudge[self._solved_index] = PERTURBATION * (-1.0) ** np.arange(solved)
