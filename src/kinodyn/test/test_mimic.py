@@ -84,6 +84,66 @@ def test_panda_matches_pinocchio_without_mimic_joints(multiplier, offset):
                                    **TOL)
 
 
+
+LINKAGE = """<?xml version="1.0"?>
+<robot name="linkage">
+  <link name="base"/>
+  {links}
+  <joint name="swing" type="revolute">
+    <parent link="base"/><child link="a"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+  </joint>
+  <joint name="follower" type="revolute">
+    <parent link="a"/><child link="b"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
+    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+    <mimic joint="swing" multiplier="-0.8" offset="0.1"/>
+  </joint>
+  <joint name="slide" type="prismatic">
+    <parent link="b"/><child link="c"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+  </joint>
+</robot>
+""".format(links='\n  '.join(
+    f'<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1"/><mass value="1"/>'
+    '<inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>'
+    for name in 'abc'))
+
+
+def test_a_mimic_joint_with_a_child_gives_the_same_dynamics_at_every_call():
+    """
+    Check a mimic joint that carries a further joint (a gripper's linkage), call after call.
+
+    Pinocchio 4.1's crba in its default convention adds such a chain's coupling terms to the
+    previous call's M: on one arm, M, K and τ drifted from call to call, and the simulator's
+    energy with them. The oracle: the chain rule on the model without mimic joints.
+    """
+    arm = rigid_body.RigidBodyArm(LINKAGE)
+    assert arm.joint_names == ('swing', 'slide')
+    full = pin.buildModelFromXML(LINKAGE)
+    names = ('swing', 'follower', 'slide')
+    jacobian = np.array([[1.0, 0.0], [-0.8, 0.0], [0.0, 1.0]])     # all joints <- ours
+    shift = np.array([0.0, 0.1, 0.0])
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        q, qd, qdd = rng.uniform(-2.0, 2.0, (3, 2))
+        data = full.createData()
+        pq = configuration(full, names, jacobian @ q + shift)
+        pqd, pqdd = tangent(full, names, jacobian @ qd), tangent(full, names, jacobian @ qdd)
+        upper = pin.crba(full, data, pq)
+        m_full = np.triu(upper) + np.triu(upper, 1).T
+        index = [full.joints[full.getJointId(n)].idx_v for n in names]
+        mass = jacobian.T @ m_full[np.ix_(index, index)] @ jacobian
+        effort = jacobian.T @ in_order(full, names, pin.rnea(full, data, pq, pqd, pqdd))
+        terms = arm.dynamics_terms(q, qd, qdd)
+        np.testing.assert_allclose(np.reshape(terms.mass_matrix, (2, 2)), mass, **TOL)
+        np.testing.assert_allclose(arm.mass_matrix(q), mass, **TOL)
+        np.testing.assert_allclose(terms.effort, effort, **TOL)
+        assert terms.kinetic_energy == pytest.approx(0.5 * qd @ mass @ qd, rel=1e-10,
+                                                     abs=1e-12)
+        np.testing.assert_allclose(arm.forward_dynamics(q, qd, effort), qdd, rtol=1e-8,
+                                   atol=1e-8)
+
+
 GRIPPER = """<?xml version="1.0"?>
 <robot name="gripper">
   <link name="base"/>

@@ -72,6 +72,17 @@ _ONE_AXIS_JOINTS = frozenset(
 
 _MIMIC_JOINT = 'JointModelMimic'
 
+
+def _crba(model, data, config: np.ndarray) -> np.ndarray:
+    """
+    Return Pinocchio's M(q) (its upper triangle at least), computed in the world convention.
+
+    Pinocchio 4.1's default (local) convention adds, on a model whose mimic joint has a child
+    (a gripper's linkage), that child's coupling terms to the M of the data's previous call:
+    right on a fresh Data only. The world convention gives the same M for every arm, each call.
+    """
+    return pin.crba(model, data, config, pin.Convention.WORLD)
+
 # A reason quotes at most this much of another library's message.
 _MAX_QUOTED = 300
 
@@ -276,7 +287,7 @@ class RigidBodyArm:
         """
         model, data, n = self.model, self.data, self.n
         config = self.configuration(q)
-        upper = pin.crba(model, data, config).tolist()
+        upper = _crba(model, data, config).tolist()
         nle = pin.nonLinearEffects(model, data, config, self._tangent(qd)).tolist()
         g = pin.computeGeneralizedGravity(model, data, config).tolist()
         potential = self._potential(config)
@@ -318,7 +329,7 @@ class RigidBodyArm:
         if not self.mimics:
             return pin.aba(model, data, config, self._tangent(qd),
                            self._tangent(tau))[self._v_index]
-        mass = pin.crba(model, data, config).copy()
+        mass = _crba(model, data, config).copy()
         mass[self._lower] = mass.T[self._lower]          # crba's upper triangle mirrored
         rhs = self._tangent(tau) - pin.nonLinearEffects(model, data, config, self._tangent(qd))
         try:
@@ -340,7 +351,7 @@ class RigidBodyArm:
 
     def mass_matrix(self, q: Sequence[float]) -> np.ndarray:
         """Return M(q), shape (n, n), in joint order (crba's upper triangle mirrored)."""
-        upper = pin.crba(self.model, self.data, self.configuration(q))
+        upper = _crba(self.model, self.data, self.configuration(q))
         return upper.take(self._m_index).reshape(self.n, self.n)
 
     def gravity_effort(self, q: Sequence[float]) -> np.ndarray:
