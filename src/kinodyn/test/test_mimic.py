@@ -84,7 +84,6 @@ def test_panda_matches_pinocchio_without_mimic_joints(multiplier, offset):
                                    **TOL)
 
 
-
 LINKAGE = """<?xml version="1.0"?>
 <robot name="linkage">
   <link name="base"/>

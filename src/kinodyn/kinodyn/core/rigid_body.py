@@ -83,6 +83,7 @@ def _crba(model, data, config: np.ndarray) -> np.ndarray:
     """
     return pin.crba(model, data, config, pin.Convention.WORLD)
 
+
 # A reason quotes at most this much of another library's message.
 _MAX_QUOTED = 300
 
