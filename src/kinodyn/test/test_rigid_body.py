@@ -214,7 +214,7 @@ REFUSALS = {
     'mimic of a mimic joint': (edit(ARM6, _mimic_of_mimic), (),
                                "joint 'slide': mimics joint 'wrist', itself a mimic joint"),
     'mimic multiplier not finite': (edit(ARM6, _mimic('wrist', 'turret', multiplier='inf')), (),
-                                    "joint 'wrist': <mimic> multiplier and offset must be"),
+                                    "joint 'wrist': <mimic multiplier=\"inf\">: not a finite"),
     'a mimic joint in joint_names': (edit(ARM6, _mimic('wrist', 'turret')),
                                      ('turret', 'shoulder', 'boom', 'elbow', 'wrist', 'slide'),
                                      "joint_names names ['wrist']: a mimic joint (it follows "
@@ -222,6 +222,9 @@ REFUSALS = {
     'no moving joint': (edit(ARM6, _all_fixed), (), 'no moving joint'),
     'mass not a number': (edit(ARM6, _mass('heavy')), (), "link 'forearm'"),
     'negative mass': (edit(ARM6, _mass('-1.0')), (), "link 'forearm'"),
+    # Python's float() reads 3.7; urdfdom does not, and Pinocchio's model had no mass there
+    'mass with a space after it': (edit(ARM6, _mass('3.7 ')), (),
+                                   "link 'forearm': <mass value=\"3.7 \">: not a finite number"),
     'a fixed joint in joint_names': (ARM6, ('turret', 'shoulder', 'boom', 'mount', 'wrist',
                                             'slide'),
                                      "names ['mount'], not one of the moving joints"),

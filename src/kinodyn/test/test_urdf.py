@@ -22,6 +22,7 @@ from xml.etree import ElementTree
 from ament_index_python.packages import get_package_share_directory
 from helpers import (config_arm, config_ppr_params, configuration, DYNAMICS_CONFIG,
                      IK_CONFIG, in_order, tangent)
+from hypothesis import example, given, settings, strategies as st
 from kinodyn.core import ppr, rrp, urdf, urdf_writer
 from kinodyn.ros.parameters import read_parameter_file
 import numpy as np
@@ -494,9 +495,16 @@ RRP_REFUSALS = {
     'limits not a range': (_set('joint', 'd3', 'limit', lower='2.0', upper='0.0'),
                            ["joint 'd3'", 'not a range']),
     'infinite limit': (_set('joint', 'theta1', 'limit', lower='-inf'),
-                       ["joint 'theta1'", 'not finite']),
+                       ["joint 'theta1'", 'not a finite number']),
+    'overflowing limit': (_set('joint', 'theta1', 'limit', lower='-1e400'),
+                          ["joint 'theta1'", 'lower="-1e400"', 'not a finite number']),
     'limit not a number': (_set('joint', 'theta2', 'limit', upper='abc'),
-                           ["joint 'theta2'", 'upper="abc"', 'not a number']),
+                           ["joint 'theta2'", 'upper="abc"', 'not a finite number']),
+    # what Python's float() takes and urdfdom (Pinocchio's reader) does not
+    'limit with a space after it': (_set('joint', 'theta2', 'limit', upper='1.5 '),
+                                    ["joint 'theta2'", 'upper="1.5 "', 'no space after it']),
+    'limit with an underscore': (_set('joint', 'theta2', 'limit', upper='1_5'),
+                                 ["joint 'theta2'", 'upper="1_5"', 'not a finite number']),
     'no limit': (_drop('joint', 'theta1', 'limit'), ["joint 'theta1'", 'no <limit>']),
     'no effort limit': (lambda r: element(r, 'joint', 'd3').find('limit').attrib.pop('effort'),
                         ["joint 'd3'", 'effort']),
@@ -642,3 +650,35 @@ def test_cli_refuses_bad_parameters_with_exit_code_2(tmp_path):
     assert run.returncode == 2
     run = kinodyn('urdf', 'rrp', '-o', tmp_path)          # a directory: not writable as a file
     assert run.returncode == 4, run.stderr
+
+
+ONE_LINK = """<robot name="one"><link name="base"/>
+  <link name="arm"><inertial><mass value="{mass}"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial></link>
+  <joint name="hinge" type="continuous"><parent link="base"/><child link="arm"/>
+    <axis xyz="0 0 1"/></joint>
+</robot>"""
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet=' \t\n+-.0123456789eE_xinfa', max_size=8))
+@example(' 3.7 ')
+@example('3.7 ')
+@example('1_0')
+@example('1e400')
+@example('\t2')
+def test_a_number_is_read_as_pinocchio_reads_it(text):
+    """
+    Check the number rule against Pinocchio's own reading of a <mass> (urdfdom, its reader).
+
+    Pinocchio drops an <inertial> whose mass urdfdom cannot read (the link then has no inertia)
+    without failing: every text kinodyn reads must be read alike, every other refused.
+    """
+    description = ONE_LINK.format(mass=text.replace('\n', '&#10;').replace('\t', '&#9;'))
+    try:
+        inertia = pin.buildModelFromXML(description).inertias[1]
+        read = float(inertia.mass) if inertia.inertia[2, 2] > 0.0 else None
+    except ValueError:                      # (a URDF Pinocchio refuses as a whole)
+        read = None
+    ours = urdf._urdfdom_number(text)
+    assert ours == read

@@ -40,6 +40,7 @@ Examples
 """
 from dataclasses import dataclass
 import math
+import re
 from typing import Dict, List, Optional, Sequence, Tuple
 from xml.etree import ElementTree
 
@@ -105,6 +106,22 @@ def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
+# A number as urdfdom reads it, which is how Pinocchio reads the description: C++'s
+# istringstream >> double (white space before it, nothing after, no inf or nan, no overflow).
+# Python's float() takes more (' 3.7 ', '1_0'), and urdfdom drops an <inertial> it cannot read
+# without failing: kinodyn would check one arm and Pinocchio compute another.
+_URDFDOM_NUMBER = re.compile(r'[ \t\n\v\f\r]*[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?')
+_AS_URDFDOM = "(as urdfdom, Pinocchio's URDF reader, reads one: no space after it, no '_')"
+
+
+def _urdfdom_number(text: str) -> Optional[float]:
+    """Return the finite number ``text`` is as urdfdom reads it, or None."""
+    if _URDFDOM_NUMBER.fullmatch(text) is None:
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
 def _number(element: ElementTree.Element, attribute: str, where: str,
             default: Optional[float] = None) -> float:
     text = element.get(attribute)
@@ -112,13 +129,10 @@ def _number(element: ElementTree.Element, attribute: str, where: str,
         if default is None:
             raise InvalidDescription(f'{where}: <{element.tag}> has no {attribute} attribute')
         return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise InvalidDescription(
-            f'{where}: <{element.tag} {attribute}="{text}">: not a number') from None
-    if math.isnan(value):
-        raise InvalidDescription(f'{where}: <{element.tag} {attribute}="{text}">: not a number')
+    value = _urdfdom_number(text)
+    if value is None:
+        raise InvalidDescription(f'{where}: <{element.tag} {attribute}="{text}">: not a finite '
+                                 f'number {_AS_URDFDOM}')
     return value
 
 
@@ -127,13 +141,11 @@ def _vector(element: Optional[ElementTree.Element], attribute: str, where: str,
     text = element.get(attribute) if element is not None else None
     if text is None:
         return np.array(default, dtype=float)
-    try:
-        values = [float(v) for v in text.split()]
-    except ValueError:
-        values = []
-    if len(values) != 3 or not all(map(math.isfinite, values)):
+    values = [_urdfdom_number(piece) for piece in text.split(' ') if piece]
+    if len(values) != 3 or None in values:
         raise InvalidDescription(
-            f'{where}: <{element.tag} {attribute}="{text}">: not 3 finite numbers')
+            f'{where}: <{element.tag} {attribute}="{text}">: not 3 finite numbers separated by '
+            f'spaces {_AS_URDFDOM}')
     return np.array(values)
 
 
@@ -158,15 +170,13 @@ def _read_inertial(element: ElementTree.Element, where: str):
     if mass_element is None:
         raise InvalidDescription(f'{where}: <inertial> has no <mass>')
     mass = _number(mass_element, 'value', where)
-    if not math.isfinite(mass) or mass < 0.0:
+    if mass < 0.0:
         raise InvalidDescription(f'{where}: <mass value="{mass_element.get("value")}">: a mass '
-                                 'must be finite and >= 0 kg')
+                                 'must be >= 0 kg')
     inertia_element = element.find('inertia')
     if inertia_element is None:
         raise InvalidDescription(f'{where}: <inertial> has no <inertia>')
     i = {k: _number(inertia_element, k, where) for k in ('ixx', 'ixy', 'ixz', 'iyy', 'iyz', 'izz')}
-    if not all(map(math.isfinite, i.values())):
-        raise InvalidDescription(f'{where}: <inertia> has a non-finite entry')
     tensor = np.array([[i['ixx'], i['ixy'], i['ixz']],
                        [i['ixy'], i['iyy'], i['iyz']],
                        [i['ixz'], i['iyz'], i['izz']]])
@@ -382,8 +392,6 @@ def _limits(joint: _Joint, unbounded: Tuple[float, float]) -> Tuple[List[float],
     upper = _number(element, 'upper', where, 0.0)
     shown = ' '.join(f'{name}="{element.get(name)}"' if name in element.attrib
                      else f'(no {name}: 0)' for name in ('lower', 'upper'))
-    if not (math.isfinite(lower) and math.isfinite(upper)):
-        raise InvalidDescription(f'{where}: <limit {shown}>: not finite')
     if lower > upper:
         raise InvalidDescription(f'{where}: <limit {shown}>: not a range, lower > upper')
     return [lower, upper], effort, velocity
@@ -450,7 +458,7 @@ def _arm_limits(joint: _Joint) -> Tuple[float, float, float, float]:
         if joint.kind != 'continuous':
             lower = _number(limit, 'lower', where, -math.inf)
             upper = _number(limit, 'upper', where, math.inf)
-            if lower > upper or lower == math.inf or upper == -math.inf:
+            if lower > upper:
                 raise InvalidDescription(f'{where}: <limit lower="{limit.get("lower")}" '
                                          f'upper="{limit.get("upper")}">: not a range')
     return lower, upper, effort, velocity
@@ -494,9 +502,6 @@ def arm_joints(text) -> List[ArmJoint]:
             if dynamics is not None:
                 damping = _number(dynamics, 'damping', where, 0.0)
                 friction = _number(dynamics, 'friction', where, 0.0)
-                if not (math.isfinite(damping) and math.isfinite(friction)):
-                    raise InvalidDescription(f'{where}: <dynamics> damping and friction must '
-                                             'be finite')
             joints.append(ArmJoint(joint.name, joint.kind, *_arm_limits(joint),
                                    damping, friction, _read_mimic(description, joint, element)))
     if not joints:
@@ -521,8 +526,6 @@ def _read_mimic(description: _Description, joint: _Joint,
                                  'independent one')
     values = [_number(mimic, name, where, default)
               for name, default in (('multiplier', 1.0), ('offset', 0.0))]
-    if not all(map(math.isfinite, values)):
-        raise InvalidDescription(f'{where}: <mimic> multiplier and offset must be finite')
     return Mimic(primary.name, *values)
 
 
