@@ -308,6 +308,50 @@ def test_the_panda_with_joint_7_free_takes_its_value_from_the_seed():
     assert no_seed.status == IKStatus.INVALID_INPUT and 'fer_joint7' in no_seed.message
 
 
+@pytest.mark.parametrize('free, values', [
+    ('fer_joint6', (1e-12, -3e-9, 1e-7, 2e-5, -1e-5)),
+    ('fer_joint5', (1e-12, -1e-10, 2e-9))])
+def test_a_free_joint_just_off_a_degenerate_value_is_solved(free, values):
+    """
+    Lock a Panda's fer_joint6 (fer_joint5) a hair from 0, where axes 5 and 7 (4 and 6) align.
+
+    There EAIK could not build the locked chain ("Intersection point can't be calculated for
+    two parallel axes!") and the solve raised; now the chain is locked geometry_tolerance
+    away and the branches refined back to the seed's value, pose by pose and in a batch.
+    """
+    ik = ChainIK(PANDA, 'fer_hand_tcp', free_joints=[free])
+    oracle = Oracle(PANDA, ik.joint_names, 'fer_hand_tcp')
+    k = ik.joint_names.index(free)
+    configurations = random_configurations(ik, oracle, np.random.default_rng(11),
+                                           len(values))
+    configurations[:, k] = values
+    round_trip(ik, oracle, configurations)
+    for q in configurations:
+        position, quaternion = oracle.pose(q)
+        assert all(s[k] == q[k] for s in ik.solve(position, quaternion, list(q)).solutions)
+        batch = ik.solve_batch([list(position) + list(quaternion)], list(q))
+        assert batch.status[0] == IKStatus.SOLVED and batch.count[0] >= 1
+        assert np.all(batch.positions[:, k] == q[k])
+        assert any(same(q, s) for s in batch.positions)
+
+
+def test_a_locked_chain_eaik_cannot_build_is_answered_not_raised(monkeypatch):
+    """Where EAIK fails at the seed's value and geometry_tolerance away, the answer says so."""
+    ik = ChainIK(PANDA, 'fer_hand_tcp', free_joints=['fer_joint6'])
+    oracle = Oracle(PANDA, ik.joint_names, 'fer_hand_tcp')
+    q = [0.3, -0.4, 0.2, -2.0, 0.3, 1e-6, 0.6]
+    position, quaternion = oracle.pose(np.array(q))
+
+    def failing(H, P, values):
+        raise RuntimeError("Intersection point can't be calculated for two parallel axes!")
+    monkeypatch.setattr(ik, '_solver', failing)
+    result = ik.solve(position, quaternion, q)
+    assert result.status == IKStatus.INVALID_INPUT and result.solutions == ()
+    assert "['fer_joint6'] at [1e-06] rad" in result.message and 'parallel' in result.message
+    batch = ik.solve_batch([list(position) + list(quaternion)] * 2, q)
+    assert list(batch.status) == [IKStatus.INVALID_INPUT] * 2 and len(batch.positions) == 0
+
+
 @pytest.mark.parametrize('text, tip, base, free, reason', [
     (PANDA, 'fer_hand_tcp', '', (),
      r"7 to solve.*one of \['fer_joint4', 'fer_joint5', 'fer_joint6', 'fer_joint7'\]"),

@@ -531,10 +531,35 @@ class ChainIK:
         """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
         return (target_base * self._eaik_tool).homogeneous
 
-    def _robot_for(self, seed) -> HPRobot:
+    def _robot_for(self, seed) -> Tuple[HPRobot, bool]:
+        """
+        Return EAIK's robot for ``seed``'s free joint values, and whether it locks them elsewhere.
+
+        EAIK cannot build a locked chain within its own tolerances of a degenerate one (a
+        Panda's fer_joint6 at 1e-13 to 3e-5 rad, where axes 5 and 7 are all but parallel:
+        "Intersection point can't be calculated for two parallel axes!"): the free joints are
+        then locked geometry_tolerance away, and the branches refined back to the seed's values
+        (:meth:`_at_seed`). RuntimeError when EAIK fails there too.
+        """
         if self._robot is not None:
-            return self._robot
-        return self._solver(self._solver_h, self._solver_p, [seed[k] for k in self._free_index])
+            return self._robot, False
+        values = [seed[k] for k in self._free_index]
+        tolerance = self.geometry_tolerance
+        for shift in (0.0, tolerance, -tolerance) if tolerance else (0.0,):
+            try:
+                return (self._solver(self._solver_h, self._solver_p,
+                                     [value + shift for value in values]), shift != 0.0)
+            except RuntimeError as exc:
+                failure = exc
+        raise RuntimeError(f'EAIK cannot solve the chain with {listed(self.free_joints)} at '
+                           f'{values} rad (nor geometry_tolerance away): {failure}')
+
+    def _at_seed(self, branches: np.ndarray, seed) -> np.ndarray:
+        """Return EAIK's ``branches`` (its signs) with the free joints at the seed's values."""
+        branches = np.array(branches)
+        for k in self._free_index:
+            branches[:, k] = self._signs[k] * seed[k]
+        return branches
 
     def solve(self, position: Sequence[float], quaternion: Sequence[float],
               seed: Optional[Sequence[float]] = None) -> PoseIKResult:
@@ -550,8 +575,13 @@ class ChainIK:
                   or self.invalid_seed(seed))
         if reason:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
-        solution = self._robot_for(seed).IK(eaik)
-        return self._answer(solution.Q, solution.is_LS, goal, seed)
+        try:
+            robot, shifted = self._robot_for(seed)
+        except RuntimeError as exc:
+            return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, str(exc))
+        solution = robot.IK(eaik)
+        branches = self._at_seed(solution.Q, seed) if shifted else solution.Q
+        return self._answer(branches, solution.is_LS, goal, seed)
 
     def _answer(self, branches, flagged, goal: np.ndarray, seed) -> PoseIKResult:
         """
@@ -616,7 +646,7 @@ class ChainIK:
 
     def _perturbed(self, exact, errors, goal: np.ndarray, seed) -> None:
         """Add to ``exact`` the solutions Newton finds from EAIK's branches of nearby poses."""
-        robot = self._robot_for(seed)
+        robot = self._robot_for(seed)[0]        # (the free joints set to the seed's below)
         target_base = self._base.actInv(pin.SE3(goal))
         for turn in _PERTURBATIONS:
             nearby = robot.IK(self._eaik_pose(target_base * turn))
@@ -682,12 +712,18 @@ class ChainIK:
         self._chain.poses(np.ascontiguousarray(poses), eaik, goals, valid)
         status[~valid] = IKStatus.INVALID_INPUT
         eaik_poses = list(eaik[valid])
-        answers = (self._robot_for(seed).IK_batched(eaik_poses, threads)
-                   if eaik_poses else [])
+        answers, shifted = [], False
+        if eaik_poses:
+            try:
+                robot, shifted = self._robot_for(seed)
+                answers = robot.IK_batched(eaik_poses, threads)
+            except RuntimeError:                # (solve says why, pose by pose)
+                status[valid] = IKStatus.INVALID_INPUT
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, goal, answer in zip(np.flatnonzero(valid), goals[valid], answers):
-            result = self._answer(answer.Q, answer.is_LS, goal, current)
+            branches = self._at_seed(answer.Q, seed) if shifted else answer.Q
+            result = self._answer(branches, answer.is_LS, goal, current)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
