@@ -498,6 +498,50 @@ def test_angles_rounded_to_1_57_are_refined_from_the_idealised_arm(name):
     assert len(ik.solve(position, quaternion, q).solutions) == len(within)
 
 
+FOLDS = [
+    # (description, tip, free joints, a configuration whose pose is near a fold of the
+    # idealised chain: EAIK's double root there, refined, reached neither real root)
+    (UR5.replace('1.570796327 0 0', '1.57 0 0'), 'tool0', (),
+     (2.405852207981492, -1.282747817224088, -0.7770489836961687, 1.3488261849684866,
+      1.835607300836342, 0.7149882375338947)),
+    (PANDA.replace('1.570796326794897', '1.57'), 'fer_hand_tcp', ('fer_joint7',),
+     (1.657923715150727, -1.6996006168817204, -2.739235769953335, -1.2749065271095112,
+      -1.5863316752790666, 0.1949978737288091, -2.1570423560276155)),
+    (PANDA.replace('1.570796326794897', '1.5708'), 'fer_hand_tcp', ('fer_joint4',),
+     (-2.727367570753179, -0.8003668734216937, -1.934150981184245, -0.1650194522866375,
+      1.5937875708076379, 2.9497820462291457, 0.4627060357472965)),
+]
+
+
+@pytest.mark.parametrize('case', range(len(FOLDS)))
+def test_a_double_root_of_the_idealised_arm_gives_both_real_solutions(case):
+    """
+    Find the original near a fold of the idealised chain, where two of its branches meet.
+
+    The real chain's two roots lie a few 0.01 rad either side of EAIK's least-squares point;
+    Newton from that point reached one or neither (the original was missing, the pose not said
+    singular). Then 2,000 configurations of the rounded UR5: the original is found (to 1e-4
+    rad: near a singular configuration a solution within the FK check can be 1e-6 from it) or
+    the pose said singular for all but one (10 were missed before; the one left is 2e-3 rad
+    from a wrist singularity, where the idealised chain's branch is refined elsewhere).
+    """
+    text, tip, free, q = FOLDS[case]
+    ik = ChainIK(text, tip, '', free)
+    assert ik.idealised > 1e-6
+    oracle = Oracle(text, ik.joint_names, tip)
+    round_trip(ik, oracle, [np.array(q)])
+    if case:
+        return
+    rng = np.random.default_rng(12)
+    lower, upper = np.array(ik.limits).clip(-math.pi, math.pi).T
+    missed = []
+    for q in rng.uniform(lower, upper, (2000, ik.n)):
+        result = ik.solve(*oracle.pose(q))
+        if not (result.singular or any(same(q, s, 1e-4) for s in result.solutions)):
+            missed.append(list(q))
+    assert len(missed) <= 1, missed
+
+
 def test_a_large_geometry_tolerance_is_refined_or_refused():
     # 0.03 idealises the KR 6's 25 mm offset of axis 4 away: the refinement recovers it
     ik = ChainIK(KR6, 'tool0', geometry_tolerance=0.03)

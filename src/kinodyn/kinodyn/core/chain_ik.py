@@ -151,6 +151,10 @@ PERTURBATION = 1e-3
 PERTURB_RADIUS = 0.2
 # A nearby pose's branch within this [rad] of a solution found (in every joint) is not refined.
 NEAR_FOUND = 0.1
+# How far [rad] either way along the Jacobian's most singular direction a double root of the
+# idealised chain is refined from (ChainIK._fold_rows): the real chain's two roots there are
+# about the square root of the idealisation apart (0.02 rad for 7e-6 on a Panda).
+FOLD_STEPS = (0.003, 0.01, 0.03, 0.1)
 _PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
                        for axis in (0, 1) for sign in (1.0, -1.0))
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
@@ -594,7 +598,8 @@ class ChainIK:
         off, e.g. a UR wrist's q6 = 0 where only q4 + q6 is fixed); the singularity test runs
         on every pose (EAIK does not flag every branch near a singularity, |q5| = 1e-6).
         """
-        if self._search_starts is None:
+        folds = self._fold_rows(branches, flagged, goal, seed)
+        if self._search_starts is None and not folds:
             # the whole answer in one compiled call, unless nearby poses are needed (below)
             answer = self._chain.answer(branches, flagged, goal, seed, self._parallel_pairs)
             if answer is not None:
@@ -604,15 +609,18 @@ class ChainIK:
                                                                      self._parallel_pairs)
         if self._search_starts is not None:
             self._search(exact, errors, goal, seed)
-        elif nearby:
-            # A branch lost at a singular pose, or where EAIK met a degenerate subproblem: two
-            # axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby: its
-            # branches there can miss by centimetres; a Panda's shoulder at q2 = 0, where EAIK
-            # gives a placeholder); or no exact branch, EAIK's closest within what the
-            # idealisation moves (its branches at a singular pose): the branches of nearby
-            # poses, refined here.
-            # (An elbow out of reach is singular too, but makes no axes parallel.)
-            self._perturbed(exact, errors, goal, seed)
+        elif nearby or folds:
+            if nearby:
+                # A branch lost at a singular pose, or where EAIK met a degenerate subproblem:
+                # two axes made parallel (a UR wrist at q5 = 0, also at a regular pose nearby:
+                # its branches there can miss by centimetres; a Panda's shoulder at q2 = 0,
+                # where EAIK gives a placeholder); or no exact branch, EAIK's closest within
+                # what the idealisation moves (its branches at a singular pose): the branches
+                # of nearby poses, refined here.
+                # (An elbow out of reach is singular too, but makes no axes parallel.)
+                self._perturbed(exact, errors, goal, seed)
+            for q in folds:
+                self._split_fold(exact, errors, q, goal)
             singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
         if not exact:
             return self._unreachable(closest)
@@ -663,6 +671,33 @@ class ChainIK:
                 if found is None:
                     found = self._chain.refine(q + self._nudge, goal)
                 self._add_found(exact, errors, found)
+
+    def _fold_rows(self, branches, flagged, goal: np.ndarray, seed) -> list:
+        """
+        Return EAIK's flagged branches that miss by no more than the idealisation moves.
+
+        Such a branch is a double root of the idealised chain: two of its branches meeting at
+        a fold of its workspace, where EAIK gives their least-squares point. The real chain's
+        two roots lie on either side of it (:meth:`_split_fold`); Newton from the double root
+        reaches one of them or neither. None for a chain solved as it is (an idealisation
+        within the FK check moves no solution out of it) or with a search (short chains).
+        """
+        if self.idealised < POSITION_TOLERANCE or self._search_starts is not None or not any(
+                flagged):
+            return []
+        rows = np.ascontiguousarray(np.asarray(branches)[np.asarray(flagged, bool)]
+                                    * self._signs)
+        if self.free_joints:
+            rows[:, list(self._free_index)] = [seed[k] for k in self._free_index]
+        return [q for q in rows if max(self._chain.check(q, goal)[0]) <= self._idealised_radius]
+
+    def _split_fold(self, exact, errors, q: np.ndarray, goal: np.ndarray) -> None:
+        """Add the solutions Newton finds from FOLD_STEPS either way along J's null direction."""
+        direction = np.zeros(self.n)
+        direction[self._solved_index] = np.linalg.svd(np.array(self._chain.jacobian(q)))[2][-1]
+        for step in FOLD_STEPS:
+            for start in (q + step * direction, q - step * direction):
+                self._add_found(exact, errors, self._chain.refine(start, goal))
 
     def _add_found(self, exact, errors, found) -> None:
         """Add a refined solution (or None) unless it is one of ``exact`` already."""
