@@ -36,7 +36,7 @@ C_HEADERS = {'Python.h', 'math.h', 'stddef.h', 'string.h'}
 PACKAGES = {'kinodyn'} | {f'kinodyn.{role}' for role in ROLES}
 ALLOWED_IN_CORES = {'math', 'sys', 'dataclasses', 'enum', 'functools', 'typing', 'textwrap',
                     'numpy', 'matplotlib', 'pinocchio', 'xml', 'kinodyn', 'csv', 'io', 'operator',
-                    'eaik'}
+                    'eaik', 're'}
 
 
 def imported_modules(path: Path):
