@@ -471,6 +471,8 @@ RRP_REFUSALS = {
     'wrong axis': (_set('joint', 'theta1', 'axis', xyz='1 0 0'), ["joint 'theta1'", 'axis']),
     'reversed axis': (_set('joint', 'theta2', 'axis', xyz='0 0 -1'), ["joint 'theta2'", 'axis']),
     'zero axis': (_set('joint', 'd3', 'axis', xyz='0 0 0'), ["joint 'd3'", 'axis']),
+    'an axis whose squares underflow': (_set('joint', 'd3', 'axis', xyz='0 0 1e-200'),
+                                        ["joint 'd3'", '<axis xyz="0 0 1e-200">: no direction']),
     'd3 out of the plane': (_set('joint', 'd3', 'axis', xyz='1 0 1'),
                             ["joint 'd3'", 'x-y plane']),
     'theta1 off the origin': (_set('joint', 'theta1', 'origin', xyz='0.1 0 0'),

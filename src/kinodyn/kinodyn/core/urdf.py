@@ -272,10 +272,12 @@ class _Description:
             if link not in self.links:
                 raise InvalidDescription(f'{where}: <{tag} link="{link}">: no such link')
             ends.append(link)
-        axis = _vector(element.find('axis'), 'xyz', where, (1.0, 0.0, 0.0))
-        norm = float(np.linalg.norm(axis))
+        axis_element = element.find('axis')
+        axis = _vector(axis_element, 'xyz', where, (1.0, 0.0, 0.0))
+        norm = float(np.linalg.norm(axis))      # (0 also when its squares underflow)
         if kind != 'fixed' and norm == 0.0:
-            raise InvalidDescription(f'{where}: <axis xyz="0 0 0">: no direction')
+            raise InvalidDescription(f'{where}: <axis xyz="{axis_element.get("xyz")}">: no '
+                                     'direction')
         mimic = element.find('mimic')
         return _Joint(name, kind, ends[0], ends[1], _origin(element.find('origin'), where),
                       axis / norm if norm else axis, element.find('limit'),
