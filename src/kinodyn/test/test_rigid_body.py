@@ -198,6 +198,15 @@ def _mass(value):
                          for link in root.findall('link') if link.get('name') == 'forearm']
 
 
+_LINK = ('<link name="{}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.02" izz="0.03" '
+         'ixy="0" ixz="0" iyz="0"/></inertial></link>')
+MIMIC_OF_CONTINUOUS = (
+    '<robot name="r">' + ''.join(_LINK.format(name) for name in ('base', 'a', 'b'))
+    + '<joint name="ja" type="continuous"><parent link="base"/><child link="a"/>'
+    '<axis xyz="0 0 1"/></joint><joint name="jb" type="revolute"><parent link="base"/>'
+    '<child link="b"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/>'
+    '<mimic joint="ja"/></joint></robot>')
+
 REFUSALS = {
     'empty': ('', (), 'empty'),
     'blank': ('  \n ', (), 'empty'),
@@ -213,6 +222,11 @@ REFUSALS = {
                                "joint 'wrist': mimics joint 'mount', which is not another"),
     'mimic of a mimic joint': (edit(ARM6, _mimic_of_mimic), (),
                                "joint 'slide': mimics joint 'wrist', itself a mimic joint"),
+    # Pinocchio's reason without its file and function (its message and hint)
+    'mimic of a continuous joint': (MIMIC_OF_CONTINUOUS, (),
+                                    'Pinocchio cannot build a model of the description: wrong '
+                                    'argument size: expected 2, got 1 hint: Mimicking and '
+                                    'mimicked configuration spaces have different sizes'),
     'mimic multiplier not finite': (edit(ARM6, _mimic('wrist', 'turret', multiplier='inf')), (),
                                     "joint 'wrist': <mimic multiplier=\"inf\">: not a finite"),
     'a mimic joint in joint_names': (edit(ARM6, _mimic('wrist', 'turret')),

@@ -124,7 +124,12 @@ def check_gravity(gravity) -> np.ndarray:
 
 
 def _quoted(exc: Exception) -> str:
-    text = ' '.join(str(exc).split())
+    text = str(exc)
+    # Pinocchio's own checks say 'From file: ... in function: ... message: ... hint: ...':
+    # the message and the hint are what the reader can act on.
+    if 'message:' in text:
+        text = text[text.index('message:') + len('message:'):]
+    text = ' '.join(text.split())
     return text if len(text) <= _MAX_QUOTED else text[:_MAX_QUOTED] + '...'
 
 
