@@ -396,7 +396,7 @@ def sim_rows(t: Table, r: dict, s: dict):
     t.add('8', '(info) real-time factor paced by the timer (simulated / wall time)',
           fmt(u['paced_rtf']), f'ppr_sim {fmt(p["paced_rtf"])}')
     core = r['core_us']
-    t.add('8', '(info) the simulation core alone, in process: µs per RK4 step (Panda, crba + '
+    t.add('8', '(info) the simulation core alone, in process: µs per RK4 step (Panda, M + '
           'nle + solve ×4)', fmt(core['urdf']), f'PPR closed form {fmt(core["ppr"])} µs',
           core['urdf'] / core['ppr'])
     t.add('8', 'closed loop urdf_dynamics → urdf_sim (UR5) at 1 kHz, '

@@ -3,7 +3,7 @@
 
 Processes (each its own, in its own namespace): the installed ``urdf_sim_node`` on the Panda test
 fixture (``src/kinodyn/test/fixtures/panda.urdf``: 7 joints and the hand's finger pair, one of
-them a mimic joint: 8 independent joints, the crba + nle + solve path), ``ppr_sim_node`` on
+them a mimic joint: 8 independent joints, the M + nle + solve path), ``ppr_sim_node`` on
 config/ppr_dynamics.yaml, both at a 1 ms step publishing at 500 Hz; then the closed loop of
 ``urdf_dynamics_node`` (gravity_efforts remapped onto effort_commands) and ``urdf_sim_node`` on
 the installed UR5 description at 1 kHz.

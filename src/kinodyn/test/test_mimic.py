@@ -101,30 +101,36 @@ LINKAGE = """<?xml version="1.0"?>
     <parent link="b"/><child link="c"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
   </joint>
+  <joint name="twist" type="revolute">
+    <parent link="b"/><child link="d"/><origin xyz="0 0.1 0.05" rpy="0.3 0 0.1"/>
+    <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+  </joint>
 </robot>
 """.format(links='\n  '.join(
     f'<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1"/><mass value="1"/>'
     '<inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>'
-    for name in 'abc'))
+    for name in 'abcd'))
 
 
-def test_a_mimic_joint_with_a_child_gives_the_same_dynamics_at_every_call():
+def test_a_mimic_joint_with_children_gives_the_same_dynamics_at_every_call():
     """
-    Check a mimic joint that carries a further joint (a gripper's linkage), call after call.
+    Check a mimic joint that carries further joints (a gripper's linkage), call after call.
 
-    Pinocchio 4.1's crba in its default convention adds such a chain's coupling terms to the
-    previous call's M: on one arm, M, K and τ drifted from call to call, and the simulator's
-    energy with them. The oracle: the chain rule on the model without mimic joints.
+    Its child link carries two joints. Pinocchio 4.1's crba adds such a tree's coupling terms
+    to the previous call's M (its default convention), and misses some on a fresh model too:
+    M, K and τ were wrong, and drifted from call to call. The oracle: the chain rule on the
+    model without mimic joints.
     """
     arm = rigid_body.RigidBodyArm(LINKAGE)
-    assert arm.joint_names == ('swing', 'slide')
+    assert arm.joint_names == ('swing', 'slide', 'twist')
     full = pin.buildModelFromXML(LINKAGE)
-    names = ('swing', 'follower', 'slide')
-    jacobian = np.array([[1.0, 0.0], [-0.8, 0.0], [0.0, 1.0]])     # all joints <- ours
-    shift = np.array([0.0, 0.1, 0.0])
+    names = ('swing', 'follower', 'slide', 'twist')
+    jacobian = np.array([[1.0, 0.0, 0.0], [-0.8, 0.0, 0.0], [0.0, 1.0, 0.0],
+                         [0.0, 0.0, 1.0]])                           # all joints <- ours
+    shift = np.array([0.0, 0.1, 0.0, 0.0])
     rng = np.random.default_rng(7)
     for _ in range(30):
-        q, qd, qdd = rng.uniform(-2.0, 2.0, (3, 2))
+        q, qd, qdd = rng.uniform(-2.0, 2.0, (3, 3))
         data = full.createData()
         pq = configuration(full, names, jacobian @ q + shift)
         pqd, pqdd = tangent(full, names, jacobian @ qd), tangent(full, names, jacobian @ qdd)
@@ -134,7 +140,7 @@ def test_a_mimic_joint_with_a_child_gives_the_same_dynamics_at_every_call():
         mass = jacobian.T @ m_full[np.ix_(index, index)] @ jacobian
         effort = jacobian.T @ in_order(full, names, pin.rnea(full, data, pq, pqd, pqdd))
         terms = arm.dynamics_terms(q, qd, qdd)
-        np.testing.assert_allclose(np.reshape(terms.mass_matrix, (2, 2)), mass, **TOL)
+        np.testing.assert_allclose(np.reshape(terms.mass_matrix, (3, 3)), mass, **TOL)
         np.testing.assert_allclose(arm.mass_matrix(q), mass, **TOL)
         np.testing.assert_allclose(terms.effort, effort, **TOL)
         assert terms.kinetic_energy == pytest.approx(0.5 * qd @ mass @ qd, rel=1e-10,

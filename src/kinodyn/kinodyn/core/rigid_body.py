@@ -9,10 +9,10 @@ joint: the root link is fixed) and evaluates, for states given in the order of i
     τ = M(q) q̈ + C(q, q̇) q̇ + G(q),
 
 with M from the composite-rigid-body algorithm (``crba``, its lower triangle filled from the
-upper one), C q̇ + G from ``nonLinearEffects`` (recursive Newton-Euler with q̈ = 0), G from
-``computeGeneralizedGravity``; τ of one state is assembled as M q̈ + nle from these, τ of many
-states (:meth:`RigidBodyArm.inverse_dynamics_batch`) comes from ``rnea``. Pinocchio's
-conventions where a user meets them:
+upper one; for mimic joints see below), C q̇ + G from ``nonLinearEffects`` (recursive
+Newton-Euler with q̈ = 0), G from ``computeGeneralizedGravity``; τ of one state is assembled
+as M q̈ + nle from these, τ of many states (:meth:`RigidBodyArm.inverse_dynamics_batch`) comes
+from ``rnea``. Pinocchio's conventions where a user meets them:
 
 - ``velocity_effort`` is C(q, q̇) q̇ = nle(q, q̇) − G(q), Pinocchio's non-linear effects
   without gravity (for the PPR arm, ``ppr.velocity_effort``'s C(q) q̇²);
@@ -36,9 +36,10 @@ joint follows its primary, q = multiplier · q_primary + offset, so it is no deg
 it is not in ``joint_names`` (naming it there is refused) and a state gives only the independent
 joints. M, C q̇, G and τ are those of the independent joints, the primary's effort being the
 generalized force of the pair (Jᵀ τ of the joints it moves). Pinocchio 4.1 refuses ``aba``,
-``computeMinverse`` and its energy functions on such a model: the kinetic energy is
-½ q̇ᵀ M q̇ with M from ``crba`` (as for every arm here), the potential energy −m g · c from the
-arm's centre of mass (``centerOfMass``), and the forward dynamics a solve of M q̈ = τ − nle.
+``computeMinverse`` and its energy functions on such a model, and its ``crba`` there is wrong on
+some trees: M comes from the columns of ``rnea`` (M e_j = rnea(q, 0, e_j) − G), the kinetic
+energy is ½ q̇ᵀ M q̇ (as for every arm here), the potential energy −m g · c from the arm's
+centre of mass (``centerOfMass``), and the forward dynamics a solve of M q̈ = τ − nle.
 
 Units: SI; angles in rad. No ROS import here: only numpy, Pinocchio and :mod:`kinodyn.core.urdf`.
 
@@ -71,17 +72,6 @@ _ONE_AXIS_JOINTS = frozenset(
        'JointModelPrismaticUnaligned'])
 
 _MIMIC_JOINT = 'JointModelMimic'
-
-
-def _crba(model, data, config: np.ndarray) -> np.ndarray:
-    """
-    Return Pinocchio's M(q) (its upper triangle at least), computed in the world convention.
-
-    Pinocchio 4.1's default (local) convention adds, on a model whose mimic joint has a child
-    (a gripper's linkage), that child's coupling terms to the M of the data's previous call:
-    right on a fresh Data only. The world convention gives the same M for every arm, each call.
-    """
-    return pin.crba(model, data, config, pin.Convention.WORLD)
 
 
 # A reason quotes at most this much of another library's message.
@@ -293,7 +283,7 @@ class RigidBodyArm:
         """
         model, data, n = self.model, self.data, self.n
         config = self.configuration(q)
-        upper = _crba(model, data, config).tolist()
+        upper = self._mass(config).tolist()
         nle = pin.nonLinearEffects(model, data, config, self._tangent(qd)).tolist()
         g = pin.computeGeneralizedGravity(model, data, config).tolist()
         potential = self._potential(config)
@@ -317,6 +307,23 @@ class RigidBodyArm:
         com = pin.centerOfMass(self.model, self.data, config)
         return -float(self.data.mass[0]) * float(self.model.gravity.linear @ com)
 
+    def _mass(self, config: np.ndarray) -> np.ndarray:
+        """
+        Return Pinocchio's M at ``config``, its order: the upper triangle at least.
+
+        ``crba``; for an arm with mimic joints the columns of ``rnea`` (M e_j + G, less G):
+        Pinocchio 4.1's crba on a mimic model adds the terms of a mimic joint's child to the
+        previous call's M (its default convention), and misses some where that child's link
+        carries two joints (both conventions), where its rnea is right.
+        """
+        model, data = self.model, self.data
+        if not self.mimics:
+            return pin.crba(model, data, config)
+        zero = np.zeros(model.nv)
+        gravity = pin.rnea(model, data, config, zero, zero).copy()
+        return np.column_stack([pin.rnea(model, data, config, zero, unit) - gravity
+                                for unit in np.eye(model.nv)])
+
     def mimic_positions(self, q: Sequence[float]) -> Tuple[float, ...]:
         """Return the mimic joints' positions (multiplier · q_primary + offset), model order."""
         return tuple(multiplier * q[primary] + offset
@@ -335,7 +342,7 @@ class RigidBodyArm:
         if not self.mimics:
             return pin.aba(model, data, config, self._tangent(qd),
                            self._tangent(tau))[self._v_index]
-        mass = _crba(model, data, config).copy()
+        mass = self._mass(config).copy()
         mass[self._lower] = mass.T[self._lower]          # crba's upper triangle mirrored
         rhs = self._tangent(tau) - pin.nonLinearEffects(model, data, config, self._tangent(qd))
         try:
@@ -357,7 +364,7 @@ class RigidBodyArm:
 
     def mass_matrix(self, q: Sequence[float]) -> np.ndarray:
         """Return M(q), shape (n, n), in joint order (crba's upper triangle mirrored)."""
-        upper = _crba(self.model, self.data, self.configuration(q))
+        upper = self._mass(self.configuration(q))
         return upper.take(self._m_index).reshape(self.n, self.n)
 
     def gravity_effort(self, q: Sequence[float]) -> np.ndarray:

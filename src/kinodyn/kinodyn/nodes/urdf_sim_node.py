@@ -3,7 +3,7 @@
 ROS 2 node ``urdf_sim``: any fixed-base arm, simulated from its URDF.
 
 The parameter ``robot_description`` is the URDF; the forward dynamics are Pinocchio's
-(articulated-body algorithm; for an arm with mimic joints, ``crba`` and the non-linear effects
+(articulated-body algorithm; for an arm with mimic joints, M and the non-linear effects
 and a solve: :mod:`kinodyn.core.rigid_body`), integrated by the simulation core of ``ppr_sim``
 (:mod:`kinodyn.core.simulation`: RK4 at ``time_step``). Topics are those of every kinodyn simulator
 (:mod:`kinodyn.nodes.sim_node`): joint_states out at ``publish_rate`` (every moving joint: the
