@@ -308,18 +308,22 @@ def test_the_panda_with_joint_7_free_takes_its_value_from_the_seed():
     assert no_seed.status == IKStatus.INVALID_INPUT and 'fer_joint7' in no_seed.message
 
 
-@pytest.mark.parametrize('free, values', [
-    ('fer_joint6', (1e-12, -3e-9, 1e-7, 2e-5, -1e-5)),
-    ('fer_joint5', (1e-12, -1e-10, 2e-9))])
-def test_a_free_joint_just_off_a_degenerate_value_is_solved(free, values):
+@pytest.mark.parametrize('free, values, tolerance', [
+    ('fer_joint6', (1e-12, -3e-9, 1e-7, 2e-5, -1e-5), chain_ik.DEFAULT_GEOMETRY_TOLERANCE),
+    ('fer_joint6', (1e-12, 3e-6, -9e-6), 1e-5),
+    ('fer_joint5', (1e-12, -1e-10, 2e-9), chain_ik.DEFAULT_GEOMETRY_TOLERANCE)])
+def test_a_free_joint_just_off_a_degenerate_value_is_solved(free, values, tolerance):
     """
     Lock a Panda's fer_joint6 (fer_joint5) a hair from 0, where axes 5 and 7 (4 and 6) align.
 
     There EAIK could not build the locked chain ("Intersection point can't be calculated for
-    two parallel axes!") and the solve raised; now the chain is locked geometry_tolerance
-    away and the branches refined back to the seed's value, pose by pose and in a batch.
+    two parallel axes!") and the solve raised; now the chain is locked at 0, the degenerate
+    geometry idealised as the axes are (within geometry_tolerance), and the branches refined
+    back to the seed's value, pose by pose and in a batch. Locked geometry_tolerance away
+    instead, a review found the original missed near a fold (the last configuration, to 1e-4
+    rad: 7e-6 from a solution found, the Jacobian's conditioning 5e-6).
     """
-    ik = ChainIK(PANDA, 'fer_hand_tcp', free_joints=[free])
+    ik = ChainIK(PANDA, 'fer_hand_tcp', free_joints=[free], geometry_tolerance=tolerance)
     oracle = Oracle(PANDA, ik.joint_names, 'fer_hand_tcp')
     k = ik.joint_names.index(free)
     configurations = random_configurations(ik, oracle, np.random.default_rng(11),
@@ -333,6 +337,15 @@ def test_a_free_joint_just_off_a_degenerate_value_is_solved(free, values):
         assert batch.status[0] == IKStatus.SOLVED and batch.count[0] >= 1
         assert np.all(batch.positions[:, k] == q[k])
         assert any(same(q, s) for s in batch.positions)
+    if free == 'fer_joint6' and tolerance == chain_ik.DEFAULT_GEOMETRY_TOLERANCE:
+        q = [2.746997808486604, 1.626229717636822, -1.0610466096150852, -0.25520757657316073,
+             -1.6719202078255524, -1e-06, 0.5700512018930866]
+        position, quaternion = oracle.pose(np.array(q))
+        result = ik.solve(position, quaternion, q)
+        assert result.status == IKStatus.SOLVED and any(same(q, s, 1e-4)
+                                                        for s in result.solutions)
+        target = placement(position, quaternion)
+        assert all(max(oracle.errors(s, target)) <= 1e-9 for s in result.solutions)
 
 
 def test_a_locked_chain_eaik_cannot_build_is_answered_not_raised(monkeypatch):
@@ -532,6 +545,14 @@ def test_a_double_root_of_the_idealised_arm_gives_both_real_solutions(case):
     round_trip(ik, oracle, [np.array(q)])
     if case:
         return
+    # Newton's stops 1e-6 to 1e-5 apart at one root near a fold were reported as two, and the
+    # pose said singular for it (a review's poses, the Jacobian's conditioning above 1e-6)
+    for q in ([2.809, -0.7655, 3.1408, 0.78, -0.1987, 0.6416],
+              [0.0312, -1.7874, 3.1398, -0.1161, -0.3679, -0.9267]):
+        result = ik.solve(*oracle.pose(np.array(q)))
+        assert not result.singular, result.message
+        assert not any(same(a, b, 1e-4) for i, a in enumerate(result.solutions)
+                       for b in result.solutions[:i])
     rng = np.random.default_rng(12)
     lower, upper = np.array(ik.limits).clip(-math.pi, math.pi).T
     missed = []

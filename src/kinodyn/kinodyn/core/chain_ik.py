@@ -71,7 +71,7 @@ except ImportError as exc:          # (a source tree used without `colcon build`
 from kinodyn.core.chain_geometry import axis_signs, chain_from_xml, idealise
 from kinodyn.core.reasons import listed
 # rrp's ANGLE_TOLERANCE; the compiled answer follows rrp.angle_within's equivalents and tie rule
-from kinodyn.core.rrp import ANGLE_TOLERANCE, IKStatus, TWO_PI
+from kinodyn.core.rrp import ANGLE_TOLERANCE, HALF_PI, IKStatus, TWO_PI
 from kinodyn.core.urdf import InvalidDescription
 import numpy as np
 import pinocchio as pin
@@ -342,9 +342,8 @@ class ChainIK:
         # How far [m, rad] a branch may miss for a change of the axes by ``moved`` [rad, m]:
         # EAIK's rounding, plus what the change may move over the chain's reach.
         reach = float(np.linalg.norm(P, axis=1).sum())
-
-        def missed_by(moved: float) -> float:
-            return 1e-6 + 10.0 * moved * (1.0 + reach)
+        self._reach = reach
+        missed_by = self._missed_by
         # A branch is refined within what the idealisation may move (EAIK's own family tests
         # are looser than exact, so at least geometry_tolerance's)
         self._refine_radius = missed_by(max(self.idealised, geometry_tolerance))
@@ -535,28 +534,45 @@ class ChainIK:
         """Return EAIK's pose for a tip pose in base_link (its tool frame: the tip's at q = 0)."""
         return (target_base * self._eaik_tool).homogeneous
 
-    def _robot_for(self, seed) -> Tuple[HPRobot, bool]:
+    def _missed_by(self, moved: float) -> float:
         """
-        Return EAIK's robot for ``seed``'s free joint values, and whether it locks them elsewhere.
+        How far [m, rad] a branch may miss for a change of the axes by ``moved`` [rad, m].
+
+        EAIK's rounding, plus what the change may move over the chain's reach.
+        """
+        return 1e-6 + 10.0 * moved * (1.0 + self._reach)
+
+    def _robot_for(self, seed) -> Tuple[HPRobot, float]:
+        """
+        Return EAIK's robot for ``seed``'s free joint values, and how far [rad] it locks them off.
 
         EAIK cannot build a locked chain within its own tolerances of a degenerate one (a
         Panda's fer_joint6 at 1e-13 to 3e-5 rad, where axes 5 and 7 are all but parallel:
-        "Intersection point can't be calculated for two parallel axes!"): the free joints are
-        then locked geometry_tolerance away, and the branches refined back to the seed's values
-        (:meth:`_at_seed`). RuntimeError when EAIK fails there too.
+        "Intersection point can't be calculated for two parallel axes!"). The free joints are
+        then locked at the degenerate geometry itself, idealised as the axes are: each at its
+        multiple of π/2 when within geometry_tolerance of it; else geometry_tolerance away. The
+        branches are refined back to the seed's values (:meth:`_at_seed`). RuntimeError when
+        EAIK fails at each.
         """
         if self._robot is not None:
-            return self._robot, False
+            return self._robot, 0.0
         values = [seed[k] for k in self._free_index]
         tolerance = self.geometry_tolerance
-        for shift in (0.0, tolerance, -tolerance) if tolerance else (0.0,):
+        right_angles = [HALF_PI * round(value / HALF_PI) for value in values]
+        candidates = [values]
+        if tolerance:
+            if all(abs(value - ideal) <= tolerance for value, ideal in zip(values, right_angles)):
+                candidates.append(right_angles)
+            candidates += [[value + tolerance for value in values],
+                           [value - tolerance for value in values]]
+        for locked in candidates:
             try:
-                return (self._solver(self._solver_h, self._solver_p,
-                                     [value + shift for value in values]), shift != 0.0)
+                return self._solver(self._solver_h, self._solver_p, locked), max(
+                    abs(a - b) for a, b in zip(locked, values))
             except RuntimeError as exc:
                 failure = exc
         raise RuntimeError(f'EAIK cannot solve the chain with {listed(self.free_joints)} at '
-                           f'{values} rad (nor geometry_tolerance away): {failure}')
+                           f'{values} rad (nor idealised within geometry_tolerance): {failure}')
 
     def _at_seed(self, branches: np.ndarray, seed) -> np.ndarray:
         """Return EAIK's ``branches`` (its signs) with the free joints at the seed's values."""
@@ -580,14 +596,15 @@ class ChainIK:
         if reason:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, reason)
         try:
-            robot, shifted = self._robot_for(seed)
+            robot, moved = self._robot_for(seed)
         except RuntimeError as exc:
             return PoseIKResult(IKStatus.INVALID_INPUT, (), (), (), False, str(exc))
         solution = robot.IK(eaik)
-        branches = self._at_seed(solution.Q, seed) if shifted else solution.Q
-        return self._answer(branches, solution.is_LS, goal, seed)
+        branches = self._at_seed(solution.Q, seed) if moved else solution.Q
+        return self._answer(branches, solution.is_LS, goal, seed, moved)
 
-    def _answer(self, branches, flagged, goal: np.ndarray, seed) -> PoseIKResult:
+    def _answer(self, branches, flagged, goal: np.ndarray, seed,
+                moved: float = 0.0) -> PoseIKResult:
         """
         Return the checked, limited, ordered answer for EAIK's ``branches`` at ``goal``.
 
@@ -598,7 +615,7 @@ class ChainIK:
         off, e.g. a UR wrist's q6 = 0 where only q4 + q6 is fixed); the singularity test runs
         on every pose (EAIK does not flag every branch near a singularity, |q5| = 1e-6).
         """
-        folds = self._fold_rows(branches, flagged, goal, seed)
+        folds = self._fold_rows(branches, flagged, goal, seed, max(self.idealised, moved))
         if self._search_starts is None and not folds:
             # the whole answer in one compiled call, unless nearby poses are needed (below)
             answer = self._chain.answer(branches, flagged, goal, seed, self._parallel_pairs)
@@ -672,9 +689,12 @@ class ChainIK:
                     found = self._chain.refine(q + self._nudge, goal)
                 self._add_found(exact, errors, found)
 
-    def _fold_rows(self, branches, flagged, goal: np.ndarray, seed) -> list:
+    def _fold_rows(self, branches, flagged, goal: np.ndarray, seed, idealised: float) -> list:
         """
         Return EAIK's flagged branches that miss by no more than the idealisation moves.
+
+        ``idealised`` [m, rad]: how far the chain EAIK solved is from the real one (its axes,
+        and free joints locked off the seed's values).
 
         Such a branch is a double root of the idealised chain: two of its branches meeting at
         a fold of its workspace, where EAIK gives their least-squares point. The real chain's
@@ -682,22 +702,41 @@ class ChainIK:
         reaches one of them or neither. None for a chain solved as it is (an idealisation
         within the FK check moves no solution out of it) or with a search (short chains).
         """
-        if self.idealised < POSITION_TOLERANCE or self._search_starts is not None or not any(
+        if idealised < POSITION_TOLERANCE or self._search_starts is not None or not any(
                 flagged):
             return []
         rows = np.ascontiguousarray(np.asarray(branches)[np.asarray(flagged, bool)]
                                     * self._signs)
         if self.free_joints:
             rows[:, list(self._free_index)] = [seed[k] for k in self._free_index]
-        return [q for q in rows if max(self._chain.check(q, goal)[0]) <= self._idealised_radius]
+        radius = self._missed_by(idealised)
+        return [q for q in rows if max(self._chain.check(q, goal)[0]) <= radius]
 
     def _split_fold(self, exact, errors, q: np.ndarray, goal: np.ndarray) -> None:
-        """Add the solutions Newton finds from FOLD_STEPS either way along J's null direction."""
+        """
+        Add the solutions Newton finds from FOLD_STEPS either way along J's null direction.
+
+        Near a fold J is nearly singular, and Newton stops anywhere in a thin valley of the
+        check around a root (1e-6 to 1e-4 rad apart from two starts): a solution within
+        NEAR_FOUND of one found is that one when the point halfway between them passes the
+        check too (between the fold's two roots it misses by about the idealisation).
+        """
         direction = np.zeros(self.n)
         direction[self._solved_index] = np.linalg.svd(np.array(self._chain.jacobian(q)))[2][-1]
         for step in FOLD_STEPS:
             for start in (q + step * direction, q - step * direction):
-                self._add_found(exact, errors, self._chain.refine(start, goal))
+                found = self._chain.refine(start, goal)
+                if found is not None and not any(
+                        _same(found[0], other, NEAR_FOUND) and self._passes(
+                            other + _wrapped(np.subtract(found[0], other)) / 2.0, goal)
+                        for other in exact):
+                    exact.append(found[0])
+                    errors.append(found[1])
+
+    def _passes(self, q: np.ndarray, goal: np.ndarray) -> bool:
+        """Whether ``q`` puts the tip on ``goal`` within the FK check."""
+        position, orientation = self._chain.check(np.ascontiguousarray(q, dtype=float), goal)[0]
+        return position <= POSITION_TOLERANCE and orientation <= ORIENTATION_TOLERANCE
 
     def _add_found(self, exact, errors, found) -> None:
         """Add a refined solution (or None) unless it is one of ``exact`` already."""
@@ -747,18 +786,18 @@ class ChainIK:
         self._chain.poses(np.ascontiguousarray(poses), eaik, goals, valid)
         status[~valid] = IKStatus.INVALID_INPUT
         eaik_poses = list(eaik[valid])
-        answers, shifted = [], False
+        answers, moved = [], 0.0
         if eaik_poses:
             try:
-                robot, shifted = self._robot_for(seed)
+                robot, moved = self._robot_for(seed)
                 answers = robot.IK_batched(eaik_poses, threads)
             except RuntimeError:                # (solve says why, pose by pose)
                 status[valid] = IKStatus.INVALID_INPUT
         positions, position_error, orientation_error = [], [], []
         current = None if seed is None else list(seed)
         for index, goal, answer in zip(np.flatnonzero(valid), goals[valid], answers):
-            branches = self._at_seed(answer.Q, seed) if shifted else answer.Q
-            result = self._answer(branches, answer.is_LS, goal, current)
+            branches = self._at_seed(answer.Q, seed) if moved else answer.Q
+            result = self._answer(branches, answer.is_LS, goal, current, moved)
             status[index] = result.status
             counts[index] = len(result.solutions)
             singular[index] = result.singular
@@ -797,6 +836,11 @@ def _single_free_joints(names, H, P) -> Tuple[str, ...]:
     return tuple(name for k, name in enumerate(names)
                  if all(HPRobot(H, P, fixed_axes=[(k, angle)]).hasKnownDecomposition()
                         for angle in _PROBE_ANGLES))
+
+
+def _wrapped(difference: np.ndarray) -> np.ndarray:
+    """Return each angle difference [rad] as its equivalent in [-π, π)."""
+    return np.remainder(difference + math.pi, TWO_PI) - math.pi
 
 
 def _same(a, b, tolerance: float = DUPLICATE_TOLERANCE) -> bool:
