@@ -102,28 +102,31 @@ LINKAGE = """<?xml version="1.0"?>
     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
   </joint>
   <joint name="twist" type="revolute">
-    <parent link="b"/><child link="d"/><origin xyz="0 0.1 0.05" rpy="0.3 0 0.1"/>
+    <parent link="{twist_parent}"/><child link="d"/><origin xyz="0 0.1 0.05" rpy="0.3 0 0.1"/>
     <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
   </joint>
 </robot>
-""".format(links='\n  '.join(
+""".replace('{links}', '\n  '.join(
     f'<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1"/><mass value="1"/>'
     '<inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>'
     for name in 'abcd'))
 
 
-def test_a_mimic_joint_with_children_gives_the_same_dynamics_at_every_call():
+@pytest.mark.parametrize('twist_parent', ['b', 'c'])
+def test_a_mimic_joint_with_children_gives_the_same_dynamics_at_every_call(twist_parent):
     """
     Check a mimic joint that carries further joints (a gripper's linkage), call after call.
 
-    Its child link carries two joints. Pinocchio 4.1's crba adds such a tree's coupling terms
-    to the previous call's M (its default convention), and misses some on a fresh model too:
-    M, K and τ were wrong, and drifted from call to call. The oracle: the chain rule on the
-    model without mimic joints.
+    Its child link carries two joints (twist on b), or a chain of them (twist on c).
+    Pinocchio 4.1's crba adds such a tree's coupling terms to the previous call's M (its
+    default convention), and misses some on a fresh model where the link carries two: M, K
+    and τ were wrong, and drifted from call to call. The oracle: the chain rule on the model
+    without mimic joints.
     """
-    arm = rigid_body.RigidBodyArm(LINKAGE)
+    linkage = LINKAGE.replace('{twist_parent}', twist_parent)
+    arm = rigid_body.RigidBodyArm(linkage)
     assert arm.joint_names == ('swing', 'slide', 'twist')
-    full = pin.buildModelFromXML(LINKAGE)
+    full = pin.buildModelFromXML(linkage)
     names = ('swing', 'follower', 'slide', 'twist')
     jacobian = np.array([[1.0, 0.0, 0.0], [-0.8, 0.0, 0.0], [0.0, 1.0, 0.0],
                          [0.0, 0.0, 1.0]])                           # all joints <- ours

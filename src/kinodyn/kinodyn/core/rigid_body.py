@@ -37,7 +37,8 @@ it is not in ``joint_names`` (naming it there is refused) and a state gives only
 joints. M, C q̇, G and τ are those of the independent joints, the primary's effort being the
 generalized force of the pair (Jᵀ τ of the joints it moves). Pinocchio 4.1 refuses ``aba``,
 ``computeMinverse`` and its energy functions on such a model, and its ``crba`` there is wrong on
-some trees: M comes from the columns of ``rnea`` (M e_j = rnea(q, 0, e_j) − G), the kinetic
+some trees: M comes from ``crba`` where it agrees with the columns of ``rnea``
+(M e_j = rnea(q, 0, e_j) − G) at start-up, else from those columns; the kinetic
 energy is ½ q̇ᵀ M q̇ (as for every arm here), the potential energy −m g · c from the arm's
 centre of mass (``centerOfMass``), and the forward dynamics a solve of M q̈ = τ − nle.
 
@@ -72,6 +73,9 @@ _ONE_AXIS_JOINTS = frozenset(
        'JointModelPrismaticUnaligned'])
 
 _MIMIC_JOINT = 'JointModelMimic'
+
+# Configurations at which crba is compared with rnea on a model with mimic joints (_mass).
+CRBA_SAMPLES = 3
 
 
 # A reason quotes at most this much of another library's message.
@@ -212,6 +216,8 @@ class RigidBodyArm:
         self._lower = np.tril_indices(self.n, -1)
         self._potential = (self._mimic_potential_energy if self.mimics
                            else self._pinocchio_potential_energy)
+        self._crba_convention = (self._crba_convention_for_mimics() if self.mimics
+                                 else pin.Convention.LOCAL)
 
     @staticmethod
     def _order(names: Tuple[str, ...], joint_names: Sequence[str],
@@ -311,18 +317,35 @@ class RigidBodyArm:
         """
         Return Pinocchio's M at ``config``, its order: the upper triangle at least.
 
-        ``crba``; for an arm with mimic joints the columns of ``rnea`` (M e_j + G, less G):
-        Pinocchio 4.1's crba on a mimic model adds the terms of a mimic joint's child to the
-        previous call's M (its default convention), and misses some where that child's link
-        carries two joints (both conventions), where its rnea is right.
+        ``crba``. On a model with mimic joints Pinocchio 4.1's crba adds the terms of a mimic
+        joint's child to the previous call's M in its default convention, and misses some in
+        both where that child's link carries two joints; its rnea is right. There: crba in the
+        world convention where it gives rnea's M at sample configurations (as for a gripper's
+        finger pair), else the columns of rnea (:meth:`_rnea_mass`, 3x the time).
         """
+        if self._crba_convention is None:
+            return self._rnea_mass(config)
+        return pin.crba(self.model, self.data, config, self._crba_convention)
+
+    def _rnea_mass(self, config: np.ndarray) -> np.ndarray:
+        """Return M at ``config`` from the columns of rnea: M e_j = rnea(q, 0, e_j) − G."""
         model, data = self.model, self.data
-        if not self.mimics:
-            return pin.crba(model, data, config)
         zero = np.zeros(model.nv)
         gravity = pin.rnea(model, data, config, zero, zero).copy()
         return np.column_stack([pin.rnea(model, data, config, zero, unit) - gravity
                                 for unit in np.eye(model.nv)])
+
+    def _crba_convention_for_mimics(self) -> Optional[object]:
+        """Return the world convention if crba gives rnea's M for this mimic model, else None."""
+        configs = [self.configuration(q) for q in
+                   np.random.default_rng(0).uniform(-1.0, 1.0, (CRBA_SAMPLES, self.n))]
+        for config in configs + configs[:1]:          # (again: no term kept from the last)
+            upper = np.triu(pin.crba(self.model, self.data, config, pin.Convention.WORLD))
+            reference = np.triu(self._rnea_mass(config))
+            if not np.allclose(upper, reference, rtol=1e-9,
+                               atol=1e-9 * max(1.0, float(np.abs(reference).max()))):
+                return None
+        return pin.Convention.WORLD
 
     def mimic_positions(self, q: Sequence[float]) -> Tuple[float, ...]:
         """Return the mimic joints' positions (multiplier · q_primary + offset), model order."""
