@@ -84,32 +84,28 @@ def test_panda_matches_pinocchio_without_mimic_joints(multiplier, offset):
                                    **TOL)
 
 
-LINKAGE = """<?xml version="1.0"?>
-<robot name="linkage">
-  <link name="base"/>
-  {links}
-  <joint name="swing" type="revolute">
-    <parent link="base"/><child link="a"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
-    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
-  </joint>
-  <joint name="follower" type="revolute">
-    <parent link="a"/><child link="b"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
-    <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
-    <mimic joint="swing" multiplier="-0.8" offset="0.1"/>
-  </joint>
-  <joint name="slide" type="prismatic">
-    <parent link="b"/><child link="c"/><origin xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
-  </joint>
-  <joint name="twist" type="revolute">
-    <parent link="{twist_parent}"/><child link="d"/><origin xyz="0 0.1 0.05" rpy="0.3 0 0.1"/>
-    <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
-  </joint>
-</robot>
-""".replace('{links}', '\n  '.join(
-    f'<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1"/><mass value="1"/>'
-    '<inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>'
-    for name in 'abcd'))
+def linkage_joint(name, kind, parent, child, axis, origin='xyz="0.1 0 0.2" rpy="0.1 0.2 0.3"',
+                  mimic=''):
+    """Return a <joint> of the linkage below (limits of ±3, 10 N or N.m, 5 m/s or rad/s)."""
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin {origin}/><axis xyz="{axis}"/>'
+            f'<limit lower="-3" upper="3" effort="10" velocity="5"/>{mimic}</joint>')
+
+
+def linkage(twist_parent: str) -> str:
+    """Return joints swing, follower (mimics swing), slide on follower's link, twist on a link."""
+    links = ''.join(
+        f'<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1"/><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0.001" ixz="0" iyz="0"/></inertial></link>'
+        for name in 'abcd')
+    joints = ''.join([
+        linkage_joint('swing', 'revolute', 'base', 'a', '0 1 0'),
+        linkage_joint('follower', 'revolute', 'a', 'b', '0 1 0',
+                      mimic='<mimic joint="swing" multiplier="-0.8" offset="0.1"/>'),
+        linkage_joint('slide', 'prismatic', 'b', 'c', '0 0 1'),
+        linkage_joint('twist', 'revolute', twist_parent, 'd', '1 0 0',
+                      origin='xyz="0 0.1 0.05" rpy="0.3 0 0.1"')])
+    return f'<robot name="linkage"><link name="base"/>{links}{joints}</robot>'
 
 
 @pytest.mark.parametrize('twist_parent', ['b', 'c'])
@@ -123,10 +119,10 @@ def test_a_mimic_joint_with_children_gives_the_same_dynamics_at_every_call(twist
     and τ were wrong, and drifted from call to call. The oracle: the chain rule on the model
     without mimic joints.
     """
-    linkage = LINKAGE.replace('{twist_parent}', twist_parent)
-    arm = rigid_body.RigidBodyArm(linkage)
+    description = linkage(twist_parent)
+    arm = rigid_body.RigidBodyArm(description)
     assert arm.joint_names == ('swing', 'slide', 'twist')
-    full = pin.buildModelFromXML(linkage)
+    full = pin.buildModelFromXML(description)
     names = ('swing', 'follower', 'slide', 'twist')
     jacobian = np.array([[1.0, 0.0, 0.0], [-0.8, 0.0, 0.0], [0.0, 1.0, 0.0],
                          [0.0, 0.0, 1.0]])                           # all joints <- ours
