@@ -148,6 +148,17 @@ def test_a_mimic_joint_with_children_gives_the_same_dynamics_at_every_call(twist
                                    atol=1e-8)
 
 
+def test_the_mass_matrix_of_a_mimic_linkage_does_not_depend_on_gravity():
+    """M from rnea's columns without gravity: the same for any gravity given (not M + G − G)."""
+    rng = np.random.default_rng(8)
+    arms = [rigid_body.RigidBodyArm(linkage('b'), gravity=gravity)
+            for gravity in ((0.0, 0.0, -9.81), (0.0, 0.0, 1e12), (3e200, 0.0, 0.0))]
+    for q in rng.uniform(-2.0, 2.0, (10, 3)):
+        reference = arms[0].mass_matrix(q)
+        for arm in arms[1:]:
+            np.testing.assert_allclose(arm.mass_matrix(q), reference, rtol=1e-13, atol=1e-15)
+
+
 GRIPPER = """<?xml version="1.0"?>
 <robot name="gripper">
   <link name="base"/>

@@ -271,3 +271,53 @@ def test_batch_refuses_wrong_shapes():
     arm = rigid_body.RigidBodyArm(ARM6)
     with pytest.raises(ValueError, match=r'shape \(N, 6\)'):
         arm.inverse_dynamics_batch(np.zeros((4, 5)), np.zeros((4, 5)), np.zeros((4, 5)))
+
+
+UR5 = (Path(__file__).resolve().parents[1] / 'urdf' / 'ur5.urdf').read_text()
+INERTIAL_ORIGIN = '<origin rpy="0 1.570796326794897 0" xyz="-0.2125 0.0 0.11336"/>'
+
+
+@pytest.mark.parametrize('edit', [
+    # a literal tab or line break in the upper arm's <inertial> numbers
+    lambda text: text.replace(INERTIAL_ORIGIN, '<origin rpy="0 1.570796326794897 0" '
+                                               'xyz="-0.2125 0.0\n 0.11336"/>'),
+    lambda text: text.replace(INERTIAL_ORIGIN, '<origin rpy="0 1.570796326794897 0" '
+                                               'xyz="-0.2125\t0.0\t0.11336"/>'),
+    lambda text: text.replace(INERTIAL_ORIGIN, '<origin rpy="0\n 1.570796326794897 0" '
+                                               'xyz="-0.2125 0.0 0.11336"/>'),
+    lambda text: text.replace(INERTIAL_ORIGIN, '<origin rpy="0 1.570796326794897 0" '
+                                               'xyz="-0.2125\t0.0 0.11336]]&gt;"/>'),
+    # white space before a number, which urdfdom reads
+    lambda text: text.replace(INERTIAL_ORIGIN, '<origin rpy="0 1.570796326794897 0" '
+                                               'xyz="-0.2125 \t0.0 0.11336"/>'),
+    # such an <inertial> where urdfdom reads none: in a <gazebo> block, a link's second one
+    lambda text: text.replace('</robot>', '<gazebo reference="upper_arm_link"><inertial>'
+                              '<origin xyz="0\t0 0"/><mass value="1"/></inertial></gazebo>'
+                              '</robot>'),
+    lambda text: text.replace(INERTIAL_ORIGIN, INERTIAL_ORIGIN + '</inertial><inertial>'
+                              '<origin xyz="0\t0 0"/><mass value="1"/>'
+                              '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'),
+], ids=['newline', 'tabs', 'rpy', 'tab and ]]>', 'leading tab', 'gazebo', 'second inertial'])
+def test_a_model_is_refused_when_pinocchio_reads_other_inertias(edit):
+    """
+    Refuse a description whose bodies Pinocchio's model weighs otherwise than read here.
+
+    The XML parser here reads a literal tab or line break in an attribute as a space;
+    urdfdom, Pinocchio's reader, keeps it, splits a vector at spaces only, and drops the
+    <inertial> it cannot read without failing (the upper arm then has no mass in Pinocchio's
+    model). The oracle: Pinocchio's own model of the text, against the unedited UR5's.
+    """
+    text = edit(UR5)
+    assert text != UR5
+    model = pin.buildModelFromXML(text)
+    joint = model.getJointId('shoulder_lift_joint')
+    if model.inertias[joint].isApprox(pin.buildModelFromXML(UR5).inertias[joint]):
+        arm = rigid_body.RigidBodyArm(text)
+        assert arm.gravity_effort([0.3, -1.0, 1.2, -0.5, 0.7, 0.1]) == pytest.approx(
+            rigid_body.RigidBodyArm(UR5).gravity_effort([0.3, -1.0, 1.2, -0.5, 0.7, 0.1]))
+    else:
+        # (refused by the reading here, or for the model's inertias)
+        with pytest.raises(urdf.InvalidDescription,
+                           match="link 'upper_arm_link'|joint 'shoulder_lift_joint': the links "
+                                 'it moves weigh 8.393'):
+            rigid_body.RigidBodyArm(text)

@@ -684,36 +684,3 @@ def test_a_number_is_read_as_pinocchio_reads_it(text):
         read = None
     ours = urdf._urdfdom_number(text)
     assert ours == read
-
-
-INERTIAL_ORIGIN = '<origin rpy="0 1.570796326794897 0" xyz="-0.2125 0.0 0.11336"/>'
-
-
-@pytest.mark.parametrize('origin', [
-    'rpy="0 1.570796326794897 0" xyz="-0.2125 0.0\n 0.11336"',
-    'rpy="0 1.570796326794897 0" xyz="-0.2125\t0.0\t0.11336"',
-    'rpy="0 1.570796326794897 0" xyz="-0.2125 0.0 0.11336\t"',
-    'rpy="0\n 1.570796326794897 0" xyz="-0.2125 0.0 0.11336"',
-    'rpy="0 1.570796326794897 0" xyz="-0.2125 \t0.0 0.11336"',     # (white space before:
-    'rpy="0 1.570796326794897 0" xyz="-0.2125 \n0.0 0.11336"'])    # urdfdom reads these)
-def test_an_inertial_origin_with_tabs_or_line_breaks_is_read_as_pinocchio_reads_it(origin):
-    """
-    Refuse the literal tabs and line breaks with which urdfdom drops a link's <inertial>.
-
-    The XML parser here makes them spaces; urdfdom, Pinocchio's reader, keeps them, splits a
-    vector at spaces only, and drops the <inertial> it cannot read (the UR5's upper arm then
-    has no mass in Pinocchio's model) without failing. The oracle: Pinocchio's own reading.
-    """
-    text = shipped('ur5.urdf')
-    assert text.count(INERTIAL_ORIGIN) == 1
-    edited = text.replace(INERTIAL_ORIGIN, f'<origin {origin}/>')
-    model = pin.buildModelFromXML(edited)
-    dropped = model.inertias[model.getJointId('shoulder_lift_joint')].mass == 0.0
-    if dropped:
-        with pytest.raises(urdf.InvalidDescription, match="link 'upper_arm_link': <inertial>"):
-            urdf.arm_joints(edited)
-    else:
-        assert [j.name for j in urdf.arm_joints(edited)] == [
-            j.name for j in urdf.arm_joints(text)]
-        joint = model.getJointId('shoulder_lift_joint')
-        assert model.inertias[joint].isApprox(pin.buildModelFromXML(text).inertias[joint])

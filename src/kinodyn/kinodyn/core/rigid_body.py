@@ -37,8 +37,8 @@ it is not in ``joint_names`` (naming it there is refused) and a state gives only
 joints. M, C q̇, G and τ are those of the independent joints, the primary's effort being the
 generalized force of the pair (Jᵀ τ of the joints it moves). Pinocchio 4.1 refuses ``aba``,
 ``computeMinverse`` and its energy functions on such a model, and its ``crba`` there is wrong on
-some trees: M comes from ``crba`` where it agrees with the columns of ``rnea``
-(M e_j = rnea(q, 0, e_j) − G) at start-up, else from those columns; the kinetic
+some trees: M comes from ``crba`` where it agrees with the columns of ``rnea`` without
+gravity (M e_j = rnea(q, 0, e_j)) at start-up, else from those columns; the kinetic
 energy is ½ q̇ᵀ M q̇ (as for every arm here), the potential energy −m g · c from the arm's
 centre of mass (``centerOfMass``), and the forward dynamics a solve of M q̈ = τ − nle.
 
@@ -117,6 +117,33 @@ def check_gravity(gravity) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
+def _check_inertias(model, description: str) -> None:
+    """
+    Refuse a model whose bodies' inertias are not the description's as read here.
+
+    urdfdom, Pinocchio's URDF reader, drops an <inertial> (or its tensor) that it cannot read
+    without failing: a literal tab or line break in a number, which the XML parser here reads
+    as a space, leaves the link with no mass in Pinocchio's model. Mass and principal moments
+    per joint's body (frame-free: the same for any placement of its frame).
+    """
+    for name, (mass, moments) in urdf.body_inertias(description).items():
+        theirs = model.inertias[model.getJointId(name)]
+        their_moments = np.linalg.eigvalsh(theirs.inertia)
+        scale = max(1.0, mass, float(np.abs(moments).max()))
+        if not (abs(float(theirs.mass) - mass) <= 1e-9 * scale
+                and np.allclose(their_moments, moments, rtol=0.0, atol=1e-9 * scale)):
+            raise urdf.InvalidDescription(
+                f'joint {name!r}: the links it moves weigh {mass:.6g} kg (principal moments '
+                f'{_moments(moments)} kg.m^2) as read here, {float(theirs.mass):.6g} kg '
+                f"({_moments(their_moments)}) in Pinocchio's model: urdfdom, its URDF reader, "
+                'could not read an <inertial> there (its message on stderr says which; a tab or '
+                'line break inside a number is one)')
+
+
+def _moments(values) -> str:
+    return '[' + ', '.join(f'{float(v):.6g}' for v in values) + ']'
+
+
 def _quoted(exc: Exception) -> str:
     text = str(exc)
     # Pinocchio's own checks say 'From file: ... in function: ... message: ... hint: ...':
@@ -171,6 +198,7 @@ class RigidBodyArm:
                     f'joint {name!r}: Pinocchio loads it as {joint.shortname()}, not a joint of '
                     'one axis (revolute, continuous or prismatic)'
                     + (' that mimics another' if name in mimics else ''))
+        _check_inertias(model, description)
         self.model = model
         self.data = model.createData()
         self.robot_name = model.name
@@ -216,8 +244,13 @@ class RigidBodyArm:
         self._lower = np.tril_indices(self.n, -1)
         self._potential = (self._mimic_potential_energy if self.mimics
                            else self._pinocchio_potential_energy)
-        self._crba_convention = (self._crba_convention_for_mimics() if self.mimics
-                                 else pin.Convention.LOCAL)
+        if self.mimics:
+            weightless = pin.Model(model)       # (M without G's cancellation, any gravity)
+            weightless.gravity = pin.Motion.Zero()
+            self._weightless = (weightless, weightless.createData())
+            self._crba_convention = self._crba_convention_for_mimics()
+        else:
+            self._crba_convention = pin.Convention.LOCAL
 
     @staticmethod
     def _order(names: Tuple[str, ...], joint_names: Sequence[str],
@@ -328,11 +361,10 @@ class RigidBodyArm:
         return pin.crba(self.model, self.data, config, self._crba_convention)
 
     def _rnea_mass(self, config: np.ndarray) -> np.ndarray:
-        """Return M at ``config`` from the columns of rnea: M e_j = rnea(q, 0, e_j) − G."""
-        model, data = self.model, self.data
+        """Return M at ``config`` from the columns of rnea without gravity (rnea(q, 0, e_j))."""
+        model, data = self._weightless
         zero = np.zeros(model.nv)
-        gravity = pin.rnea(model, data, config, zero, zero).copy()
-        return np.column_stack([pin.rnea(model, data, config, zero, unit) - gravity
+        return np.column_stack([pin.rnea(model, data, config, zero, unit)
                                 for unit in np.eye(model.nv)])
 
     def _crba_convention_for_mimics(self) -> Optional[object]:

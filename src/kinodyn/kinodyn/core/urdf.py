@@ -114,37 +114,6 @@ _URDFDOM_NUMBER = re.compile(r'[ \t\n\v\f\r]*[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE
 _AS_URDFDOM = "(as urdfdom, Pinocchio's URDF reader, reads one: no space after it, no '_')"
 
 
-# A literal tab or line break in an attribute: the XML parser here makes it a space (XML's
-# attribute normalisation), urdfdom keeps it and splits a vector at spaces only, and drops an
-# <inertial> whose number it then cannot read, without failing (a joint's fails loudly).
-_INERTIAL_BLOCK = re.compile(r'<inertial\b.*?</inertial>', re.S)
-_ATTRIBUTE = re.compile(r'([\w:.-]+)\s*=\s*(?:"([^"]*)"|\'([^\']*)\')')
-_LINK_NAME = re.compile(r'<link\b[^>]*?\bname\s*=\s*["\']([^"\']*)')
-
-
-def _check_inertial_white_space(text: str) -> None:
-    """Refuse an <inertial> number that urdfdom reads otherwise, from the raw ``text``."""
-    text = re.sub(r'<!--.*?-->', '', text, flags=re.S)
-    for block in _INERTIAL_BLOCK.finditer(text):
-        for match in _ATTRIBUTE.finditer(block.group()):
-            name, value = match.group(1), match.group(2) or match.group(3) or ''
-            if not any(c in value for c in '\t\n\r'):
-                continue
-            # (its references decoded as in text, which keeps white space as it is)
-            raw = ElementTree.fromstring(f'<v>{value}</v>').text or ''
-            pieces = [piece for piece in raw.split(' ') if piece] if name in ('xyz', 'rpy') \
-                else [raw]
-            if len(pieces) == (3 if name in ('xyz', 'rpy') else 1) and all(
-                    _urdfdom_number(piece) is not None for piece in pieces):
-                continue
-            links = _LINK_NAME.findall(text, 0, block.start())
-            where = f'link {links[-1]!r}' if links else 'an <inertial>'
-            raise InvalidDescription(
-                f'{where}: <inertial> {name}={value!r} holds a tab or line break where urdfdom '
-                "(Pinocchio's URDF reader) then reads no number, and would drop the link's "
-                '<inertial>: separate the numbers with spaces')
-
-
 def _urdfdom_number(text: str) -> Optional[float]:
     """Return the finite number ``text`` is as urdfdom reads it, or None."""
     if _URDFDOM_NUMBER.fullmatch(text) is None:
@@ -228,7 +197,6 @@ class _Description:
         if robot.tag != 'robot':
             raise InvalidDescription(f'XML: the root element is <{robot.tag}>, a URDF has '
                                      '<robot>')
-        _check_inertial_white_space(text)
         self.name = robot.get('name', '')
         self.links: Dict[str, _Link] = {}
         for element in robot.findall('link'):
@@ -679,6 +647,13 @@ def _mass(description: _Description, joint: _Joint, symbol: str) -> Tuple[_Inert
         raise InvalidDescription(
             f'link {joint.child!r} (moved by {joint.label()}): no <inertial> on it or on a link '
             f'fixed to it, so the mass {symbol} is missing')
+    names = ', '.join(repr(link.name) for link in carriers)
+    label = f'link {names}' if len(carriers) == 1 else f'links {names}'
+    return _combined(carriers), f'{label} (mass {symbol})'
+
+
+def _combined(carriers: List[_Link]) -> _Inertial:
+    """Return the links' inertials as one: about the combined centre (point masses add to it)."""
     total = sum(link.inertial.mass for link in carriers)
     if total > 0.0:
         centre = sum(link.inertial.mass * link.inertial.centre for link in carriers) / total
@@ -689,9 +664,28 @@ def _mass(description: _Description, joint: _Joint, symbol: str) -> Tuple[_Inert
         r = link.inertial.centre - centre
         inertia += link.inertial.inertia + link.inertial.mass * (r @ r * np.eye(3)
                                                                  - np.outer(r, r))
-    names = ', '.join(repr(link.name) for link in carriers)
-    label = f'link {names}' if len(carriers) == 1 else f'links {names}'
-    return _Inertial(total, centre, inertia), f'{label} (mass {symbol})'
+    return _Inertial(total, centre, inertia)
+
+
+def body_inertias(text) -> Dict[str, Tuple[float, np.ndarray]]:
+    """
+    Return, per moving joint, the mass [kg] and principal moments [kg.m^2] of its body.
+
+    The body: the links the joint moves and no later joint (its child and the links fixed to
+    it, as Pinocchio merges them); the moments about its centre of mass, ascending (a joint
+    with no inertial on its body: 0 and zeros). For comparing with Pinocchio's model of the
+    same text, frame for frame.
+    """
+    description = _Description(text)
+    out = {}
+    for joint in description.joints.values():
+        if joint.kind == 'fixed':
+            continue
+        carriers = [link for link in description.body(joint) if link.inertial is not None]
+        inertial = _combined(carriers) if carriers else None
+        out[joint.name] = ((inertial.mass, np.linalg.eigvalsh(inertial.inertia)) if inertial
+                           else (0.0, np.zeros(3)))
+    return out
 
 
 def ppr_parameters_from_urdf(text) -> dict:
