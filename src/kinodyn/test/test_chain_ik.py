@@ -563,6 +563,25 @@ def test_a_double_root_of_the_idealised_arm_gives_both_real_solutions(case):
     assert len(missed) <= 1, missed
 
 
+def test_the_elbow_a_hair_from_stretched_on_a_rounded_arm_is_said_singular():
+    """
+    Say singular a pose whose elbow is 1e-6 rad from stretched, on the UR5 with 1.57 for π/2.
+
+    Newton's stops at the root lie along a valley of the check 1e-4 rad long there; when they
+    were merged into one, the one kept could be just regular and the pose said regular.
+    """
+    text = UR5.replace('1.570796327', '1.57').replace('1.570796326794897', '1.57')
+    ik = ChainIK(text, 'tool0')
+    oracle = Oracle(text, ik.joint_names, 'tool0')
+    for q in ([-3.1085098, 2.0183377, 3.1415911, -0.2014706, -1.2375838, -1.3921929],
+              [-0.6126213, -2.5339829, 3.1415906, -1.7906824, 1.0792323, -1.2539976]):
+        position, quaternion = oracle.pose(np.array(q))
+        result = ik.solve(position, quaternion, q)
+        assert result.status == IKStatus.SOLVED and result.singular, result.message
+        target = placement(position, quaternion)
+        assert all(max(oracle.errors(s, target)) <= 1e-9 for s in result.solutions)
+
+
 def test_a_large_geometry_tolerance_is_refined_or_refused():
     # 0.03 idealises the KR 6's 25 mm offset of axis 4 away: the refinement recovers it
     ik = ChainIK(KR6, 'tool0', geometry_tolerance=0.03)

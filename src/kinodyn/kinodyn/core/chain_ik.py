@@ -155,6 +155,10 @@ NEAR_FOUND = 0.1
 # idealised chain is refined from (ChainIK._fold_rows): the real chain's two roots there are
 # about the square root of the idealisation apart (0.02 rad for 7e-6 on a Panda).
 FOLD_STEPS = (0.003, 0.01, 0.03, 0.1)
+# Two such stops at one root farther apart than this [rad]: the check's valley is that long,
+# J there as near singular as SINGULAR_TOLERANCE says (1e-9 m over 1e-4 rad: ~1e-6 of the
+# UR5's largest singular value); the pose is singular.
+VALLEY_SINGULAR = 1e-4
 _PERTURBATIONS = tuple(pin.SE3(pin.exp3(sign * PERTURBATION * np.eye(3)[axis]), np.zeros(3))
                        for axis in (0, 1) for sign in (1.0, -1.0))
 _REVOLUTE = frozenset(f'JointModel{kind}{axis}' for kind in ('R', 'RUB') for axis in 'XYZ') | {
@@ -637,7 +641,7 @@ class ChainIK:
                 # (An elbow out of reach is singular too, but makes no axes parallel.)
                 self._perturbed(exact, errors, goal, seed)
             for q in folds:
-                self._split_fold(exact, errors, q, goal)
+                singular = self._split_fold(exact, errors, q, goal) or singular
             singular = singular or (bool(exact) and self._chain.singular(np.array(exact)))
         if not exact:
             return self._unreachable(closest)
@@ -712,26 +716,35 @@ class ChainIK:
         radius = self._missed_by(idealised)
         return [q for q in rows if max(self._chain.check(q, goal)[0]) <= radius]
 
-    def _split_fold(self, exact, errors, q: np.ndarray, goal: np.ndarray) -> None:
+    def _split_fold(self, exact, errors, q: np.ndarray, goal: np.ndarray) -> bool:
         """
         Add the solutions Newton finds from FOLD_STEPS either way along J's null direction.
 
         Near a fold J is nearly singular, and Newton stops anywhere in a thin valley of the
         check around a root (1e-6 to 1e-4 rad apart from two starts): a solution within
         NEAR_FOUND of one found is that one when the point halfway between them passes the
-        check too (between the fold's two roots it misses by about the idealisation).
+        check too (between the fold's two roots it misses by about the idealisation). Returns
+        whether such a stop, not kept, is singular itself (the arm within the check of a
+        singularity there, e.g. the elbow 1e-6 rad from stretched): the pose is then singular.
         """
         direction = np.zeros(self.n)
         direction[self._solved_index] = np.linalg.svd(np.array(self._chain.jacobian(q)))[2][-1]
+        singular = False
         for step in FOLD_STEPS:
             for start in (q + step * direction, q - step * direction):
                 found = self._chain.refine(start, goal)
-                if found is not None and not any(
-                        _same(found[0], other, NEAR_FOUND) and self._passes(
-                            other + _wrapped(np.subtract(found[0], other)) / 2.0, goal)
-                        for other in exact):
+                if found is None:
+                    continue
+                same = [other for other in exact if _same(found[0], other, NEAR_FOUND)
+                        and self._passes(other + _wrapped(np.subtract(found[0], other)) / 2.0,
+                                         goal)]
+                if same:
+                    singular = singular or not _same(found[0], same[0], VALLEY_SINGULAR) or (
+                        self._chain.singular(np.array([found[0]])))
+                else:
                     exact.append(found[0])
                     errors.append(found[1])
+        return singular
 
     def _passes(self, q: np.ndarray, goal: np.ndarray) -> bool:
         """Whether ``q`` puts the tip on ``goal`` within the FK check."""
