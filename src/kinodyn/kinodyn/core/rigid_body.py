@@ -117,7 +117,7 @@ def check_gravity(gravity) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
-def _check_inertias(model, description: str) -> None:
+def _check_inertias(model, joints: Sequence[urdf.ArmJoint]) -> None:
     """
     Refuse a model whose bodies' inertias are not the description's as read here.
 
@@ -126,7 +126,8 @@ def _check_inertias(model, description: str) -> None:
     as a space, leaves the link with no mass in Pinocchio's model. Mass and principal moments
     per joint's body (frame-free: the same for any placement of its frame).
     """
-    for name, (mass, moments) in urdf.body_inertias(description).items():
+    for joint in joints:
+        name, mass, moments = joint.name, joint.body_mass, np.array(joint.body_moments)
         theirs = model.inertias[model.getJointId(name)]
         their_moments = np.linalg.eigvalsh(theirs.inertia)
         scale = max(1.0, mass, float(np.abs(moments).max()))
@@ -198,7 +199,7 @@ class RigidBodyArm:
                     f'joint {name!r}: Pinocchio loads it as {joint.shortname()}, not a joint of '
                     'one axis (revolute, continuous or prismatic)'
                     + (' that mimics another' if name in mimics else ''))
-        _check_inertias(model, description)
+        _check_inertias(model, joints)
         self.model = model
         self.data = model.createData()
         self.robot_name = model.name

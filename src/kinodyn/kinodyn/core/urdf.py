@@ -432,6 +432,9 @@ class ArmJoint:
         bound the ``<limit>`` does not give. effort [N or N.m], velocity [m/s or rad/s]: the
         ``<limit>`` values, inf where not given. damping [N.s/m or N.m.s/rad] and friction [N or
         N.m]: ``<dynamics>``, 0 where not given. mimic: the ``<mimic>``, or None.
+    body_mass [kg], body_moments [kg.m^2]: the mass and principal moments (ascending, about
+        their centre of mass) of the links the joint moves and no later joint, as Pinocchio
+        merges them into its body.
     """
 
     name: str
@@ -443,6 +446,8 @@ class ArmJoint:
     damping: float
     friction: float
     mimic: Optional[Mimic] = None
+    body_mass: float = 0.0
+    body_moments: Tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def _arm_limits(joint: _Joint) -> Tuple[float, float, float, float]:
@@ -505,7 +510,8 @@ def arm_joints(text) -> List[ArmJoint]:
                 damping = _number(dynamics, 'damping', where, 0.0)
                 friction = _number(dynamics, 'friction', where, 0.0)
             joints.append(ArmJoint(joint.name, joint.kind, *_arm_limits(joint),
-                                   damping, friction, _read_mimic(description, joint, element)))
+                                   damping, friction, _read_mimic(description, joint, element),
+                                   *_body(description, joint)))
     if not joints:
         raise InvalidDescription(f'{description.label()}: no moving joint (every joint is '
                                  'fixed): there are no dynamics to compute')
@@ -667,25 +673,18 @@ def _combined(carriers: List[_Link]) -> _Inertial:
     return _Inertial(total, centre, inertia)
 
 
-def body_inertias(text) -> Dict[str, Tuple[float, np.ndarray]]:
+def _body(description: _Description, joint: _Joint) -> Tuple[float, Tuple[float, ...]]:
     """
-    Return, per moving joint, the mass [kg] and principal moments [kg.m^2] of its body.
+    Return the mass [kg] and principal moments [kg.m^2] of the links ``joint`` moves.
 
-    The body: the links the joint moves and no later joint (its child and the links fixed to
-    it, as Pinocchio merges them); the moments about its centre of mass, ascending (a joint
-    with no inertial on its body: 0 and zeros). For comparing with Pinocchio's model of the
-    same text, frame for frame.
+    Its child and the links fixed to it, as Pinocchio merges them; the moments about their
+    centre of mass, ascending (no inertial on them: 0 and zeros).
     """
-    description = _Description(text)
-    out = {}
-    for joint in description.joints.values():
-        if joint.kind == 'fixed':
-            continue
-        carriers = [link for link in description.body(joint) if link.inertial is not None]
-        inertial = _combined(carriers) if carriers else None
-        out[joint.name] = ((inertial.mass, np.linalg.eigvalsh(inertial.inertia)) if inertial
-                           else (0.0, np.zeros(3)))
-    return out
+    carriers = [link for link in description.body(joint) if link.inertial is not None]
+    if not carriers:
+        return 0.0, (0.0, 0.0, 0.0)
+    inertial = _combined(carriers)
+    return inertial.mass, tuple(np.linalg.eigvalsh(inertial.inertia).tolist())
 
 
 def ppr_parameters_from_urdf(text) -> dict:
